@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.25)
+project(tilecast VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+include(cmake/tilecast_flags.cmake)
+
+# Every dependency comes from Debian bookworm packages (deploy/install-deps.sh).
+find_package(glm REQUIRED)
+find_package(embree 3.13 REQUIRED)
+find_package(OpenImageIO REQUIRED)
+find_package(absl REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(assimp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(Threads REQUIRED)
+
+option(TILECAST_BUILD_TESTS "Build the test suite" ON)
+option(TILECAST_BUILD_BENCH "Build the benchmarks" ON)
+
+add_subdirectory(worker/core)
+add_subdirectory(worker/image)
+add_subdirectory(worker/scene)
+foreach(component proto server worker client)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
+    add_subdirectory(${component})
+  endif()
+endforeach()
+
+if(TILECAST_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(TILECAST_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

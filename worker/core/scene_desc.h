@@ -1,0 +1,118 @@
+// The validated, in-memory description of a scene: what the scene loader produces and what the
+// renderer core builds its acceleration structures from. Plain data, no Embree, no JSON.
+//
+// Conventions: world coordinates are double precision (they are rebased relative to the camera
+// before they become float, see render_scene.h); colours are linear RGB; angles are degrees.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+namespace tilecast {
+
+using Rgb = glm::vec3;
+
+struct CameraDesc {
+  glm::dvec3 eye{0.0, 0.0, 5.0};
+  glm::dvec3 look_at{0.0, 0.0, 0.0};
+  glm::dvec3 up{0.0, 1.0, 0.0};
+  double vfov_deg = 45.0;  // Vertical field of view, in (0, 180) degrees.
+};
+
+enum class LightType { kPoint, kDirectional, kSpot, kArea };
+
+// Radiometry: a point or spot light gives irradiance colour * intensity / distance^2 at normal
+// incidence; a directional light gives colour * intensity; a rectangular area light emits from
+// its front side (the side edge_u x edge_v points to) with total strength colour * intensity,
+// falling off with the cosine at the light and distance^2, so a tiny area light facing a point
+// matches a point light of the same intensity.
+struct LightDesc {
+  LightType type = LightType::kPoint;
+  Rgb color{1.0f};
+  float intensity = 1.0f;
+  bool casts_shadows = true;
+  glm::dvec3 position{0.0};    // point, spot: position; area: one corner.
+  glm::dvec3 direction{0.0, -1.0, 0.0};  // directional: travel direction; spot: cone axis.
+  double inner_angle_deg = 20.0;  // spot: full intensity inside this half-angle.
+  double outer_angle_deg = 30.0;  // spot: zero outside this half-angle.
+  glm::dvec3 edge_u{1.0, 0.0, 0.0};  // area: the rectangle is corner + a*edge_u + b*edge_v.
+  glm::dvec3 edge_v{0.0, 0.0, 1.0};
+  int samples = 16;  // area: shadow samples per shading point (stratified); rounded up to k*k.
+};
+
+// Whitted / COS 426 material. Reflectivity and transparency weight the recursive rays;
+// for a transparent material the transparency is split between reflection and refraction by the
+// Fresnel equations (all of it reflects under total internal reflection).
+struct MaterialDesc {
+  std::string name;
+  Rgb ambient{0.0f};
+  Rgb diffuse{0.8f};
+  Rgb specular{0.0f};
+  float shininess = 32.0f;  // Blinn-Phong exponent.
+  Rgb reflectivity{0.0f};
+  Rgb transparency{0.0f};
+  float ior = 1.5f;  // Index of refraction of the inside; the outside is 1.
+  Rgb emission{0.0f};
+
+  bool IsReflective() const { return reflectivity != Rgb(0.0f); }
+  bool IsTransparent() const { return transparency != Rgb(0.0f); }
+};
+
+// A triangle mesh in its own object space, shared by every instance that places it.
+struct MeshData {
+  std::string name;  // File name (or generated name), used in error messages.
+  std::vector<glm::vec3> positions;
+  std::vector<glm::vec3> normals;  // Empty, or one per position (smooth shading).
+  std::vector<std::array<uint32_t, 3>> triangles;
+  // One entry per triangle: index into SceneDesc::materials. May be empty when every instance
+  // overrides the material.
+  std::vector<uint32_t> triangle_materials;
+};
+
+struct SphereDesc {
+  glm::dvec3 center{0.0};
+  double radius = 1.0;
+  uint32_t material = 0;
+};
+
+struct MeshInstanceDesc {
+  uint32_t mesh = 0;  // Index into SceneDesc::meshes.
+  glm::dmat4 object_to_world{1.0};
+  std::optional<uint32_t> material;  // Overrides MeshData::triangle_materials when set.
+};
+
+// Embree build settings that trade build time and memory for trace speed and robustness.
+enum class BuildQuality { kLow, kMedium, kHigh };
+struct AccelOptions {
+  BuildQuality build_quality = BuildQuality::kMedium;
+  bool robust = false;  // RTC_SCENE_FLAG_ROBUST: watertight edges, ~3-14 % slower.
+  bool compact = false;  // RTC_SCENE_FLAG_COMPACT: less memory, slower.
+};
+
+struct RenderDefaults {
+  int width = 640;
+  int height = 480;
+  int spp = 4;
+  int max_depth = 5;
+};
+
+struct SceneDesc {
+  CameraDesc camera;
+  RenderDefaults defaults;
+  Rgb background{0.0f};
+  Rgb ambient{0.0f};  // Ambient light intensity, multiplied by each material's ambient colour.
+  std::vector<MaterialDesc> materials;
+  std::vector<LightDesc> lights;
+  std::vector<SphereDesc> spheres;  // World space, group transforms already applied.
+  std::vector<std::shared_ptr<const MeshData>> meshes;
+  std::vector<MeshInstanceDesc> mesh_instances;
+  AccelOptions accel;
+};
+
+}  // namespace tilecast

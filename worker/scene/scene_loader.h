@@ -1,0 +1,29 @@
+// Reads a JSON scene file (docs/scene-format.md) and the meshes it references into a validated
+// SceneDesc. Every rejection names the place: "objects[3].radius: must be > 0",
+// "mesh \"x.obj\": file not found".
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "worker/core/scene_desc.h"
+
+namespace tilecast {
+
+// Loads `scene_path`; mesh paths inside it resolve relative to the scene file's folder.
+// Errors: NOT_FOUND for a missing scene or mesh file, INVALID_ARGUMENT for anything malformed.
+absl::StatusOr<SceneDesc> LoadSceneFile(const std::filesystem::path& scene_path);
+
+// Parses scene JSON text; mesh paths resolve relative to `base_dir`.
+absl::StatusOr<SceneDesc> ParseScene(const std::string& json_text,
+                                     const std::filesystem::path& base_dir);
+
+// The files a scene needs besides itself (mesh files and what they reference, such as OBJ .mtl
+// files), as paths relative to the scene file's folder, without duplicates, in a stable order.
+// Used to bundle a scene for upload. Does not load the meshes.
+absl::StatusOr<std::vector<std::string>> ListSceneDependencies(
+    const std::filesystem::path& scene_path);
+
+}  // namespace tilecast
