@@ -1,0 +1,11 @@
+# Coordinator: pure scheduling/job/assembly logic (no gRPC), the gRPC services, the binary.
+add_library(tilecast_coordinator_logic STATIC
+  tile_scheduler.cpp
+  frame_assembler.cpp
+  job_table.cpp)
+target_include_directories(tilecast_coordinator_logic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(tilecast_coordinator_logic
+  PUBLIC absl::status absl::time absl::flat_hash_map absl::inlined_vector absl::strings
+         glm::glm
+  PRIVATE tilecast::warnings tilecast::opt)
+add_library(tilecast::coordinator_logic ALIAS tilecast_coordinator_logic)

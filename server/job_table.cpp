@@ -1,0 +1,94 @@
+#include "server/job_table.h"
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+
+namespace tilecast::server {
+
+const char* JobStateName(JobState state) {
+  switch (state) {
+    case JobState::kQueued:
+      return "QUEUED";
+    case JobState::kRunning:
+      return "RUNNING";
+    case JobState::kCompleted:
+      return "COMPLETED";
+    case JobState::kFailed:
+      return "FAILED";
+    case JobState::kCancelled:
+      return "CANCELLED";
+  }
+  return "UNKNOWN";
+}
+
+bool IsTerminal(JobState state) {
+  return state == JobState::kCompleted || state == JobState::kFailed ||
+         state == JobState::kCancelled;
+}
+
+absl::Status CheckTransition(JobState from, JobState to) {
+  bool ok = false;
+  switch (from) {
+    case JobState::kQueued:
+      ok = to == JobState::kRunning || to == JobState::kFailed || to == JobState::kCancelled;
+      break;
+    case JobState::kRunning:
+      ok = to == JobState::kCompleted || to == JobState::kFailed || to == JobState::kCancelled;
+      break;
+    default:
+      break;
+  }
+  if (ok) return absl::OkStatus();
+  return absl::FailedPreconditionError(absl::StrCat("job is ", JobStateName(from),
+                                                    IsTerminal(from) ? " (finished)" : "",
+                                                    "; cannot become ", JobStateName(to)));
+}
+
+JobRecord& JobTable::Create(JobSpec spec, int64_t tiles_total, absl::Time now) {
+  auto job = std::make_unique<JobRecord>();
+  job->number = next_number_++;
+  job->id = absl::StrFormat("job-%06d", job->number);
+  job->spec = std::move(spec);
+  job->create_time = now;
+  job->tiles_total = tiles_total;
+  JobRecord& ref = *job;
+  by_id_[job->id] = job->number;
+  jobs_[job->number] = std::move(job);
+  return ref;
+}
+
+JobRecord* JobTable::Find(std::string_view id) {
+  auto it = by_id_.find(id);
+  return it == by_id_.end() ? nullptr : Find(it->second);
+}
+
+JobRecord* JobTable::Find(uint64_t number) {
+  auto it = jobs_.find(number);
+  return it == jobs_.end() ? nullptr : it->second.get();
+}
+
+absl::Status JobTable::Transition(JobRecord& job, JobState to, absl::Time now, std::string error) {
+  if (absl::Status s = CheckTransition(job.state, to); !s.ok()) return s;
+  if (to == JobState::kRunning) job.start_time = now;
+  if (IsTerminal(to)) {
+    job.end_time = now;
+    if (job.start_time == absl::InfinitePast()) job.start_time = now;
+  }
+  job.state = to;
+  job.error = std::move(error);
+  return absl::OkStatus();
+}
+
+int64_t JobTable::CountUnfinished() const {
+  int64_t n = 0;
+  for (const auto& [number, job] : jobs_) n += IsTerminal(job->state) ? 0 : 1;
+  return n;
+}
+
+std::vector<const JobRecord*> JobTable::NewestFirst() const {
+  std::vector<const JobRecord*> out;
+  for (auto it = jobs_.rbegin(); it != jobs_.rend(); ++it) out.push_back(it->second.get());
+  return out;
+}
+
+}  // namespace tilecast::server

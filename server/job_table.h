@@ -1,0 +1,85 @@
+// The one place job state lives: a table of plain-data JobRecords and the life cycle rules
+// (docs/job-lifecycle.md). Everything a restartable coordinator would need to persist is in
+// JobRecord; the scheduler and assemblers are derived state that can be rebuilt from it.
+//
+//   QUEUED --first tile assigned--> RUNNING --all tiles + image encoded--> COMPLETED
+//   QUEUED|RUNNING --CancelJob--> CANCELLED      QUEUED|RUNNING --scene/render error--> FAILED
+//
+// Not thread-safe; the coordinator calls it under its lock.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/time/time.h"
+#include "worker/core/render.h"
+
+namespace tilecast::server {
+
+enum class JobState { kQueued, kRunning, kCompleted, kFailed, kCancelled };
+
+const char* JobStateName(JobState state);  // "QUEUED", ...
+bool IsTerminal(JobState state);
+// OK when `from -> to` is an edge of the life cycle, FAILED_PRECONDITION naming both otherwise.
+absl::Status CheckTransition(JobState from, JobState to);
+
+struct BundleFileRef {
+  std::string path;    // Relative to the scene file's folder.
+  std::string digest;  // SHA-256, lowercase hex.
+  int64_t size_bytes = 0;
+};
+
+enum class OutputFormat { kExr, kPng, kTiff, kJpeg };
+
+// What the client asked for, validated and resolved.
+struct JobSpec {
+  std::string bundle_digest;
+  std::string scene_path;
+  std::vector<BundleFileRef> files;
+  RenderSettings settings;
+  int tile_size = 32;
+  int priority = 0;
+  OutputFormat format = OutputFormat::kExr;
+  std::string label;
+};
+
+struct JobRecord {
+  uint64_t number = 0;
+  std::string id;  // "job-000001".
+  JobSpec spec;
+  JobState state = JobState::kQueued;
+  std::string error;  // Set for FAILED.
+  absl::Time create_time = absl::InfinitePast();
+  absl::Time start_time = absl::InfinitePast();  // InfinitePast while QUEUED.
+  absl::Time end_time = absl::InfinitePast();    // InfinitePast until terminal.
+  int64_t tiles_total = 0;
+  int64_t tiles_done = 0;
+  RenderStats rays;
+  std::map<std::string, int64_t> worker_tiles;  // Credited tiles per worker id.
+  std::string image_path;                       // Encoded image, once COMPLETED.
+  int64_t image_size_bytes = 0;
+};
+
+class JobTable {
+ public:
+  JobRecord& Create(JobSpec spec, int64_t tiles_total, absl::Time now);
+  JobRecord* Find(std::string_view id);
+  JobRecord* Find(uint64_t number);
+  // Moves the job along the life cycle, stamping start/end times. FAILED_PRECONDITION (and no
+  // change) for an edge that does not exist.
+  absl::Status Transition(JobRecord& job, JobState to, absl::Time now, std::string error = {});
+  int64_t CountUnfinished() const;  // QUEUED + RUNNING.
+  std::vector<const JobRecord*> NewestFirst() const;
+
+ private:
+  uint64_t next_number_ = 1;
+  std::map<uint64_t, std::unique_ptr<JobRecord>> jobs_;
+  std::map<std::string, uint64_t, std::less<>> by_id_;
+};
+
+}  // namespace tilecast::server

@@ -1,0 +1,147 @@
+// Dynamic tile scheduling across jobs and workers: pure logic, no network, no clock of its own
+// (every call takes `now`), so leases and heartbeats are tested without sleeping.
+//
+// - Workers pull: Assign() fills a worker's window of tiles in flight. The window adapts to the
+//   worker's measured tile rate (threads + rate * window_target), so fast workers get more tiles
+//   and trivial tiles do not starve on round trips. There is no static partition.
+// - Jobs: strictly higher priority first; equal priorities share workers fairly (each tile goes
+//   to the job with the fewest tiles in flight, then the oldest job).
+// - Losses: RemoveWorker() and Expire() (missed heartbeat, lease deadline) put tiles back at the
+//   front of their job's queue.
+// - Tail: a worker with nothing in flight while no job has queued tiles gets duplicates of tiles
+//   still out (newest assignment first, i.e. the ones most likely still waiting in a slow
+//   worker's queue); the first result wins and the other holders are told to drop the tile.
+// Not thread-safe; the coordinator calls it under its lock.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <vector>
+
+#include "absl/container/flat_hash_map.h"
+#include "absl/container/inlined_vector.h"
+#include "absl/time/time.h"
+#include "worker/core/image.h"
+
+namespace tilecast::server {
+
+using JobNumber = uint64_t;
+using WorkerNumber = uint64_t;
+
+// Splits the image into tiles of tile_size (clipped at the edges) ordered centre-out: by distance
+// of the tile centre to the image centre, ties in row-major order. The middle of the image, where
+// the subject usually is, shows up first in previews.
+std::vector<TileRect> OrderTilesCenterOut(int width, int height, int tile_size);
+
+struct TileRef {
+  JobNumber job = 0;
+  int32_t tile = 0;
+  friend bool operator==(const TileRef&, const TileRef&) = default;
+  template <typename H>
+  friend H AbslHashValue(H h, const TileRef& t) {
+    return H::combine(std::move(h), t.job, t.tile);
+  }
+};
+
+class TileScheduler {
+ public:
+  struct Options {
+    absl::Duration tile_lease = absl::Seconds(120);         // Result deadline per assignment.
+    absl::Duration heartbeat_timeout = absl::Seconds(6);    // Silence that marks a worker lost.
+    absl::Duration window_target = absl::Milliseconds(50);  // Work queued ahead per worker.
+    int max_window = 512;  // Upper bound on any worker's tiles in flight.
+    int max_copies = 2;    // Holders of one tile at once (1 disables duplicates).
+  };
+  struct Assignment {
+    TileRef ref;
+    TileRect rect;
+    absl::Time deadline;
+    bool duplicate = false;
+  };
+  struct CompleteResult {
+    enum Outcome { kAccepted, kDuplicate, kUnknownJob } outcome = kUnknownJob;
+    bool job_done = false;                    // This result was the job's last tile.
+    std::vector<WorkerNumber> other_holders;  // Should drop the tile (kAccepted only).
+  };
+  struct ExpireResult {
+    std::vector<WorkerNumber> lost_workers;  // Removed for a missed heartbeat.
+    std::vector<std::pair<WorkerNumber, TileRef>> expired_leases;  // Past their deadline.
+    int64_t requeued = 0;                                          // Tiles put back in a queue.
+  };
+
+  explicit TileScheduler(Options options) : options_(options) {}
+
+  void AddJob(JobNumber job, int priority, std::vector<TileRect> tiles);
+  // Drops a job (cancelled, failed). Returns the workers that held its tiles.
+  std::vector<WorkerNumber> RemoveJob(JobNumber job);
+
+  void AddWorker(WorkerNumber worker, int threads, int max_in_flight, absl::Time now);
+  // Requeues the worker's tiles; returns how many.
+  int64_t RemoveWorker(WorkerNumber worker);
+  void SetDraining(WorkerNumber worker);            // No new tiles for it.
+  void Touch(WorkerNumber worker, absl::Time now);  // Any message from the worker.
+
+  // New tiles for the worker, up to its free window.
+  std::vector<Assignment> Assign(WorkerNumber worker, absl::Time now);
+  CompleteResult Complete(WorkerNumber worker, TileRef ref, absl::Time now);
+  // The worker gives a tile back unrendered.
+  void Return(WorkerNumber worker, TileRef ref);
+  ExpireResult Expire(absl::Time now);
+
+  bool HasWorker(WorkerNumber worker) const { return workers_.contains(worker); }
+  int InFlight(WorkerNumber worker) const;
+  int Window(WorkerNumber worker) const;
+  int64_t TilesDone(JobNumber job) const;
+  int64_t TilesInFlight(JobNumber job) const;  // Distinct tiles out.
+  bool Started(JobNumber job) const;           // Any tile assigned yet.
+  // Jobs that have not started, in the order they will get tiles.
+  std::vector<JobNumber> QueuedJobs() const;
+  bool AnyQueuedTiles() const;
+  int64_t duplicates_dispatched() const { return duplicates_dispatched_; }
+
+ private:
+  struct Outstanding {
+    uint64_t last_assign_seq = 0;  // Larger: assigned more recently.
+    absl::InlinedVector<WorkerNumber, 2> holders;
+  };
+  struct Job {
+    int priority = 0;
+    uint64_t seq = 0;
+    std::vector<TileRect> tiles;
+    std::vector<uint8_t> done;
+    std::deque<int32_t> pending;  // Front: next to dispatch. May hold done tiles (skipped).
+    std::vector<uint8_t> queued;  // Tile is in `pending`.
+    absl::flat_hash_map<int32_t, Outstanding> outstanding;
+    int64_t done_count = 0;
+    bool started = false;
+  };
+  struct Lease {
+    absl::Time deadline;
+  };
+  struct Worker {
+    int threads = 1;
+    int max_in_flight = 1;
+    int window = 1;
+    bool draining = false;
+    absl::Time last_seen;
+    absl::flat_hash_map<TileRef, Lease> leases;
+    absl::Time rate_start;
+    int64_t rate_count = 0;
+    double rate = 0.0;  // Tiles per second, smoothed.
+  };
+
+  Job* PickJob(JobNumber* number);
+  bool PickDuplicate(WorkerNumber worker, const Worker& w, TileRef* ref);
+  void Requeue(TileRef ref, WorkerNumber holder);  // Drops holder; requeues if none left.
+  void UpdateRate(Worker& w, absl::Time now);
+
+  Options options_;
+  std::map<JobNumber, Job> jobs_;
+  std::map<WorkerNumber, Worker> workers_;
+  uint64_t next_seq_ = 0;
+  uint64_t next_assign_seq_ = 1;
+  int64_t duplicates_dispatched_ = 0;
+};
+
+}  // namespace tilecast::server

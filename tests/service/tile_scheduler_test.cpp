@@ -1,0 +1,246 @@
+#include "server/tile_scheduler.h"
+
+#include <gtest/gtest.h>
+
+#include <set>
+
+namespace tilecast::server {
+namespace {
+
+const absl::Time kT0 = absl::FromUnixSeconds(1'000'000);
+
+TileScheduler::Options TestOptions() {
+  TileScheduler::Options o;
+  o.tile_lease = absl::Seconds(10);
+  o.heartbeat_timeout = absl::Seconds(3);
+  return o;
+}
+
+std::vector<TileRect> Tiles(int n) {
+  std::vector<TileRect> t;
+  for (int i = 0; i < n; ++i) t.push_back({i, 0, i + 1, 1});
+  return t;
+}
+
+TEST(OrderTilesCenterOut, CoversEveryPixelOnceCentreFirst) {
+  for (int tile : {1, 7, 16, 64, 1000}) {
+    auto tiles = OrderTilesCenterOut(64, 48, tile);
+    std::vector<int> hits(64 * 48, 0);
+    for (const TileRect& t : tiles) {
+      EXPECT_LE(t.width(), tile);
+      for (int y = t.y0; y < t.y1; ++y)
+        for (int x = t.x0; x < t.x1; ++x) ++hits[y * 64 + x];
+    }
+    for (int h : hits) ASSERT_EQ(h, 1) << "tile " << tile;
+    const TileRect& first = tiles.front();
+    EXPECT_TRUE(first.x0 <= 32 && 32 <= first.x1 && first.y0 <= 24 && 24 <= first.y1)
+        << "tile " << tile;
+  }
+  EXPECT_EQ(OrderTilesCenterOut(64, 48, 1000).size(), 1u);
+  EXPECT_TRUE(OrderTilesCenterOut(0, 48, 8).empty());
+}
+
+TEST(TileScheduler, FillsInitialWindowAndPullsMore) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(10));
+  s.AddWorker(7, /*threads=*/2, /*max_in_flight=*/8, kT0);
+  auto a = s.Assign(7, kT0);
+  ASSERT_EQ(a.size(), 4u);  // 2 * threads.
+  EXPECT_TRUE(s.Started(1));
+  EXPECT_TRUE(s.Assign(7, kT0).empty());  // Window full.
+  EXPECT_EQ(s.Complete(7, a[0].ref, kT0).outcome, TileScheduler::CompleteResult::kAccepted);
+  EXPECT_EQ(s.Assign(7, kT0).size(), 1u);
+  EXPECT_EQ(s.TilesDone(1), 1);
+  EXPECT_EQ(s.TilesInFlight(1), 4);
+}
+
+TEST(TileScheduler, FasterWorkerGetsMoreTiles) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(400));
+  s.AddWorker(1, 1, 64, kT0);
+  s.AddWorker(2, 1, 64, kT0);
+  std::map<WorkerNumber, std::vector<TileScheduler::Assignment>> held;
+  std::map<WorkerNumber, int> done;
+  absl::Time now = kT0;
+  for (int step = 0; step < 400 && s.TilesDone(1) < 400; ++step) {
+    now += absl::Milliseconds(10);
+    for (WorkerNumber w : {1, 2}) {
+      for (auto& a : s.Assign(w, now)) held[w].push_back(a);
+      // Worker 1 finishes 3 tiles per step, worker 2 one.
+      for (int k = 0; k < (w == 1 ? 3 : 1) && !held[w].empty(); ++k) {
+        s.Complete(w, held[w].front().ref, now);
+        held[w].erase(held[w].begin());
+        ++done[w];
+      }
+    }
+  }
+  EXPECT_EQ(s.TilesDone(1), 400);
+  EXPECT_GT(done[1], 2 * done[2]);
+  EXPECT_GT(s.Window(1), s.Window(2));
+}
+
+TEST(TileScheduler, HigherPriorityFirstEqualPrioritiesShare) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(20));
+  s.AddJob(2, 5, Tiles(3));
+  s.AddJob(3, 0, Tiles(20));
+  EXPECT_EQ(s.QueuedJobs(), (std::vector<JobNumber>{2, 1, 3}));
+  s.AddWorker(1, 5, 10, kT0);
+  auto a = s.Assign(1, kT0);
+  ASSERT_EQ(a.size(), 10u);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(a[i].ref.job, 2u);
+  int job1 = 0, job3 = 0;
+  for (size_t i = 3; i < a.size(); ++i) (a[i].ref.job == 1 ? job1 : job3)++;
+  EXPECT_EQ(job1, 4);  // Fair share: alternates, oldest job first on ties.
+  EXPECT_EQ(job3, 3);
+  EXPECT_TRUE(s.QueuedJobs().empty());
+}
+
+TEST(TileScheduler, LostWorkerTilesGoToOthers) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(6));
+  s.AddWorker(1, 1, 4, kT0);
+  auto a1 = s.Assign(1, kT0);
+  ASSERT_EQ(a1.size(), 2u);
+  // Worker 2 joins mid-job and gets work at once.
+  s.AddWorker(2, 1, 4, kT0 + absl::Seconds(1));
+  auto a2 = s.Assign(2, kT0 + absl::Seconds(1));
+  EXPECT_EQ(a2.size(), 2u);
+  // Worker 1 goes silent; worker 2 keeps heartbeating.
+  s.Touch(2, kT0 + absl::Seconds(3));
+  auto e = s.Expire(kT0 + absl::Seconds(2));
+  EXPECT_TRUE(e.lost_workers.empty());
+  e = s.Expire(kT0 + absl::Milliseconds(3500));
+  EXPECT_EQ(e.lost_workers, (std::vector<WorkerNumber>{1}));
+  EXPECT_EQ(e.requeued, 2);
+  EXPECT_FALSE(s.HasWorker(1));
+  // Worker 2 finishes its tiles and picks up the rest, including worker 1's (requeued first).
+  std::set<int> tiles;
+  for (auto& a : a2) s.Complete(2, a.ref, kT0 + absl::Seconds(4)), tiles.insert(a.ref.tile);
+  auto next = s.Assign(2, kT0 + absl::Seconds(4));
+  ASSERT_GE(next.size(), 2u);
+  EXPECT_EQ(next[0].ref.tile, a1[0].ref.tile);
+  EXPECT_EQ(next[1].ref.tile, a1[1].ref.tile);
+  absl::Time now = kT0 + absl::Seconds(4);
+  for (int round = 0; round < 10 && s.TilesDone(1) < 6; ++round) {
+    for (auto& a : next) s.Complete(2, a.ref, now), tiles.insert(a.ref.tile);
+    next = s.Assign(2, now);
+  }
+  EXPECT_EQ(s.TilesDone(1), 6);
+  EXPECT_EQ(tiles.size(), 6u);
+}
+
+TEST(TileScheduler, RemoveWorkerRequeuesImmediately) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(2));
+  s.AddWorker(1, 1, 2, kT0);
+  ASSERT_EQ(s.Assign(1, kT0).size(), 2u);
+  EXPECT_EQ(s.RemoveWorker(1), 2);
+  EXPECT_TRUE(s.AnyQueuedTiles());
+  s.AddWorker(2, 1, 2, kT0);
+  EXPECT_EQ(s.Assign(2, kT0).size(), 2u);
+}
+
+TEST(TileScheduler, ExpiredLeaseIsReassignedAndLateResultStillCounts) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(1));
+  s.AddWorker(1, 1, 1, kT0);
+  s.AddWorker(2, 1, 1, kT0);
+  auto a = s.Assign(1, kT0);
+  ASSERT_EQ(a.size(), 1u);
+  EXPECT_EQ(a[0].deadline, kT0 + absl::Seconds(10));
+  for (int i = 1; i <= 11; ++i) {
+    s.Touch(1, kT0 + absl::Seconds(i));
+    s.Touch(2, kT0 + absl::Seconds(i));
+  }
+  auto e = s.Expire(kT0 + absl::Seconds(11));
+  ASSERT_EQ(e.expired_leases.size(), 1u);
+  EXPECT_EQ(e.expired_leases[0].first, 1u);
+  EXPECT_EQ(e.requeued, 1);
+  auto b = s.Assign(2, kT0 + absl::Seconds(11));
+  ASSERT_EQ(b.size(), 1u);
+  EXPECT_FALSE(b[0].duplicate);
+  // The slow worker's result arrives first after all: accepted, worker 2 told to drop it.
+  auto r = s.Complete(1, a[0].ref, kT0 + absl::Seconds(12));
+  EXPECT_EQ(r.outcome, TileScheduler::CompleteResult::kAccepted);
+  EXPECT_TRUE(r.job_done);
+  EXPECT_EQ(r.other_holders, (std::vector<WorkerNumber>{2}));
+  EXPECT_EQ(s.InFlight(2), 0);
+}
+
+TEST(TileScheduler, IdleWorkerTakesDuplicateFirstResultWins) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(3));
+  s.AddWorker(1, 2, 4, kT0);
+  auto a = s.Assign(1, kT0);
+  ASSERT_EQ(a.size(), 3u);  // Queue now empty.
+  s.AddWorker(2, 1, 4, kT0 + absl::Seconds(1));
+  auto d = s.Assign(2, kT0 + absl::Seconds(1));
+  ASSERT_EQ(d.size(), 1u);  // One per thread of the idle worker.
+  EXPECT_TRUE(d[0].duplicate);
+  EXPECT_EQ(d[0].ref.tile, a.back().ref.tile);  // Newest assignment first.
+  EXPECT_EQ(s.duplicates_dispatched(), 1);
+  EXPECT_TRUE(s.Assign(2, kT0 + absl::Seconds(1)).empty());  // Not idle any more.
+  auto first = s.Complete(2, d[0].ref, kT0 + absl::Seconds(2));
+  EXPECT_EQ(first.outcome, TileScheduler::CompleteResult::kAccepted);
+  EXPECT_EQ(first.other_holders, (std::vector<WorkerNumber>{1}));
+  auto second = s.Complete(1, d[0].ref, kT0 + absl::Seconds(2));
+  EXPECT_EQ(second.outcome, TileScheduler::CompleteResult::kDuplicate);
+  EXPECT_EQ(s.TilesDone(1), 1);
+  EXPECT_EQ(s.InFlight(1), 2);
+}
+
+TEST(TileScheduler, NoDuplicatesWhenDisabledOrBusy) {
+  auto o = TestOptions();
+  o.max_copies = 1;
+  TileScheduler s(o);
+  s.AddJob(1, 0, Tiles(1));
+  s.AddWorker(1, 1, 4, kT0);
+  s.AddWorker(2, 1, 4, kT0);
+  EXPECT_EQ(s.Assign(1, kT0).size(), 1u);
+  EXPECT_TRUE(s.Assign(2, kT0).empty());
+}
+
+TEST(TileScheduler, RemoveJobReturnsHoldersAndStopsDispatch) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(10));
+  s.AddWorker(1, 1, 2, kT0);
+  s.AddWorker(2, 1, 2, kT0);
+  s.Assign(1, kT0);
+  s.Assign(2, kT0);
+  EXPECT_EQ(s.RemoveJob(1), (std::vector<WorkerNumber>{1, 2}));
+  EXPECT_EQ(s.InFlight(1), 0);
+  EXPECT_TRUE(s.Assign(1, kT0).empty());
+  EXPECT_EQ(s.Complete(1, TileRef{1, 0}, kT0).outcome, TileScheduler::CompleteResult::kUnknownJob);
+}
+
+TEST(TileScheduler, ReturnedTilesAndDrainingWorkers) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(2));
+  s.AddWorker(1, 1, 2, kT0);
+  auto a = s.Assign(1, kT0);
+  ASSERT_EQ(a.size(), 2u);
+  s.SetDraining(1);
+  s.Return(1, a[1].ref);
+  EXPECT_TRUE(s.Assign(1, kT0).empty());
+  s.AddWorker(2, 1, 2, kT0);
+  auto b = s.Assign(2, kT0);
+  ASSERT_FALSE(b.empty());
+  EXPECT_EQ(b[0].ref.tile, a[1].ref.tile);
+}
+
+TEST(TileScheduler, WindowGrowsForTrivialTiles) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(100000));
+  s.AddWorker(1, 2, 256, kT0);
+  EXPECT_EQ(s.Window(1), 4);
+  absl::Time now = kT0;
+  for (int round = 0; round < 200; ++round) {
+    now += absl::Milliseconds(5);
+    for (auto& a : s.Assign(1, now)) s.Complete(1, a.ref, now);
+  }
+  EXPECT_EQ(s.Window(1), 256);
+}
+
+}  // namespace
+}  // namespace tilecast::server
