@@ -19,10 +19,10 @@ class RenderScene;  // Defined in render_scene.h.
 
 // Per-job settings. Every value is validated by ValidateRenderSettings.
 struct RenderSettings {
-  int width = 640;   // Image size in pixels.
+  int width = 640;  // Image size in pixels.
   int height = 480;
-  int spp = 4;        // Camera samples per pixel, stratified; 1 samples the pixel centre.
-  int max_depth = 5;  // Maximum number of reflection/refraction bounces (0: primary rays only).
+  int spp = 4;            // Camera samples per pixel, stratified; 1 samples the pixel centre.
+  int max_depth = 5;      // Maximum number of reflection/refraction bounces (0: primary rays only).
   int light_samples = 0;  // Area-light samples per shading point; 0 uses each light's own.
   uint32_t seed = 0;      // Mixed into every per-pixel random sequence.
 };

@@ -7,12 +7,11 @@
 
 #include <array>
 #include <cstdint>
+#include <glm/glm.hpp>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <glm/glm.hpp>
 
 namespace tilecast {
 
@@ -37,11 +36,11 @@ struct LightDesc {
   Rgb color{1.0f};
   float intensity = 1.0f;
   bool casts_shadows = true;
-  glm::dvec3 position{0.0};    // point, spot: position; area: one corner.
+  glm::dvec3 position{0.0};              // point, spot: position; area: one corner.
   glm::dvec3 direction{0.0, -1.0, 0.0};  // directional: travel direction; spot: cone axis.
-  double inner_angle_deg = 20.0;  // spot: full intensity inside this half-angle.
-  double outer_angle_deg = 30.0;  // spot: zero outside this half-angle.
-  glm::dvec3 edge_u{1.0, 0.0, 0.0};  // area: the rectangle is corner + a*edge_u + b*edge_v.
+  double inner_angle_deg = 20.0;         // spot: full intensity inside this half-angle.
+  double outer_angle_deg = 30.0;         // spot: zero outside this half-angle.
+  glm::dvec3 edge_u{1.0, 0.0, 0.0};      // area: the rectangle is corner + a*edge_u + b*edge_v.
   glm::dvec3 edge_v{0.0, 0.0, 1.0};
   int samples = 16;  // area: shadow samples per shading point (stratified); rounded up to k*k.
 };
@@ -91,7 +90,7 @@ struct MeshInstanceDesc {
 enum class BuildQuality { kLow, kMedium, kHigh };
 struct AccelOptions {
   BuildQuality build_quality = BuildQuality::kMedium;
-  bool robust = false;  // RTC_SCENE_FLAG_ROBUST: watertight edges, ~3-14 % slower.
+  bool robust = false;   // RTC_SCENE_FLAG_ROBUST: watertight edges, ~3-14 % slower.
   bool compact = false;  // RTC_SCENE_FLAG_COMPACT: less memory, slower.
 };
 

@@ -1,0 +1,10 @@
+add_executable(core_tests
+  camera_test.cpp
+  determinism_test.cpp
+  image_io_test.cpp
+  intersection_test.cpp
+  shading_test.cpp
+)
+target_link_libraries(core_tests PRIVATE tilecast::core tilecast::image_io GTest::gtest_main
+  tilecast::warnings tilecast::opt)
+gtest_discover_tests(core_tests PROPERTIES LABELS core)

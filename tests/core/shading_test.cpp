@@ -1,0 +1,216 @@
+// Shading against independent, hand-computed truth.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <optional>
+
+#include "tests/core/test_scenes.h"
+#include "worker/core/camera.h"
+
+namespace tilecast {
+namespace {
+
+using testing::AddMaterial;
+using testing::AddQuad;
+using testing::Build;
+using testing::Diffuse;
+using testing::Emissive;
+using testing::RenderWhole;
+using testing::Settings;
+
+// Nearest positive root of a ray/sphere in long double, independent of the renderer's formula.
+std::optional<double> OracleSphereT(glm::dvec3 o, glm::dvec3 d, glm::dvec3 c, double r,
+                                    double* margin = nullptr) {
+  const glm::dvec3 f = o - c;
+  const long double b = glm::dot(f, d), cc = (long double)glm::dot(f, f) - (long double)r * r;
+  const long double disc = b * b - (long double)glm::dot(d, d) * cc;
+  if (disc < 0) return std::nullopt;
+  if (margin) *margin = double(std::sqrt(disc)) / r;
+  const long double t = (-b - std::sqrt(disc)) / glm::dot(d, d);
+  return t > 0 ? std::optional<double>(double(t)) : std::nullopt;
+}
+
+CameraDesc LookDownMinusZ(double vfov) {
+  CameraDesc camera;
+  camera.eye = {0, 0, 0};
+  camera.look_at = {0, 0, -1};
+  camera.vfov_deg = vfov;
+  return camera;
+}
+
+TEST(ShadingTest, LambertSphereFollowsTheCosineLaw) {
+  SceneDesc desc;
+  desc.camera = LookDownMinusZ(30);
+  const uint32_t m = AddMaterial(desc, Diffuse(Rgb(0.5f)));
+  const glm::dvec3 center(0, 0, -5);
+  desc.spheres.push_back({center, 1.0, m});
+  LightDesc sun;
+  sun.type = LightType::kDirectional;
+  sun.direction = {-1, -1, -1};
+  sun.intensity = 2.0f;
+  desc.lights.push_back(sun);
+  auto scene = Build(desc);
+  const RenderSettings settings = Settings(41, 41);
+  const Image image = RenderWhole(*scene, settings);
+
+  const Camera camera(desc.camera, settings.width, settings.height);
+  const glm::dvec3 to_sun = glm::normalize(glm::dvec3(1, 1, 1));
+  int lit = 0, dark = 0, checked = 0;
+  for (int y = 0; y < settings.height; ++y) {
+    for (int x = 0; x < settings.width; ++x) {
+      const Ray ray = camera.ConstructRayThroughPixel(x + 0.5f, y + 0.5f);
+      double margin = 0;
+      auto t = OracleSphereT(glm::dvec3(0), glm::dvec3(ray.dir), center, 1.0, &margin);
+      const float value = image.pixel(x, y)[0];
+      if (!t) {
+        EXPECT_EQ(value, 0.0f) << x << "," << y;  // Background.
+        continue;
+      }
+      if (margin < 1e-3) continue;  // Silhouette pixel: either answer is right.
+      const glm::dvec3 normal = glm::dvec3(ray.dir) * *t - center;
+      const double expected = 0.5 * 2.0 * std::max(0.0, glm::dot(normal, to_sun));
+      EXPECT_NEAR(value, expected, 1e-5 + 1e-4 * expected) << x << "," << y;
+      ++checked;
+      (expected > 0 ? lit : dark) += 1;
+    }
+  }
+  EXPECT_GT(lit, 100);
+  EXPECT_GT(dark, 50);
+  EXPECT_GT(checked, 200);
+}
+
+// A quad behind the camera that glows `emission` towards -z, where the sphere is.
+void AddGlowBehindCamera(SceneDesc& desc, Rgb emission) {
+  const uint32_t glow = AddMaterial(desc, Emissive(emission));
+  AddQuad(desc, {-50, -50, 1}, {0, 100, 0}, {100, 0, 0}, glow);
+}
+
+TEST(ShadingTest, MirrorSphereReflectsWhatIsBehindTheCamera) {
+  SceneDesc desc;
+  desc.camera = LookDownMinusZ(20);
+  desc.background = Rgb(0.1f, 0.2f, 0.3f);
+  MaterialDesc mirror = Diffuse(Rgb(0.0f));
+  mirror.reflectivity = Rgb(0.8f);
+  desc.spheres.push_back({{0, 0, -5}, 1.0, AddMaterial(desc, mirror)});
+  AddGlowBehindCamera(desc, Rgb(0.5f, 0.25f, 1.0f));
+  auto scene = Build(desc);
+  const Image image = RenderWhole(*scene, Settings(9, 9, 1, 1));
+  // The centre ray hits the sphere head-on and comes straight back to the glowing quad.
+  const float* centre = image.pixel(4, 4);
+  EXPECT_NEAR(centre[0], 0.8f * 0.5f, 1e-6);
+  EXPECT_NEAR(centre[1], 0.8f * 0.25f, 1e-6);
+  EXPECT_NEAR(centre[2], 0.8f * 1.0f, 1e-6);
+  // A corner ray misses everything: background.
+  EXPECT_EQ(image.pixel(0, 0)[2], 0.3f);
+}
+
+TEST(ShadingTest, GlassSphereAtNormalIncidenceFollowsFresnel) {
+  SceneDesc desc;
+  desc.camera = LookDownMinusZ(20);
+  desc.background = Rgb(1.0f, 0.0f, 0.0f);
+  MaterialDesc glass = Diffuse(Rgb(0.0f));
+  glass.transparency = Rgb(1.0f);
+  glass.ior = 1.5f;
+  desc.spheres.push_back({{0, 0, -5}, 1.0, AddMaterial(desc, glass)});
+  AddGlowBehindCamera(desc, Rgb(0.0f, 1.0f, 0.0f));
+  auto scene = Build(desc);
+  // Normal-incidence Fresnel reflectance for ior 1.5: ((1.5-1)/(1.5+1))^2 = 0.04, both ways.
+  const double f = 0.04;
+  {
+    // Depth 2: front reflection (glow) + two transmissions (background); the internal
+    // reflection arrives at depth 2 on the front face and contributes nothing.
+    const Image image = RenderWhole(*scene, Settings(9, 9, 1, 2));
+    const float* c = image.pixel(4, 4);
+    EXPECT_NEAR(c[0], (1 - f) * (1 - f), 1e-5);
+    EXPECT_NEAR(c[1], f, 1e-5);
+    EXPECT_NEAR(c[2], 0.0, 1e-6);
+  }
+  {
+    // Depth 1: only the front reflection reaches a light source.
+    const Image image = RenderWhole(*scene, Settings(9, 9, 1, 1));
+    const float* c = image.pixel(4, 4);
+    EXPECT_NEAR(c[0], 0.0, 1e-6);
+    EXPECT_NEAR(c[1], f, 1e-5);
+  }
+  {
+    // Depth 4 adds the path reflected twice inside and transmitted back out towards the glow:
+    // 0.96 * 0.04 * 0.96 (out of the front face) on the green channel.
+    const Image image = RenderWhole(*scene, Settings(9, 9, 1, 4));
+    const float* c = image.pixel(4, 4);
+    EXPECT_NEAR(c[1], f + (1 - f) * f * (1 - f), 1e-5);
+    // Red: straight through, plus once reflected twice inside then out of the back.
+    EXPECT_NEAR(c[0], (1 - f) * (1 - f) + (1 - f) * f * f * (1 - f), 1e-5);
+  }
+}
+
+TEST(ShadingTest, ShadowOfASphereCoversExactlyTheOccludedFloor) {
+  SceneDesc desc;
+  desc.camera.eye = {0, 6, 0};
+  desc.camera.look_at = {0, 0, 0};
+  desc.camera.up = {0, 0, -1};
+  desc.camera.vfov_deg = 60;
+  const uint32_t white = AddMaterial(desc, Diffuse(Rgb(1.0f)));
+  AddQuad(desc, {-10, 0, 10}, {20, 0, 0}, {0, 0, -20}, white);  // Floor y = 0, facing +y.
+  const glm::dvec3 center(0.7, 1, 0.3);
+  const double radius = 0.5;
+  desc.spheres.push_back({center, radius, white});
+  LightDesc lamp;
+  lamp.position = {0, 3, 0};
+  lamp.intensity = 9.0f;
+  desc.lights.push_back(lamp);
+  auto scene = Build(desc);
+  const RenderSettings settings = Settings(64, 64, 1, 0);
+  const Image image = RenderWhole(*scene, settings);
+
+  const Camera camera(desc.camera, settings.width, settings.height);
+  int shadowed = 0, lit = 0;
+  for (int y = 0; y < settings.height; ++y) {
+    for (int x = 0; x < settings.width; ++x) {
+      const glm::dvec3 dir(camera.ConstructRayThroughPixel(x + 0.5f, y + 0.5f).dir);
+      double margin = 0;
+      if (OracleSphereT(desc.camera.eye, dir, center, radius, &margin) || margin > 0) continue;
+      const double t = -desc.camera.eye.y / dir.y;  // Floor hit.
+      const glm::dvec3 q = desc.camera.eye + t * dir;
+      // In shadow iff the segment floor -> lamp passes within `radius` of the centre.
+      const glm::dvec3 seg = lamp.position - q;
+      const double s = std::clamp(glm::dot(center - q, seg) / glm::dot(seg, seg), 0.0, 1.0);
+      const double distance = glm::length(q + s * seg - center);
+      if (std::abs(distance - radius) < 2e-3) continue;  // Penumbra-free edge: float noise.
+      const float value = image.pixel(x, y)[0];
+      if (distance < radius) {
+        EXPECT_EQ(value, 0.0f) << "should be in shadow: " << x << "," << y;
+        ++shadowed;
+      } else {
+        const double d2 = glm::dot(seg, seg);
+        const double expected = 9.0 * (seg.y / std::sqrt(d2)) / d2;
+        EXPECT_NEAR(value, expected, 1e-4 * expected) << "should be lit: " << x << "," << y;
+        ++lit;
+      }
+    }
+  }
+  EXPECT_GT(shadowed, 20);
+  EXPECT_GT(lit, 1000);
+}
+
+TEST(ShadingTest, AreaLightGivesAPenumbraAndPointLikeLightFarAway) {
+  // A small area light far away behaves like a point light of the same intensity.
+  SceneDesc desc;
+  desc.camera = LookDownMinusZ(10);
+  const uint32_t m = AddMaterial(desc, Diffuse(Rgb(1.0f)));
+  AddQuad(desc, {-5, -5, -10}, {10, 0, 0}, {0, 10, 0}, m);  // Wall z = -10 facing +z.
+  LightDesc area;
+  area.type = LightType::kArea;
+  area.position = {-0.005, -0.005, 0};
+  area.edge_u = {0, 0.01, 0};
+  area.edge_v = {0.01, 0, 0};  // Faces -z, towards the wall.
+  area.intensity = 100.0f;
+  area.samples = 16;
+  desc.lights.push_back(area);
+  auto scene = Build(desc);
+  const Image image = RenderWhole(*scene, Settings(5, 5, 1, 0));
+  // Centre pixel: wall point (0,0,-10), distance 10, both cosines 1: 100 / 100 = 1.
+  EXPECT_NEAR(image.pixel(2, 2)[0], 1.0, 1e-4);
+}
+
+}  // namespace
+}  // namespace tilecast

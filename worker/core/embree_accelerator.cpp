@@ -1,0 +1,315 @@
+#include "worker/core/embree_accelerator.h"
+
+#include <embree3/rtcore.h>
+
+#include <atomic>
+#include <cmath>
+#include <mutex>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "worker/core/float_util.h"
+#include "worker/core/sphere_intersect.h"
+
+namespace tilecast {
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// The process-wide device.
+
+struct DeviceState {
+  RTCDevice device = nullptr;
+  std::atomic<int64_t> allocated_bytes{0};
+  std::atomic<int64_t> build_count{0};
+  std::mutex build_mutex;  // Serialises builds so that memory deltas belong to one scene.
+  std::mutex error_mutex;
+  std::string first_error;  // First error since the last TakeError(); empty if none.
+
+  std::string TakeError() {
+    std::lock_guard lock(error_mutex);
+    return std::exchange(first_error, {});
+  }
+};
+
+void OnEmbreeError(void* user, RTCError code, const char* message) {
+  auto* state = static_cast<DeviceState*>(user);
+  std::lock_guard lock(state->error_mutex);
+  if (state->first_error.empty()) {
+    state->first_error = absl::StrCat("Embree error ", int(code), ": ", message ? message : "");
+  }
+}
+
+bool OnEmbreeMemory(void* user, ssize_t bytes, bool /*post*/) {
+  static_cast<DeviceState*>(user)->allocated_bytes.fetch_add(bytes, std::memory_order_relaxed);
+  return true;  // Never refuse: limits are enforced by the callers' budgets.
+}
+
+DeviceState& Device() {
+  static DeviceState* state = [] {
+    auto* s = new DeviceState;
+    s->device = rtcNewDevice("verbose=0");
+    if (s->device != nullptr) {
+      rtcSetDeviceErrorFunction(s->device, OnEmbreeError, s);
+      rtcSetDeviceMemoryMonitorFunction(s->device, OnEmbreeMemory, s);
+    }
+    return s;
+  }();
+  return *state;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Spheres as user geometry, intersected in double precision (sphere_intersect.h).
+
+struct SphereGeometryData {
+  std::span<const SphereView> spheres;
+  unsigned geometry_id = 0;
+};
+
+void SphereBounds(const RTCBoundsFunctionArguments* args) {
+  const auto* data = static_cast<const SphereGeometryData*>(args->geometryUserPtr);
+  const SphereView& s = data->spheres[args->primID];
+  RTCBounds* b = args->bounds_o;
+  // Round outwards so the float box always contains the double sphere.
+  b->lower_x = NextFloatDown(float(s.center.x - s.radius));
+  b->lower_y = NextFloatDown(float(s.center.y - s.radius));
+  b->lower_z = NextFloatDown(float(s.center.z - s.radius));
+  b->upper_x = NextFloatUp(float(s.center.x + s.radius));
+  b->upper_y = NextFloatUp(float(s.center.y + s.radius));
+  b->upper_z = NextFloatUp(float(s.center.z + s.radius));
+}
+
+double SphereHitT(const SphereView& s, RTCRayN* ray, unsigned n, unsigned i) {
+  const glm::dvec3 origin(RTCRayN_org_x(ray, n, i), RTCRayN_org_y(ray, n, i),
+                          RTCRayN_org_z(ray, n, i));
+  const glm::dvec3 dir(RTCRayN_dir_x(ray, n, i), RTCRayN_dir_y(ray, n, i),
+                       RTCRayN_dir_z(ray, n, i));
+  return IntersectSphere(origin, dir, s.center, s.radius, RTCRayN_tnear(ray, n, i),
+                         RTCRayN_tfar(ray, n, i));
+}
+
+void SphereIntersect(const RTCIntersectFunctionNArguments* args) {
+  const auto* data = static_cast<const SphereGeometryData*>(args->geometryUserPtr);
+  const SphereView& s = data->spheres[args->primID];
+  RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, args->N);
+  RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, args->N);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] == 0) continue;
+    const double t = SphereHitT(s, ray, args->N, i);
+    if (t < 0.0) continue;
+    const float t_float = float(t);
+    // float(t) may round up past tfar; keep the query's contract of t < tfar.
+    if (!(t_float < RTCRayN_tfar(ray, args->N, i))) continue;
+    RTCRayN_tfar(ray, args->N, i) = t_float;
+    RTCHitN_Ng_x(hit, args->N, i) = 0.0f;  // The ray caster recomputes the normal in double.
+    RTCHitN_Ng_y(hit, args->N, i) = 0.0f;
+    RTCHitN_Ng_z(hit, args->N, i) = 0.0f;
+    RTCHitN_u(hit, args->N, i) = 0.0f;
+    RTCHitN_v(hit, args->N, i) = 0.0f;
+    RTCHitN_primID(hit, args->N, i) = args->primID;
+    RTCHitN_geomID(hit, args->N, i) = data->geometry_id;
+    RTCHitN_instID(hit, args->N, i, 0) = args->context->instID[0];
+  }
+}
+
+void SphereOccluded(const RTCOccludedFunctionNArguments* args) {
+  const auto* data = static_cast<const SphereGeometryData*>(args->geometryUserPtr);
+  const SphereView& s = data->spheres[args->primID];
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] == 0) continue;
+    if (SphereHitT(s, args->ray, args->N, i) >= 0.0) {
+      RTCRayN_tfar(args->ray, args->N, i) = -std::numeric_limits<float>::infinity();
+    }
+  }
+}
+
+RTCBuildQuality ToEmbree(BuildQuality quality) {
+  switch (quality) {
+    case BuildQuality::kLow:
+      return RTC_BUILD_QUALITY_LOW;
+    case BuildQuality::kMedium:
+      return RTC_BUILD_QUALITY_MEDIUM;
+    case BuildQuality::kHigh:
+      return RTC_BUILD_QUALITY_HIGH;
+  }
+  return RTC_BUILD_QUALITY_MEDIUM;
+}
+
+}  // namespace
+
+// Geometry ids in the top-level scene: top meshes 0..T-1, instances T..T+I-1, spheres T+I.
+struct EmbreeAccelerator::Impl {
+  RTCScene top = nullptr;
+  std::vector<RTCScene> mesh_scenes;  // One BVH per instanced mesh.
+  SphereGeometryData sphere_data;
+  unsigned instance_base = 0;
+  unsigned sphere_geometry_id = RTC_INVALID_GEOMETRY_ID;
+
+  ~Impl() {
+    if (top != nullptr) rtcReleaseScene(top);
+    for (RTCScene s : mesh_scenes) rtcReleaseScene(s);
+  }
+};
+
+namespace {
+
+RTCScene NewScene(RTCDevice device, const AccelOptions& options) {
+  RTCScene scene = rtcNewScene(device);
+  int flags = RTC_SCENE_FLAG_NONE;
+  if (options.robust) flags |= RTC_SCENE_FLAG_ROBUST;
+  if (options.compact) flags |= RTC_SCENE_FLAG_COMPACT;
+  rtcSetSceneFlags(scene, RTCSceneFlags(flags));
+  rtcSetSceneBuildQuality(scene, ToEmbree(options.build_quality));
+  return scene;
+}
+
+void AttachTriangles(RTCDevice device, RTCScene scene, const TriangleMeshView& mesh, unsigned id,
+                     const AccelOptions& options) {
+  RTCGeometry geometry = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  // Shared buffers: Embree reads our arrays in place. The vertex array is padded by the caller
+  // (RenderScene) so that Embree's 16-byte loads of the last vertex stay inside the allocation.
+  rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                             mesh.positions.data(), 0, sizeof(glm::vec3), mesh.positions.size());
+  rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                             mesh.triangles.data(), 0, sizeof(std::array<uint32_t, 3>),
+                             mesh.triangles.size());
+  rtcSetGeometryBuildQuality(geometry, ToEmbree(options.build_quality));
+  rtcCommitGeometry(geometry);
+  rtcAttachGeometryByID(scene, geometry, id);
+  rtcReleaseGeometry(geometry);
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<EmbreeAccelerator>> EmbreeAccelerator::Build(
+    const AccelInput& input, const AccelOptions& options) {
+  DeviceState& state = Device();
+  if (state.device == nullptr) {
+    return absl::InternalError(
+        absl::StrCat("cannot create the Embree device: error ", int(rtcGetDeviceError(nullptr))));
+  }
+  std::lock_guard build_lock(state.build_mutex);
+  state.TakeError();
+  const int64_t bytes_before = state.allocated_bytes.load();
+
+  auto impl = std::make_unique<Impl>();
+  RTCDevice device = state.device;
+  impl->top = NewScene(device, options);
+
+  for (unsigned i = 0; i < input.top_meshes.size(); ++i) {
+    AttachTriangles(device, impl->top, input.top_meshes[i], i, options);
+  }
+  for (const TriangleMeshView& mesh : input.instanced_meshes) {
+    RTCScene child = NewScene(device, options);
+    AttachTriangles(device, child, mesh, 0, options);
+    rtcCommitScene(child);
+    impl->mesh_scenes.push_back(child);
+  }
+  impl->instance_base = unsigned(input.top_meshes.size());
+  for (unsigned i = 0; i < input.instances.size(); ++i) {
+    const InstanceView& instance = input.instances[i];
+    if (instance.mesh >= impl->mesh_scenes.size()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "instance ", i, " refers to mesh ", instance.mesh, " of ", impl->mesh_scenes.size()));
+    }
+    RTCGeometry geometry = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
+    rtcSetGeometryInstancedScene(geometry, impl->mesh_scenes[instance.mesh]);
+    rtcSetGeometryTransform(geometry, 0, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR,
+                            &instance.object_to_render[0][0]);
+    rtcCommitGeometry(geometry);
+    rtcAttachGeometryByID(impl->top, geometry, impl->instance_base + i);
+    rtcReleaseGeometry(geometry);
+  }
+  if (!input.spheres.empty()) {
+    impl->sphere_geometry_id = impl->instance_base + unsigned(input.instances.size());
+    impl->sphere_data.spheres = input.spheres;
+    impl->sphere_data.geometry_id = impl->sphere_geometry_id;
+    RTCGeometry geometry = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_USER);
+    rtcSetGeometryUserPrimitiveCount(geometry, unsigned(input.spheres.size()));
+    rtcSetGeometryUserData(geometry, &impl->sphere_data);
+    rtcSetGeometryBoundsFunction(geometry, SphereBounds, nullptr);
+    rtcSetGeometryIntersectFunction(geometry, SphereIntersect);
+    rtcSetGeometryOccludedFunction(geometry, SphereOccluded);
+    rtcSetGeometryBuildQuality(geometry, ToEmbree(options.build_quality));
+    rtcCommitGeometry(geometry);
+    rtcAttachGeometryByID(impl->top, geometry, impl->sphere_geometry_id);
+    rtcReleaseGeometry(geometry);
+  }
+  rtcCommitScene(impl->top);
+  state.build_count.fetch_add(1, std::memory_order_relaxed);
+
+  if (std::string error = state.TakeError(); !error.empty()) {
+    return absl::InternalError(absl::StrCat("building the BVH failed: ", error));
+  }
+  std::unique_ptr<EmbreeAccelerator> accel(new EmbreeAccelerator(std::move(impl)));
+  accel->bvh_bytes_ = state.allocated_bytes.load() - bytes_before;
+  return accel;
+}
+
+EmbreeAccelerator::EmbreeAccelerator(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+EmbreeAccelerator::~EmbreeAccelerator() = default;
+
+namespace {
+
+void FillRay(const Ray& ray, RTCRay* out) {
+  out->org_x = ray.origin.x;
+  out->org_y = ray.origin.y;
+  out->org_z = ray.origin.z;
+  out->tnear = ray.t_near;
+  out->dir_x = ray.dir.x;
+  out->dir_y = ray.dir.y;
+  out->dir_z = ray.dir.z;
+  out->time = 0.0f;
+  out->tfar = ray.t_far;
+  out->mask = 0xFFFFFFFFu;  // Masks are compiled into Debian's Embree: set them.
+  out->id = 0;
+  out->flags = 0;
+}
+
+RTCIntersectContext MakeContext(bool coherent) {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags =
+      coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+  return context;
+}
+
+}  // namespace
+
+bool EmbreeAccelerator::Intersect(const Ray& ray, bool coherent, RayHit* hit) const {
+  RTCIntersectContext context = MakeContext(coherent);
+  alignas(16) RTCRayHit ray_hit;
+  FillRay(ray, &ray_hit.ray);
+  ray_hit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  ray_hit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->top, &context, &ray_hit);
+  if (ray_hit.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+
+  hit->t = ray_hit.ray.tfar;
+  hit->u = ray_hit.hit.u;
+  hit->v = ray_hit.hit.v;
+  hit->primitive = ray_hit.hit.primID;
+  if (ray_hit.hit.instID[0] != RTC_INVALID_GEOMETRY_ID) {
+    hit->kind = RayHit::Kind::kInstancedMesh;
+    hit->geometry = ray_hit.hit.instID[0] - impl_->instance_base;
+  } else if (ray_hit.hit.geomID == impl_->sphere_geometry_id) {
+    hit->kind = RayHit::Kind::kSphere;
+    hit->geometry = 0;
+  } else {
+    hit->kind = RayHit::Kind::kTopMesh;
+    hit->geometry = ray_hit.hit.geomID;
+  }
+  return true;
+}
+
+bool EmbreeAccelerator::Occluded(const Ray& ray, bool coherent) const {
+  RTCIntersectContext context = MakeContext(coherent);
+  alignas(16) RTCRay shadow_ray;
+  FillRay(ray, &shadow_ray);
+  rtcOccluded1(impl_->top, &context, &shadow_ray);
+  return shadow_ray.tfar == -std::numeric_limits<float>::infinity();
+}
+
+int64_t EmbreeBuildCount() { return Device().build_count.load(std::memory_order_relaxed); }
+
+}  // namespace tilecast

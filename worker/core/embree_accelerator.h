@@ -1,0 +1,84 @@
+// The only module that talks to Embree: one device per process, one committed BVH per scene.
+// Queries are const and thread-safe: any number of render threads trace one accelerator.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <glm/glm.hpp>
+#include <limits>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "worker/core/scene_desc.h"
+
+namespace tilecast {
+
+struct Ray {
+  glm::vec3 origin{0.0f};
+  float t_near = 0.0f;
+  glm::vec3 dir{0.0f, 0.0f, -1.0f};
+  float t_far = std::numeric_limits<float>::infinity();
+};
+
+// What a closest-hit query found, decoded from Embree's geometry/instance ids.
+struct RayHit {
+  enum class Kind : uint8_t { kSphere, kTopMesh, kInstancedMesh };
+  Kind kind = Kind::kSphere;
+  uint32_t geometry = 0;   // Sphere: 0; top mesh: its index; instanced mesh: the instance index.
+  uint32_t primitive = 0;  // Sphere index or triangle index.
+  float t = 0.0f;
+  float u = 0.0f;  // Barycentrics of vertices 1 and 2 (triangles only).
+  float v = 0.0f;
+};
+
+// Geometry handed to the accelerator. The arrays must outlive it: Embree reads them in place
+// (shared buffers), so the BVH costs no second copy of the vertices.
+struct TriangleMeshView {
+  std::span<const glm::vec3> positions;
+  std::span<const std::array<uint32_t, 3>> triangles;
+};
+struct SphereView {
+  glm::dvec3 center;  // Render space (camera-relative), double precision.
+  double radius;
+};
+struct InstanceView {
+  uint32_t mesh;  // Index into AccelInput::instanced_meshes.
+  glm::mat4 object_to_render;
+};
+struct AccelInput {
+  std::span<const SphereView> spheres;
+  std::vector<TriangleMeshView> top_meshes;        // Already in render space.
+  std::vector<TriangleMeshView> instanced_meshes;  // In object space, one BVH each.
+  std::vector<InstanceView> instances;
+};
+
+class EmbreeAccelerator {
+ public:
+  static absl::StatusOr<std::unique_ptr<EmbreeAccelerator>> Build(const AccelInput& input,
+                                                                  const AccelOptions& options);
+  ~EmbreeAccelerator();
+  EmbreeAccelerator(const EmbreeAccelerator&) = delete;
+  EmbreeAccelerator& operator=(const EmbreeAccelerator&) = delete;
+
+  // Closest hit in (ray.t_near, ray.t_far). `coherent` selects Embree's coherent traversal
+  // hint (camera rays of one tile), otherwise incoherent (secondary rays).
+  bool Intersect(const Ray& ray, bool coherent, RayHit* hit) const;
+  // Any hit in (ray.t_near, ray.t_far), for shadow rays.
+  bool Occluded(const Ray& ray, bool coherent) const;
+
+  // Bytes Embree allocated for this scene's BVHs (from the device memory monitor).
+  int64_t bvh_bytes() const { return bvh_bytes_; }
+
+ private:
+  struct Impl;
+  explicit EmbreeAccelerator(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+  int64_t bvh_bytes_ = 0;
+};
+
+// Number of BVH builds (scene commits) this process has done; servers expose it as a counter.
+int64_t EmbreeBuildCount();
+
+}  // namespace tilecast

@@ -1,0 +1,287 @@
+#include "worker/core/render_scene.h"
+
+#include <cmath>
+#include <glm/gtc/matrix_inverse.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "worker/core/float_util.h"
+
+namespace tilecast {
+namespace {
+
+glm::vec3 SafeNormalize(const glm::vec3& v, const glm::vec3& fallback) {
+  const float length = glm::length(v);
+  if (!(length > 0.0f) || !std::isfinite(length)) return fallback;
+  const glm::vec3 n = v / length;
+  return AllFinite(n) ? n : fallback;
+}
+
+bool Finite(const glm::dvec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+// The renderer's own safety net. The scene loader gives friendlier, path-named messages; this
+// catches scenes built in code (tests, benchmarks) so that nothing invalid reaches Embree.
+absl::Status ValidateSceneDesc(const SceneDesc& desc) {
+  const CameraDesc& cam = desc.camera;
+  if (!Finite(cam.eye) || !Finite(cam.look_at) || !Finite(cam.up) || !std::isfinite(cam.vfov_deg)) {
+    return absl::InvalidArgumentError("camera: values must be finite");
+  }
+  if (!(cam.vfov_deg > 0.0 && cam.vfov_deg < 180.0)) {
+    return absl::InvalidArgumentError("camera.vfov_deg: must be in (0, 180)");
+  }
+  const glm::dvec3 forward = cam.look_at - cam.eye;
+  if (glm::length(forward) == 0.0) {
+    return absl::InvalidArgumentError("camera.look_at: must differ from camera.eye");
+  }
+  if (glm::length(glm::cross(forward, cam.up)) <=
+      1e-12 * glm::length(forward) * glm::length(cam.up)) {
+    return absl::InvalidArgumentError("camera.up: must not be parallel to the view direction");
+  }
+  const auto material_ok = [&](uint32_t m) { return m < desc.materials.size(); };
+  for (size_t i = 0; i < desc.spheres.size(); ++i) {
+    const SphereDesc& s = desc.spheres[i];
+    if (!Finite(s.center) || !std::isfinite(s.radius) || !(s.radius > 0.0)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("spheres[", i, "]: centre must be finite and radius > 0"));
+    }
+    if (!material_ok(s.material)) {
+      return absl::InvalidArgumentError(absl::StrCat("spheres[", i, "].material: out of range"));
+    }
+  }
+  for (size_t i = 0; i < desc.meshes.size(); ++i) {
+    const MeshData& mesh = *desc.meshes[i];
+    int64_t bad_values = 0;
+    for (const glm::vec3& p : mesh.positions) {
+      for (int c = 0; c < 3; ++c) bad_values += !(std::abs(p[c]) <= 1e18f);
+    }
+    if (bad_values > 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("mesh \"", mesh.name, "\": ", bad_values,
+                       " vertex coordinates are NaN, Inf or larger than 1e18"));
+    }
+    for (const auto& tri : mesh.triangles) {
+      for (uint32_t index : tri) {
+        if (index >= mesh.positions.size()) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("mesh \"", mesh.name, "\": vertex index ", index, " out of range"));
+        }
+      }
+    }
+    if (!mesh.normals.empty() && mesh.normals.size() != mesh.positions.size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("mesh \"", mesh.name, "\": needs one normal per vertex"));
+    }
+    if (!mesh.triangle_materials.empty() &&
+        mesh.triangle_materials.size() != mesh.triangles.size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("mesh \"", mesh.name, "\": needs one material per triangle"));
+    }
+    for (uint32_t m : mesh.triangle_materials) {
+      if (!material_ok(m)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("mesh \"", mesh.name, "\": material index out of range"));
+      }
+    }
+  }
+  for (size_t i = 0; i < desc.mesh_instances.size(); ++i) {
+    const MeshInstanceDesc& inst = desc.mesh_instances[i];
+    if (inst.mesh >= desc.meshes.size()) {
+      return absl::InvalidArgumentError(absl::StrCat("mesh_instances[", i, "].mesh: out of range"));
+    }
+    if (inst.material ? !material_ok(*inst.material)
+                      : desc.meshes[inst.mesh]->triangle_materials.empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("mesh_instances[", i, "].material: missing or out of range"));
+    }
+  }
+  for (size_t i = 0; i < desc.lights.size(); ++i) {
+    if (desc.lights[i].type == LightType::kArea && desc.lights[i].samples < 1) {
+      return absl::InvalidArgumentError(absl::StrCat("lights[", i, "].samples: must be >= 1"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+RenderLight ConvertLight(const LightDesc& light, const glm::dvec3& origin) {
+  RenderLight out;
+  out.type = light.type;
+  out.radiance = light.color * light.intensity;
+  out.casts_shadows = light.casts_shadows;
+  out.position = glm::vec3(light.position - origin);
+  out.direction = glm::vec3(glm::normalize(light.direction));
+  out.cos_inner = float(std::cos(glm::radians(light.inner_angle_deg)));
+  out.cos_outer = float(std::cos(glm::radians(light.outer_angle_deg)));
+  out.edge_u = glm::vec3(light.edge_u);
+  out.edge_v = glm::vec3(light.edge_v);
+  out.normal = glm::vec3(glm::normalize(glm::cross(light.edge_u, light.edge_v)));
+  out.samples = std::max(1, light.samples);
+  return out;
+}
+
+// Transform of a point with error bounds (pbrt-v4 Transform::operator()(Point3fi)).
+void TransformPoint(const glm::mat4& m, const glm::vec3& p, const glm::vec3& p_error,
+                    glm::vec3* out, glm::vec3* out_error) {
+  constexpr float g3 = Gamma(3);
+  for (int i = 0; i < 3; ++i) {
+    const float value = m[0][i] * p.x + m[1][i] * p.y + m[2][i] * p.z + m[3][i];
+    const float magnitude = std::abs(m[0][i] * p.x) + std::abs(m[1][i] * p.y) +
+                            std::abs(m[2][i] * p.z) + std::abs(m[3][i]);
+    const float carried = std::abs(m[0][i]) * p_error.x + std::abs(m[1][i]) * p_error.y +
+                          std::abs(m[2][i]) * p_error.z;
+    (*out)[i] = value;
+    (*out_error)[i] = (g3 + 1.0f) * carried + g3 * magnitude;
+  }
+}
+
+}  // namespace
+
+absl::StatusOr<std::shared_ptr<const RenderScene>> RenderScene::Build(const SceneDesc& desc) {
+  if (absl::Status status = ValidateSceneDesc(desc); !status.ok()) return status;
+
+  std::shared_ptr<RenderScene> scene(new RenderScene);
+  scene->camera_ = desc.camera;
+  // Rebase the world around the eye, in double, before anything becomes float: a scene far
+  // from the world origin then renders like the same scene at the origin.
+  scene->world_origin_ = desc.camera.eye;
+  const glm::dvec3 origin = scene->world_origin_;
+  scene->materials_ = desc.materials;
+  scene->background_ = desc.background;
+  scene->ambient_ = desc.ambient;
+  for (const LightDesc& light : desc.lights) {
+    scene->lights_.push_back(ConvertLight(light, origin));
+    scene->features_.shadow_rays |= light.casts_shadows;
+  }
+  for (const MaterialDesc& m : desc.materials) {
+    scene->features_.reflection |= m.IsReflective();
+    scene->features_.refraction |= m.IsTransparent();
+  }
+  for (const SphereDesc& s : desc.spheres) {
+    scene->spheres_.push_back({s.center - origin, s.radius});
+    scene->sphere_materials_.push_back(s.material);
+  }
+
+  // Meshes placed once are transformed into render space and traced directly; meshes placed
+  // several times get one BVH of their own and are instanced (one BVH, many placements).
+  std::vector<int> uses(desc.meshes.size(), 0);
+  for (const MeshInstanceDesc& inst : desc.mesh_instances) ++uses[inst.mesh];
+  std::vector<int> instanced_index(desc.meshes.size(), -1);
+  const auto triangle_materials = [](const MeshData& data, std::optional<uint32_t> override) {
+    return override ? std::vector<uint32_t>(data.triangles.size(), *override)
+                    : data.triangle_materials;
+  };
+  for (const MeshInstanceDesc& inst : desc.mesh_instances) {
+    const MeshData& data = *desc.meshes[inst.mesh];
+    scene->triangle_count_ += int64_t(data.triangles.size());
+    const glm::dmat4 to_render = glm::translate(glm::dmat4(1.0), -origin) * inst.object_to_world;
+    const glm::dmat3 normal_matrix = glm::inverseTranspose(glm::dmat3(to_render));
+    if (uses[inst.mesh] == 1) {
+      Mesh mesh;
+      mesh.vertex_count = data.positions.size();
+      mesh.positions.reserve(mesh.vertex_count + 1);
+      for (const glm::vec3& p : data.positions) {
+        mesh.positions.push_back(glm::vec3(to_render * glm::dvec4(glm::dvec3(p), 1.0)));
+      }
+      mesh.positions.push_back(glm::vec3(0.0f));  // Padding for Embree's 16-byte loads.
+      for (const glm::vec3& n : data.normals) {
+        mesh.normals.push_back(SafeNormalize(glm::vec3(normal_matrix * glm::dvec3(n)), n));
+      }
+      mesh.triangles = data.triangles;
+      mesh.triangle_materials = triangle_materials(data, inst.material);
+      scene->top_meshes_.push_back(std::move(mesh));
+      continue;
+    }
+    if (instanced_index[inst.mesh] < 0) {
+      instanced_index[inst.mesh] = int(scene->instanced_meshes_.size());
+      Mesh mesh;
+      mesh.vertex_count = data.positions.size();
+      mesh.positions.reserve(mesh.vertex_count + 1);
+      mesh.positions = data.positions;
+      mesh.positions.push_back(glm::vec3(0.0f));
+      mesh.normals = data.normals;
+      mesh.triangles = data.triangles;
+      mesh.triangle_materials = data.triangle_materials;
+      scene->instanced_meshes_.push_back(std::move(mesh));
+    }
+    Instance instance;
+    instance.mesh = uint32_t(instanced_index[inst.mesh]);
+    instance.object_to_render = glm::mat4(to_render);
+    instance.normal_to_render = glm::mat3(normal_matrix);
+    instance.material = inst.material;
+    scene->instances_.push_back(instance);
+  }
+
+  AccelInput input;
+  input.spheres = scene->spheres_;
+  const auto view = [](const Mesh& m) {
+    return TriangleMeshView{std::span(m.positions.data(), m.vertex_count), m.triangles};
+  };
+  for (const Mesh& m : scene->top_meshes_) input.top_meshes.push_back(view(m));
+  for (const Mesh& m : scene->instanced_meshes_) input.instanced_meshes.push_back(view(m));
+  for (const Instance& inst : scene->instances_) {
+    input.instances.push_back({inst.mesh, inst.object_to_render});
+  }
+  auto accelerator = EmbreeAccelerator::Build(input, desc.accel);
+  if (!accelerator.ok()) return accelerator.status();
+  scene->accelerator_ = *std::move(accelerator);
+  return scene;
+}
+
+SurfacePoint RenderScene::SphereSurface(uint32_t sphere, float t, const Ray& ray) const {
+  const SphereView& s = spheres_[sphere];
+  // Re-project the hit onto the sphere in double: the point's error is then only the final
+  // rounding to float, independent of how far the ray travelled.
+  const glm::dvec3 along = glm::dvec3(ray.origin) + double(t) * glm::dvec3(ray.dir) - s.center;
+  const double length = glm::length(along);
+  const glm::dvec3 normal = length > 0.0 ? along / length : -glm::normalize(glm::dvec3(ray.dir));
+  const glm::dvec3 position = s.center + s.radius * normal;
+  SurfacePoint sp;
+  sp.position = glm::vec3(position);
+  sp.position_error = Gamma(5) * glm::abs(sp.position);
+  sp.geometric_normal = glm::vec3(normal);
+  sp.shading_normal = sp.geometric_normal;
+  sp.material = sphere_materials_[sphere];
+  return sp;
+}
+
+SurfacePoint RenderScene::Surface(const RayHit& hit, const Ray& ray) const {
+  if (hit.kind == RayHit::Kind::kSphere) return SphereSurface(hit.primitive, hit.t, ray);
+
+  const Instance* instance =
+      hit.kind == RayHit::Kind::kInstancedMesh ? &instances_[hit.geometry] : nullptr;
+  const Mesh& mesh = instance ? instanced_meshes_[instance->mesh] : top_meshes_[hit.geometry];
+  const auto& tri = mesh.triangles[hit.primitive];
+  const glm::vec3 p0 = mesh.positions[tri[0]];
+  const glm::vec3 p1 = mesh.positions[tri[1]];
+  const glm::vec3 p2 = mesh.positions[tri[2]];
+  const float b1 = hit.u;
+  const float b2 = hit.v;
+  const float b0 = 1.0f - b1 - b2;
+
+  // Hit point from the triangle's vertices and barycentrics, with pbrt's bound.
+  glm::vec3 position = b0 * p0 + b1 * p1 + b2 * p2;
+  glm::vec3 error = Gamma(7) * (glm::abs(b0 * p0) + glm::abs(b1 * p1) + glm::abs(b2 * p2));
+  glm::vec3 geometric = glm::cross(p1 - p0, p2 - p0);
+  glm::vec3 shading = mesh.normals.empty() ? geometric
+                                           : b0 * mesh.normals[tri[0]] + b1 * mesh.normals[tri[1]] +
+                                                 b2 * mesh.normals[tri[2]];
+  if (instance) {
+    TransformPoint(instance->object_to_render, position, error, &position, &error);
+    geometric = instance->normal_to_render * geometric;
+    shading = instance->normal_to_render * shading;
+  }
+  SurfacePoint sp;
+  sp.position = position;
+  sp.position_error = error;
+  // Degenerate (zero-area) triangles have no normal; face the ray so shading stays finite.
+  sp.geometric_normal = SafeNormalize(geometric, SafeNormalize(-ray.dir, glm::vec3(0, 0, 1)));
+  sp.shading_normal = SafeNormalize(shading, sp.geometric_normal);
+  if (glm::dot(sp.shading_normal, sp.geometric_normal) < 0.0f)
+    sp.shading_normal = -sp.shading_normal;
+  sp.material =
+      instance && instance->material ? *instance->material : mesh.triangle_materials[hit.primitive];
+  return sp;
+}
+
+}  // namespace tilecast

@@ -1,0 +1,103 @@
+// A scene ready to trace: geometry rebased around the camera, converted to float, and built
+// into one Embree BVH. Immutable after BuildRenderScene; shared by all render threads.
+#pragma once
+
+#include <array>
+#include <glm/glm.hpp>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "worker/core/embree_accelerator.h"
+#include "worker/core/render.h"
+#include "worker/core/scene_desc.h"
+
+namespace tilecast {
+
+// A light in render space (camera-relative, float).
+struct RenderLight {
+  LightType type = LightType::kPoint;
+  Rgb radiance{1.0f};  // colour * intensity.
+  bool casts_shadows = true;
+  glm::vec3 position{0.0f};   // Point, spot; area: corner.
+  glm::vec3 direction{0.0f};  // Normalised. Directional: travel direction; spot: cone axis.
+  float cos_inner = 1.0f;     // Spot cone.
+  float cos_outer = 1.0f;
+  glm::vec3 edge_u{0.0f};  // Area rectangle.
+  glm::vec3 edge_v{0.0f};
+  glm::vec3 normal{0.0f};  // Area: front-side unit normal (edge_u x edge_v).
+  int samples = 1;         // Area: shadow samples per shading point.
+};
+
+// Everything the shading code needs to know about a ray's hit point.
+struct SurfacePoint {
+  glm::vec3 position{0.0f};
+  glm::vec3 position_error{0.0f};                // Conservative absolute error bound per component.
+  glm::vec3 geometric_normal{0.0f, 0.0f, 1.0f};  // Unit, outward (front side).
+  glm::vec3 shading_normal{0.0f, 0.0f, 1.0f};    // Unit, same hemisphere as geometric_normal.
+  uint32_t material = 0;
+};
+
+// Which optional features the scene uses; the ray caster skips the others entirely.
+struct SceneFeatures {
+  bool reflection = false;   // Some material reflects.
+  bool refraction = false;   // Some material is transparent.
+  bool shadow_rays = false;  // Some light casts shadows.
+};
+
+class RenderScene {
+ public:
+  // Use BuildRenderScene (render.h).
+  static absl::StatusOr<std::shared_ptr<const RenderScene>> Build(const SceneDesc& desc);
+
+  const CameraDesc& camera() const { return camera_; }
+  const std::vector<MaterialDesc>& materials() const { return materials_; }
+  const std::vector<RenderLight>& lights() const { return lights_; }
+  const SceneFeatures& features() const { return features_; }
+  Rgb background() const { return background_; }
+  Rgb ambient() const { return ambient_; }
+  // World position of the render-space origin (the camera's eye): render = world - origin.
+  glm::dvec3 world_origin() const { return world_origin_; }
+  const EmbreeAccelerator& accelerator() const { return *accelerator_; }
+  int64_t bvh_bytes() const { return accelerator_->bvh_bytes(); }
+  int64_t triangle_count() const { return triangle_count_; }
+
+  // Recomputes the hit point from the primitive (never from origin + t*dir) with its error
+  // bound, and the normals.
+  SurfacePoint Surface(const RayHit& hit, const Ray& ray) const;
+
+ private:
+  struct Mesh {                        // Float geometry in the space its BVH was built in.
+    std::vector<glm::vec3> positions;  // Padded by one element for Embree's vector loads.
+    size_t vertex_count = 0;
+    std::vector<glm::vec3> normals;  // Empty, or one per vertex.
+    std::vector<std::array<uint32_t, 3>> triangles;
+    std::vector<uint32_t> triangle_materials;
+  };
+  struct Instance {
+    uint32_t mesh = 0;  // Index into instanced_meshes_.
+    glm::mat4 object_to_render{1.0f};
+    glm::mat3 normal_to_render{1.0f};  // Inverse transpose of the linear part.
+    std::optional<uint32_t> material;
+  };
+
+  RenderScene() = default;
+  SurfacePoint SphereSurface(uint32_t sphere, float t, const Ray& ray) const;
+
+  CameraDesc camera_;
+  glm::dvec3 world_origin_{0.0};
+  std::vector<MaterialDesc> materials_;
+  std::vector<RenderLight> lights_;
+  SceneFeatures features_;
+  Rgb background_{0.0f};
+  Rgb ambient_{0.0f};
+  std::vector<SphereView> spheres_;
+  std::vector<uint32_t> sphere_materials_;
+  std::vector<Mesh> top_meshes_;
+  std::vector<Mesh> instanced_meshes_;
+  std::vector<Instance> instances_;
+  int64_t triangle_count_ = 0;
+  std::unique_ptr<EmbreeAccelerator> accelerator_;
+};
+
+}  // namespace tilecast

@@ -1,0 +1,83 @@
+#include <pmmintrin.h>
+#include <xmmintrin.h>
+
+#include "absl/strings/str_cat.h"
+#include "worker/core/ray_caster.h"
+#include "worker/core/render.h"
+#include "worker/core/render_scene.h"
+
+namespace tilecast {
+
+absl::Status ValidateRenderSettings(const RenderSettings& settings) {
+  constexpr int kMaxImageSide = 65536;
+  if (settings.width < 1 || settings.width > kMaxImageSide) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("width: must be in [1, ", kMaxImageSide, "], got ", settings.width));
+  }
+  if (settings.height < 1 || settings.height > kMaxImageSide) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("height: must be in [1, ", kMaxImageSide, "], got ", settings.height));
+  }
+  if (settings.spp < 1 || settings.spp > 65536) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("spp: must be in [1, 65536], got ", settings.spp));
+  }
+  if (settings.max_depth < 0 || settings.max_depth > 64) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_depth: must be in [0, 64], got ", settings.max_depth));
+  }
+  if (settings.light_samples < 0 || settings.light_samples > 4096) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("light_samples: must be in [0, 4096], got ", settings.light_samples));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::shared_ptr<const RenderScene>> BuildRenderScene(const SceneDesc& desc) {
+  return RenderScene::Build(desc);
+}
+
+absl::Status RenderTile(const RenderScene& scene, const RenderSettings& settings,
+                        const TileRect& rect, const CancelToken* cancel, std::span<float> rgba_out,
+                        RenderStats* stats) {
+  if (absl::Status status = ValidateRenderSettings(settings); !status.ok()) return status;
+  if (rect.empty() || rect.x0 < 0 || rect.y0 < 0 || rect.x1 > settings.width ||
+      rect.y1 > settings.height) {
+    return absl::InvalidArgumentError(absl::StrCat("tile [", rect.x0, ",", rect.x1, ")x[", rect.y0,
+                                                   ",", rect.y1, ") is empty or outside the ",
+                                                   settings.width, "x", settings.height, " image"));
+  }
+  if (rgba_out.size() != size_t(rect.pixel_count()) * 4) {
+    return absl::InvalidArgumentError(absl::StrCat("tile buffer holds ", rgba_out.size(),
+                                                   " floats, needs ", rect.pixel_count() * 4));
+  }
+  // Denormals are flushed on every thread that traces: Embree recommends it, and it removes
+  // slow paths without changing any normal-range result.
+  _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
+  _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
+
+  RenderStats tile_stats;
+  const RayCaster caster(scene, settings, &tile_stats);
+  const float inverse_spp = 1.0f / float(settings.spp);
+  float* out = rgba_out.data();
+  for (int y = rect.y0; y < rect.y1; ++y) {
+    if (cancel != nullptr && cancel->cancelled()) {
+      if (stats != nullptr) *stats += tile_stats;
+      return absl::CancelledError("render cancelled");
+    }
+    for (int x = rect.x0; x < rect.x1; ++x) {
+      Rgb sum(0.0f);
+      for (int s = 0; s < settings.spp; ++s) sum += caster.SamplePixel(x, y, s);
+      const Rgb mean = sum * inverse_spp;
+      out[0] = mean.r;
+      out[1] = mean.g;
+      out[2] = mean.b;
+      out[3] = 1.0f;
+      out += 4;
+    }
+  }
+  if (stats != nullptr) *stats += tile_stats;
+  return absl::OkStatus();
+}
+
+}  // namespace tilecast

@@ -1,0 +1,37 @@
+// Ray/sphere intersection in double precision with the stable discriminant and roots of
+// Ray Tracing Gems ch. 7 (Haines, Guenther, Akenine-Moeller); see shared/notes/numerics.md §2.
+// Accurate from distance/radius 1 to well beyond 1e7, where float formulations (including
+// Embree's native spheres) break down.
+#pragma once
+
+#include <cmath>
+#include <glm/glm.hpp>
+
+namespace tilecast {
+
+// Returns the smallest root t in (t_min, t_max) of |origin + t*dir - center| = radius, or a
+// negative value when there is none. `dir` need not be normalised; t is in units of |dir|.
+inline double IntersectSphere(const glm::dvec3& origin, const glm::dvec3& dir,
+                              const glm::dvec3& center, double radius, double t_min, double t_max) {
+  const glm::dvec3 f = origin - center;
+  const double a = glm::dot(dir, dir);
+  if (!(a > 0.0)) return -1.0;
+  const double b = glm::dot(f, dir);  // Half of the textbook b.
+  // Discriminant from the foot of the perpendicular from the centre onto the ray: the vector
+  // f - (b/a) dir has error ~u*|f| rather than the ~u*|f|^2 of b*b - a*c.
+  const glm::dvec3 perpendicular = f - (b / a) * dir;
+  const double discriminant =
+      a * (radius - glm::length(perpendicular)) * (radius + glm::length(perpendicular));
+  if (discriminant < 0.0) return -1.0;
+  const double c = glm::dot(f, f) - radius * radius;
+  // Numerically stable roots: never subtract nearly equal numbers.
+  const double q = -(b + std::copysign(std::sqrt(discriminant), b));
+  double t0 = q / a;
+  double t1 = q != 0.0 ? c / q : t0;
+  if (t0 > t1) std::swap(t0, t1);
+  if (t0 > t_min && t0 < t_max) return t0;
+  if (t1 > t_min && t1 < t_max) return t1;
+  return -1.0;
+}
+
+}  // namespace tilecast

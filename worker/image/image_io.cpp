@@ -1,0 +1,146 @@
+#include "worker/image/image_io.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/str_cat.h"
+
+namespace tilecast {
+namespace {
+
+uint8_t EncodeSrgb8(float linear) {
+  if (!(linear > 0.0f)) return 0;  // Also maps NaN to black.
+  if (linear >= 1.0f) return 255;
+  const float encoded =
+      linear <= 0.0031308f ? 12.92f * linear : 1.055f * std::pow(linear, 1.0f / 2.4f) - 0.055f;
+  return uint8_t(std::lround(encoded * 255.0f));
+}
+
+float DecodeSrgb(float encoded) {
+  return encoded <= 0.04045f ? encoded / 12.92f : std::pow((encoded + 0.055f) / 1.055f, 2.4f);
+}
+
+}  // namespace
+
+absl::StatusOr<ImageFormat> ImageFormatFromName(const std::string& name) {
+  const std::string lower = absl::AsciiStrToLower(name);
+  if (lower == "exr") return ImageFormat::kExr;
+  if (lower == "png") return ImageFormat::kPng;
+  if (lower == "tif" || lower == "tiff") return ImageFormat::kTiff;
+  if (lower == "jpg" || lower == "jpeg") return ImageFormat::kJpeg;
+  return absl::InvalidArgumentError(
+      absl::StrCat("image format \"", name, "\" is not one of exr, png, tiff, jpeg"));
+}
+
+absl::StatusOr<ImageFormat> ImageFormatFromPath(const std::filesystem::path& path) {
+  std::string extension = path.extension().string();
+  if (extension.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "output \"", path.string(), "\": no file extension (use .exr, .png, .tif or .jpg)"));
+  }
+  auto format = ImageFormatFromName(extension.substr(1));
+  if (!format.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("output \"", path.string(), "\": extension ", extension,
+                     " is not one of .exr .png .tif .tiff .jpg .jpeg"));
+  }
+  return format;
+}
+
+const char* ImageFormatExtension(ImageFormat format) {
+  switch (format) {
+    case ImageFormat::kExr:
+      return ".exr";
+    case ImageFormat::kPng:
+      return ".png";
+    case ImageFormat::kTiff:
+      return ".tif";
+    case ImageFormat::kJpeg:
+      return ".jpg";
+  }
+  return ".exr";
+}
+
+absl::Status WriteImage(const Image& image, const std::filesystem::path& path) {
+  auto format = ImageFormatFromPath(path);
+  if (!format.ok()) return format.status();
+  return WriteImage(image, path, *format);
+}
+
+absl::Status WriteImage(const Image& image, const std::filesystem::path& path, ImageFormat format) {
+  if (image.width <= 0 || image.height <= 0 ||
+      image.rgba.size() != size_t(image.width) * size_t(image.height) * 4) {
+    return absl::InvalidArgumentError("image: empty or inconsistent size");
+  }
+  // OIIO picks the writer from the file name, so a temporary name keeps the extension's format.
+  std::unique_ptr<OIIO::ImageOutput> out =
+      OIIO::ImageOutput::create(std::string("x") + ImageFormatExtension(format));
+  if (!out) {
+    return absl::InternalError(
+        absl::StrCat("no OpenImageIO writer for ", path.string(), ": ", OIIO::geterror()));
+  }
+  const size_t pixels = size_t(image.width) * size_t(image.height);
+  bool ok = false;
+  if (format == ImageFormat::kExr) {
+    OIIO::ImageSpec spec(image.width, image.height, 4, OIIO::TypeDesc::FLOAT);
+    spec.attribute("oiio:ColorSpace", "Linear");
+    spec.attribute("compression", "zip");
+    ok = out->open(path.string(), spec) &&
+         out->write_image(OIIO::TypeDesc::FLOAT, image.rgba.data());
+  } else {
+    // JPEG has no alpha channel; the renderer's alpha is always 1 anyway.
+    const int channels = format == ImageFormat::kJpeg ? 3 : 4;
+    std::vector<uint8_t> encoded(pixels * size_t(channels));
+    for (size_t i = 0; i < pixels; ++i) {
+      for (int c = 0; c < channels; ++c) {
+        const float value = image.rgba[i * 4 + size_t(c)];
+        encoded[i * size_t(channels) + size_t(c)] =
+            c == 3 ? uint8_t(std::lround(std::clamp(value, 0.0f, 1.0f) * 255.0f))
+                   : EncodeSrgb8(value);
+      }
+    }
+    OIIO::ImageSpec spec(image.width, image.height, channels, OIIO::TypeDesc::UINT8);
+    spec.attribute("oiio:ColorSpace", "sRGB");
+    if (format == ImageFormat::kJpeg) spec.attribute("CompressionQuality", 95);
+    ok = out->open(path.string(), spec) && out->write_image(OIIO::TypeDesc::UINT8, encoded.data());
+  }
+  const bool closed = out->close();
+  if (!ok || !closed) {
+    return absl::InternalError(
+        absl::StrCat("writing ", path.string(), " failed: ", out->geterror()));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<Image> ReadImage(const std::filesystem::path& path) {
+  std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::open(path.string());
+  if (!in) {
+    return absl::NotFoundError(
+        absl::StrCat("cannot read image ", path.string(), ": ", OIIO::geterror()));
+  }
+  const OIIO::ImageSpec& spec = in->spec();
+  const int channels = spec.nchannels;
+  std::vector<float> data(size_t(spec.width) * size_t(spec.height) * size_t(channels));
+  if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, data.data())) {
+    return absl::InternalError(absl::StrCat("reading ", path.string(), ": ", in->geterror()));
+  }
+  const bool srgb = spec.format != OIIO::TypeDesc::FLOAT && spec.format != OIIO::TypeDesc::HALF;
+  Image image(spec.width, spec.height);
+  for (size_t i = 0; i < size_t(spec.width) * size_t(spec.height); ++i) {
+    for (int c = 0; c < 4; ++c) {
+      float value = c < channels ? data[i * size_t(channels) + size_t(c)] : (c == 3 ? 1.0f : 0.0f);
+      if (c == 1 && channels == 1) value = data[i];  // Grey: replicate.
+      if (c == 2 && channels == 1) value = data[i];
+      if (srgb && c < 3) value = DecodeSrgb(value);
+      image.rgba[i * 4 + size_t(c)] = value;
+    }
+  }
+  return image;
+}
+
+}  // namespace tilecast
