@@ -9,3 +9,14 @@ target_link_libraries(tilecast_coordinator_logic
          glm::glm
   PRIVATE tilecast::warnings tilecast::opt)
 add_library(tilecast::coordinator_logic ALIAS tilecast_coordinator_logic)
+
+add_library(tilecast_coordinator_lib STATIC coordinator.cpp coordinator_services.cpp)
+target_link_libraries(tilecast_coordinator_lib
+  PUBLIC tilecast::coordinator_logic absl::statusor absl::time
+  PRIVATE tilecast::rpc tilecast::image_io gRPC::grpc++_reflection spdlog::spdlog
+          tilecast::warnings tilecast::opt)
+add_library(tilecast::coordinator_lib ALIAS tilecast_coordinator_lib)
+
+add_executable(tilecast-coordinator main.cpp)
+target_link_libraries(tilecast-coordinator PRIVATE tilecast::coordinator_lib tilecast::rpc
+  CLI11::CLI11 spdlog::spdlog tilecast::warnings tilecast::opt)

@@ -1,0 +1,968 @@
+// Coordinator state: jobs, scheduling, workers, blobs; driven by the reactors in
+// coordinator_services.cpp and by two threads (ticker: expiry and progress; finisher: encoding).
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <system_error>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "proto/rpc_util.h"
+#include "server/coordinator_impl.h"
+#include "worker/image/image_io.h"
+
+namespace tilecast::server {
+namespace {
+
+namespace fs = std::filesystem;
+
+TileScheduler::Options SchedulerOptions(const CoordinatorOptions& o) {
+  TileScheduler::Options s;
+  s.tile_lease = o.tile_lease;
+  s.heartbeat_timeout = o.heartbeat_timeout;
+  s.window_target = o.window_target;
+  s.max_window = o.max_window;
+  s.max_copies = o.duplicates ? 2 : 1;
+  return s;
+}
+
+v1::JobState ToProto(JobState s) {
+  switch (s) {
+    case JobState::kQueued:
+      return v1::JOB_STATE_QUEUED;
+    case JobState::kRunning:
+      return v1::JOB_STATE_RUNNING;
+    case JobState::kCompleted:
+      return v1::JOB_STATE_COMPLETED;
+    case JobState::kFailed:
+      return v1::JOB_STATE_FAILED;
+    case JobState::kCancelled:
+      return v1::JOB_STATE_CANCELLED;
+  }
+  return v1::JOB_STATE_UNSPECIFIED;
+}
+
+v1::ImageFormat ToProto(OutputFormat f) {
+  switch (f) {
+    case OutputFormat::kExr:
+      return v1::IMAGE_FORMAT_EXR;
+    case OutputFormat::kPng:
+      return v1::IMAGE_FORMAT_PNG;
+    case OutputFormat::kTiff:
+      return v1::IMAGE_FORMAT_TIFF;
+    case OutputFormat::kJpeg:
+      return v1::IMAGE_FORMAT_JPEG;
+  }
+  return v1::IMAGE_FORMAT_UNSPECIFIED;
+}
+
+ImageFormat ToCore(OutputFormat f) {
+  switch (f) {
+    case OutputFormat::kExr:
+      return ImageFormat::kExr;
+    case OutputFormat::kPng:
+      return ImageFormat::kPng;
+    case OutputFormat::kTiff:
+      return ImageFormat::kTiff;
+    case OutputFormat::kJpeg:
+      return ImageFormat::kJpeg;
+  }
+  return ImageFormat::kExr;
+}
+
+void SetTime(absl::Time t, google::protobuf::Timestamp* out) {
+  const int64_t nanos = absl::ToUnixNanos(t);
+  out->set_seconds(nanos / 1'000'000'000);
+  out->set_nanos(int32_t(nanos % 1'000'000'000));
+}
+
+void SetDuration(absl::Duration d, google::protobuf::Duration* out) {
+  const int64_t nanos = absl::ToInt64Nanoseconds(d);
+  out->set_seconds(nanos / 1'000'000'000);
+  out->set_nanos(int32_t(nanos % 1'000'000'000));
+}
+
+// A bundle path must stay inside the bundle folder.
+bool IsSafeRelativePath(const std::string& p) {
+  if (p.empty() || p.front() == '/' || p.find('\\') != std::string::npos) return false;
+  for (const auto& part : fs::path(p)) {
+    if (part == ".." || part == ".") return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+std::string CoordinatorOptions::ToString() const {
+  return absl::StrFormat(
+      "listen=%s data_dir=%s default_tile=%d max_image_pixels=%d max_bundle_bytes=%d "
+      "max_queued_jobs=%d heartbeat_timeout=%s tile_lease=%s duplicates=%v keepalive=%s/%s",
+      listen, data_dir.string(), default_tile_size, max_image_pixels, max_bundle_bytes,
+      max_unfinished_jobs, absl::FormatDuration(heartbeat_timeout),
+      absl::FormatDuration(tile_lease), duplicates, absl::FormatDuration(keepalive_time),
+      absl::FormatDuration(keepalive_timeout));
+}
+
+Coordinator::Impl::Impl(CoordinatorOptions options)
+    : options_(std::move(options)), scheduler_(SchedulerOptions(options_)) {}
+
+Coordinator::Impl::~Impl() {
+  Shutdown();
+  if (own_data_dir_) {
+    std::error_code ec;
+    fs::remove_all(options_.data_dir, ec);
+  }
+}
+
+absl::Status Coordinator::Impl::Start() {
+  std::error_code ec;
+  if (options_.data_dir.empty()) {
+    options_.data_dir =
+        fs::temp_directory_path() /
+        absl::StrCat("tilecast-coordinator-", getpid(), "-", absl::ToUnixNanos(absl::Now()));
+    own_data_dir_ = true;
+  }
+  fs::create_directories(options_.data_dir / "blobs", ec);
+  fs::create_directories(options_.data_dir / "images", ec);
+  fs::create_directories(options_.data_dir / "uploads", ec);
+  if (ec) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("--data-dir \"", options_.data_dir.string(), "\": ", ec.message()));
+  }
+  // Files uploaded before a restart stay usable.
+  for (const auto& entry : fs::directory_iterator(options_.data_dir / "blobs", ec)) {
+    if (rpc::IsHexDigest(entry.path().filename().string())) {
+      blobs_.insert(entry.path().filename().string());
+    }
+  }
+  stats_.set_files_stored(int64_t(blobs_.size()));
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  rpc::ConfigureServer(builder, {options_.keepalive_time, options_.keepalive_timeout});
+  builder.AddListeningPort(options_.listen, grpc::InsecureServerCredentials(), &port_);
+  render_service_ = std::make_unique<RenderServiceImpl>(this);
+  worker_service_ = std::make_unique<WorkerServiceImpl>(this);
+  builder.RegisterService(render_service_.get());
+  builder.RegisterService(worker_service_.get());
+  server_ = builder.BuildAndStart();
+  if (server_ == nullptr || port_ == 0) {
+    return absl::UnavailableError(
+        absl::StrCat("--listen ", options_.listen, ": cannot bind (address in use or invalid)"));
+  }
+  server_->GetHealthCheckService()->SetServingStatus(true);
+  ticker_ = std::thread([this] { TickerLoop(); });
+  finisher_ = std::thread([this] { FinisherLoop(); });
+  spdlog::info("event=coordinator_started port={} {}", port_, options_.ToString());
+  return absl::OkStatus();
+}
+
+void Coordinator::Impl::Shutdown() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (stopping_) return;
+    stopping_ = true;
+  }
+  cv_.notify_all();
+  if (ticker_.joinable()) ticker_.join();
+  if (finisher_.joinable()) finisher_.join();
+  if (server_ != nullptr) {
+    server_->GetHealthCheckService()->SetServingStatus(false);
+    // Open streams (workers, watchers) are cancelled at the deadline; their reactors finish.
+    server_->Shutdown(rpc::DeadlineAfter(absl::Milliseconds(500)));
+    server_->Wait();
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  for (auto& [n, conn] : workers_) conn->Unref();
+  workers_.clear();
+  for (auto& [n, watcher] : watchers_) watcher->Unref();
+  watchers_.clear();
+  spdlog::info("event=coordinator_stopped");
+}
+
+void Coordinator::Impl::StartDrain() {
+  if (draining_.exchange(true)) return;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stats_.set_draining(true);
+  }
+  if (server_ != nullptr) server_->GetHealthCheckService()->SetServingStatus(false);
+  spdlog::info("event=coordinator_draining");
+}
+
+bool Coordinator::Impl::WaitIdle(absl::Duration timeout) {
+  std::unique_lock<std::mutex> lock(mu_);
+  return cv_.wait_for(lock, absl::ToChronoMilliseconds(timeout),
+                      [&] { return jobs_.CountUnfinished() == 0 || stopping_; });
+}
+
+void Coordinator::Impl::Sends::Flush() {
+  for (auto& [conn, message] : messages) {
+    conn->Send(std::move(message));
+    conn->Unref();
+  }
+  for (auto& [conn, status] : closes) {
+    conn->Close(status);
+    conn->Unref();
+  }
+  messages.clear();
+  closes.clear();
+}
+
+void Coordinator::Impl::SendLocked(WorkerConn* conn, v1::AttachResponse message, Sends* sends) {
+  conn->Ref();
+  sends->messages.emplace_back(conn, std::move(message));
+}
+
+// ---- Blobs -------------------------------------------------------------------------------
+
+absl::Status Coordinator::Impl::FindMissingBlobs(const v1::FindMissingBlobsRequest& request,
+                                                 v1::FindMissingBlobsResponse* response) {
+  if (request.digests_size() > 10000) {
+    return absl::InvalidArgumentError("digests: at most 10000 per request");
+  }
+  for (int i = 0; i < request.digests_size(); ++i) {
+    if (!rpc::IsHexDigest(request.digests(i))) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("digests[", i, "]: not a lowercase hex SHA-256"));
+    }
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  for (const auto& d : request.digests()) {
+    if (!blobs_.contains(d)) response->add_missing_digests(d);
+  }
+  return absl::OkStatus();
+}
+
+absl::Status Coordinator::Impl::CheckUpload(const std::string& digest, int64_t size_bytes) {
+  if (draining_) return absl::UnavailableError("coordinator is draining; not accepting uploads");
+  if (!rpc::IsHexDigest(digest)) {
+    return absl::InvalidArgumentError(
+        "digest: required in the first message, lowercase hex "
+        "SHA-256 (64 characters)");
+  }
+  if (size_bytes < 0) return absl::InvalidArgumentError("size_bytes: must be >= 0");
+  if (size_bytes > options_.max_bundle_bytes) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("size_bytes: ", size_bytes, " bytes exceeds the coordinator's limit of ",
+                     options_.max_bundle_bytes, " bytes per scene (--max-bundle-mb)"));
+  }
+  return absl::OkStatus();
+}
+
+fs::path Coordinator::Impl::NewUploadPath() {
+  return options_.data_dir / "uploads" / absl::StrCat("upload-", upload_seq_.fetch_add(1));
+}
+
+absl::Status Coordinator::Impl::CommitUpload(const fs::path& temp, const std::string& digest,
+                                             int64_t size_bytes, bool* stored) {
+  std::error_code ec;
+  const int64_t actual = int64_t(fs::file_size(temp, ec));
+  if (ec || actual != size_bytes) {
+    fs::remove(temp, ec);
+    return absl::InvalidArgumentError(
+        absl::StrCat("size_bytes: declared ", size_bytes, " bytes, received ", ec ? 0 : actual));
+  }
+  absl::StatusOr<std::string> hash = rpc::Sha256File(temp);
+  if (!hash.ok() || *hash != digest) {
+    fs::remove(temp, ec);
+    return absl::InvalidArgumentError(
+        absl::StrCat("digest: the data hashes to ", hash.ok() ? *hash : "?", ", not ", digest));
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  *stored = !blobs_.contains(digest);
+  if (*stored) {
+    fs::rename(temp, options_.data_dir / "blobs" / digest, ec);
+    if (ec) return absl::InternalError(absl::StrCat("storing upload: ", ec.message()));
+    blobs_.insert(digest);
+    stats_.set_files_uploaded(stats_.files_uploaded() + 1);
+    stats_.set_bytes_uploaded(stats_.bytes_uploaded() + size_bytes);
+    stats_.set_files_stored(int64_t(blobs_.size()));
+  } else {
+    fs::remove(temp, ec);
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<fs::path> Coordinator::Impl::BlobPath(const std::string& digest) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!blobs_.contains(digest)) {
+    return absl::NotFoundError(absl::StrCat("digest: no stored file ", digest));
+  }
+  return options_.data_dir / "blobs" / digest;
+}
+
+void Coordinator::Impl::CountFileServed() {
+  std::lock_guard<std::mutex> lock(mu_);
+  stats_.set_files_served(stats_.files_served() + 1);
+}
+
+// ---- Jobs ---------------------------------------------------------------------------------
+
+absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& request, JobSpec* spec) {
+  const v1::SceneBundle& bundle = request.bundle();
+  if (bundle.files_size() == 0) {
+    return absl::InvalidArgumentError("bundle.files: must list at least the scene file");
+  }
+  if (bundle.files_size() > 10000) {
+    return absl::InvalidArgumentError("bundle.files: at most 10000 files");
+  }
+  std::set<std::string> paths;
+  int64_t total_bytes = 0;
+  for (int i = 0; i < bundle.files_size(); ++i) {
+    const v1::BundleFile& f = bundle.files(i);
+    const std::string field = absl::StrCat("bundle.files[", i, "]");
+    if (!IsSafeRelativePath(f.path())) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          field, ".path: \"", f.path(), "\" must be relative, '/'-separated, without '..'"));
+    }
+    if (!paths.insert(f.path()).second) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, ".path: \"", f.path(), "\" listed twice"));
+    }
+    if (!rpc::IsHexDigest(f.digest())) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, ".digest: not a lowercase hex SHA-256"));
+    }
+    if (f.size_bytes() < 0) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ".size_bytes: must be >= 0"));
+    }
+    total_bytes += f.size_bytes();
+    spec->files.push_back({f.path(), f.digest(), f.size_bytes()});
+  }
+  if (!paths.contains(bundle.scene_path())) {
+    return absl::InvalidArgumentError(absl::StrCat("bundle.scene_path: \"", bundle.scene_path(),
+                                                   "\" is not one of bundle.files"));
+  }
+  if (total_bytes > options_.max_bundle_bytes) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("bundle: ", total_bytes, " bytes exceeds the coordinator's limit of ",
+                     options_.max_bundle_bytes, " bytes per scene (--max-bundle-mb)"));
+  }
+  const v1::RenderSettings& s = request.settings();
+  if (s.width() < 1) return absl::InvalidArgumentError("settings.width: must be >= 1");
+  if (s.height() < 1) return absl::InvalidArgumentError("settings.height: must be >= 1");
+  if (s.spp() < 1) return absl::InvalidArgumentError("settings.spp: must be >= 1");
+  if (!s.has_max_depth() || s.max_depth() < 0) {
+    return absl::InvalidArgumentError("settings.max_depth: required, must be >= 0");
+  }
+  if (s.light_samples() < 0) {
+    return absl::InvalidArgumentError("settings.light_samples: must be >= 0");
+  }
+  const int64_t pixels = int64_t(s.width()) * s.height();
+  if (pixels > options_.max_image_pixels) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("settings.width x settings.height: ", s.width(), "x", s.height(), " = ",
+                     pixels, " pixels exceeds the coordinator's limit of ",
+                     options_.max_image_pixels, " (--max-image-pixels)"));
+  }
+  spec->settings.width = s.width();
+  spec->settings.height = s.height();
+  spec->settings.spp = s.spp();
+  spec->settings.max_depth = s.max_depth();
+  spec->settings.light_samples = s.light_samples();
+  spec->settings.seed = s.seed();
+  if (absl::Status core = ValidateRenderSettings(spec->settings); !core.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("settings.", core.message()));
+  }
+  if (request.tile_size() < 0) return absl::InvalidArgumentError("tile_size: must be >= 0");
+  spec->tile_size = request.tile_size() == 0 ? options_.default_tile_size : request.tile_size();
+  const int64_t tile_pixels =
+      int64_t(std::min(spec->tile_size, s.width())) * std::min(spec->tile_size, s.height());
+  if (tile_pixels > options_.max_tile_pixels) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("tile_size: tiles of ", tile_pixels, " pixels exceed the limit of ",
+                     options_.max_tile_pixels, " pixels per tile message"));
+  }
+  const int64_t tiles = int64_t((s.width() + spec->tile_size - 1) / spec->tile_size) *
+                        ((s.height() + spec->tile_size - 1) / spec->tile_size);
+  if (tiles > options_.max_tiles_per_job) {
+    return absl::ResourceExhaustedError(absl::StrCat("tile_size: ", tiles,
+                                                     " tiles exceed the limit of ",
+                                                     options_.max_tiles_per_job, " per job"));
+  }
+  if (request.priority() < -100 || request.priority() > 100) {
+    return absl::InvalidArgumentError("priority: must be in [-100, 100]");
+  }
+  spec->priority = request.priority();
+  switch (request.format()) {
+    case v1::IMAGE_FORMAT_EXR:
+      spec->format = OutputFormat::kExr;
+      break;
+    case v1::IMAGE_FORMAT_PNG:
+      spec->format = OutputFormat::kPng;
+      break;
+    case v1::IMAGE_FORMAT_TIFF:
+      spec->format = OutputFormat::kTiff;
+      break;
+    case v1::IMAGE_FORMAT_JPEG:
+      spec->format = OutputFormat::kJpeg;
+      break;
+    default:
+      return absl::InvalidArgumentError("format: required (EXR, PNG, TIFF or JPEG)");
+  }
+  if (request.label().size() > 256) {
+    return absl::InvalidArgumentError("label: at most 256 bytes");
+  }
+  spec->label = request.label();
+  spec->scene_path = bundle.scene_path();
+  spec->bundle_digest = rpc::BundleDigest(bundle);
+  return absl::OkStatus();
+}
+
+absl::Status Coordinator::Impl::SubmitJob(const v1::SubmitJobRequest& request,
+                                          v1::SubmitJobResponse* response) {
+  if (draining_) {
+    return absl::UnavailableError("coordinator is draining; submit to another coordinator");
+  }
+  JobSpec spec;
+  if (absl::Status s = ValidateSubmit(request, &spec); !s.ok()) return s;
+  Sends sends;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (size_t i = 0; i < spec.files.size(); ++i) {
+      if (!blobs_.contains(spec.files[i].digest)) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            "bundle.files[", i, "] (\"", spec.files[i].path, "\"): digest ",
+            spec.files[i].digest.substr(0, 12), "... was not uploaded; call UploadBlob first"));
+      }
+    }
+    if (jobs_.CountUnfinished() >= options_.max_unfinished_jobs) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "jobs: ", options_.max_unfinished_jobs,
+          " queued or running jobs is the coordinator's limit (--max-queued-jobs); retry later"));
+    }
+    const absl::Time now = options_.clock();
+    std::vector<TileRect> tiles =
+        OrderTilesCenterOut(spec.settings.width, spec.settings.height, spec.tile_size);
+    const int width = spec.settings.width, height = spec.settings.height;
+    JobRecord& job = jobs_.Create(std::move(spec), int64_t(tiles.size()), now);
+    assemblers_[job.number] = std::make_unique<FrameAssembler>(width, height);
+    scheduler_.AddJob(job.number, job.spec.priority, std::move(tiles));
+    stats_.set_jobs_submitted(stats_.jobs_submitted() + 1);
+    spdlog::info(
+        "event=job_submitted job={} scene={} size={}x{} spp={} depth={} tile={} "
+        "tiles={} priority={} bundle={}",
+        job.id, job.spec.scene_path, width, height, job.spec.settings.spp,
+        job.spec.settings.max_depth, job.spec.tile_size, job.tiles_total, job.spec.priority,
+        job.spec.bundle_digest.substr(0, 12));
+    PumpLocked(now, &sends);
+    response->set_job_id(job.id);
+    FillStatusLocked(job, response->mutable_status());
+  }
+  sends.Flush();
+  return absl::OkStatus();
+}
+
+void Coordinator::Impl::FillStatusLocked(const JobRecord& job, v1::JobStatus* st) {
+  const absl::Time now = options_.clock();
+  st->set_job_id(job.id);
+  st->set_state(ToProto(job.state));
+  st->set_error(job.error);
+  auto* s = st->mutable_settings();
+  s->set_width(job.spec.settings.width);
+  s->set_height(job.spec.settings.height);
+  s->set_spp(job.spec.settings.spp);
+  s->set_max_depth(job.spec.settings.max_depth);
+  s->set_light_samples(job.spec.settings.light_samples);
+  s->set_seed(job.spec.settings.seed);
+  st->set_tile_size(job.spec.tile_size);
+  st->set_priority(job.spec.priority);
+  st->set_format(ToProto(job.spec.format));
+  st->set_bundle_digest(job.spec.bundle_digest);
+  st->set_scene_path(job.spec.scene_path);
+  st->set_label(job.spec.label);
+  st->set_tiles_total(job.tiles_total);
+  st->set_tiles_done(job.tiles_done);
+  st->set_tiles_in_flight(scheduler_.TilesInFlight(job.number));
+  for (const auto& [worker, tiles] : job.worker_tiles) {
+    auto* wt = st->add_worker_tiles();
+    wt->set_worker_id(worker);
+    wt->set_tiles(tiles);
+  }
+  rpc::ToProto(job.rays, st->mutable_rays());
+  SetTime(job.create_time, st->mutable_create_time());
+  if (job.start_time != absl::InfinitePast()) {
+    SetTime(job.start_time, st->mutable_start_time());
+    const absl::Time until = job.end_time != absl::InfinitePast() ? job.end_time : now;
+    const double secs = absl::ToDoubleSeconds(until - job.start_time);
+    if (secs > 0) st->set_rays_per_second(double(job.rays.total_rays()) / secs);
+    if (job.state == JobState::kRunning && job.tiles_done > 0 && secs > 0) {
+      const double remaining = double(job.tiles_total - job.tiles_done) / job.tiles_done * secs;
+      SetDuration(absl::Seconds(remaining), st->mutable_eta());
+    }
+  }
+  if (job.end_time != absl::InfinitePast()) SetTime(job.end_time, st->mutable_end_time());
+  st->set_queue_position(-1);
+  if (job.state == JobState::kQueued) {
+    const auto queued = scheduler_.QueuedJobs();
+    auto it = std::find(queued.begin(), queued.end(), job.number);
+    if (it != queued.end()) st->set_queue_position(int32_t(it - queued.begin()));
+  }
+  st->set_image_size_bytes(job.image_size_bytes);
+}
+
+absl::Status Coordinator::Impl::GetJob(const v1::GetJobRequest& request,
+                                       v1::GetJobResponse* response) {
+  std::lock_guard<std::mutex> lock(mu_);
+  JobRecord* job = jobs_.Find(request.job_id());
+  if (job == nullptr) {
+    return absl::NotFoundError(absl::StrCat("job_id: no job \"", request.job_id(), "\""));
+  }
+  FillStatusLocked(*job, response->mutable_status());
+  return absl::OkStatus();
+}
+
+absl::Status Coordinator::Impl::ListJobs(const v1::ListJobsRequest& request,
+                                         v1::ListJobsResponse* response) {
+  std::set<int> states(request.states().begin(), request.states().end());
+  std::lock_guard<std::mutex> lock(mu_);
+  for (const JobRecord* job : jobs_.NewestFirst()) {
+    if (!states.empty() && !states.contains(ToProto(job->state))) continue;
+    FillStatusLocked(*job, response->add_jobs());
+  }
+  return absl::OkStatus();
+}
+
+void Coordinator::Impl::EndJobLocked(JobRecord& job, JobState to, std::string error, Sends* sends) {
+  const absl::Time now = options_.clock();
+  if (!jobs_.Transition(job, to, now, std::move(error)).ok()) return;
+  scheduler_.RemoveJob(job.number);
+  assemblers_.erase(job.number);
+  // Every worker that saw the job drops what it still holds of it and forgets it.
+  for (auto& [n, conn] : workers_) {
+    if (conn->known_jobs.erase(job.number) == 0) continue;
+    v1::AttachResponse msg;
+    msg.mutable_cancel()->add_job_ids(job.id);
+    SendLocked(conn, std::move(msg), sends);
+  }
+  cv_.notify_all();
+  spdlog::info(
+      "event=job_ended job={} state={} tiles_done={}/{} seconds={:.3f} rays={} error=\"{}\"",
+      job.id, JobStateName(job.state), job.tiles_done, job.tiles_total,
+      absl::ToDoubleSeconds(job.end_time - job.start_time), job.rays.total_rays(), job.error);
+}
+
+absl::Status Coordinator::Impl::CancelJob(const v1::CancelJobRequest& request,
+                                          v1::CancelJobResponse* response) {
+  Sends sends;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    JobRecord* job = jobs_.Find(request.job_id());
+    if (job == nullptr) {
+      return absl::NotFoundError(absl::StrCat("job_id: no job \"", request.job_id(), "\""));
+    }
+    if (absl::Status s = CheckTransition(job->state, JobState::kCancelled); !s.ok()) {
+      return absl::FailedPreconditionError(absl::StrCat("job_id: ", job->id, " ", s.message()));
+    }
+    EndJobLocked(*job, JobState::kCancelled, "", &sends);
+    PumpLocked(options_.clock(), &sends);  // Its workers take other jobs' tiles.
+    FillStatusLocked(*job, response->mutable_status());
+  }
+  sends.Flush();
+  return absl::OkStatus();
+}
+
+absl::StatusOr<fs::path> Coordinator::Impl::ImagePath(const std::string& job_id,
+                                                      v1::ImageFormat* format) {
+  std::lock_guard<std::mutex> lock(mu_);
+  JobRecord* job = jobs_.Find(job_id);
+  if (job == nullptr) return absl::NotFoundError(absl::StrCat("job_id: no job \"", job_id, "\""));
+  if (job->state != JobState::kCompleted) {
+    return absl::FailedPreconditionError(absl::StrCat("job_id: ", job->id, " is ",
+                                                      JobStateName(job->state),
+                                                      "; the image exists once it is COMPLETED"));
+  }
+  *format = ToProto(job->spec.format);
+  return fs::path(job->image_path);
+}
+
+absl::Status Coordinator::Impl::ListWorkers(v1::ListWorkersResponse* response) {
+  std::lock_guard<std::mutex> lock(mu_);
+  for (const auto& [n, conn] : workers_) {
+    auto* w = response->add_workers();
+    w->set_worker_id(conn->id);
+    w->set_name(conn->name);
+    w->set_peer(conn->peer);
+    w->set_threads(conn->threads);
+    w->set_state(conn->draining ? v1::WORKER_STATE_DRAINING : v1::WORKER_STATE_ACTIVE);
+    w->set_tiles_in_flight(scheduler_.InFlight(n));
+    w->set_window(scheduler_.Window(n));
+    w->set_tiles_credited(conn->tiles_credited);
+    *w->mutable_counters() = conn->counters;
+    SetTime(conn->connect_time, w->mutable_connect_time());
+    SetTime(conn->last_seen, w->mutable_last_seen_time());
+  }
+  *response->mutable_stats() = stats_;
+  response->mutable_stats()->set_duplicates_dispatched(scheduler_.duplicates_dispatched());
+  return absl::OkStatus();
+}
+
+// ---- Watchers -----------------------------------------------------------------------------
+
+bool Coordinator::Impl::HasJob(const std::string& job_id, JobNumber* number) {
+  std::lock_guard<std::mutex> lock(mu_);
+  JobRecord* job = jobs_.Find(job_id);
+  if (job != nullptr) *number = job->number;
+  return job != nullptr;
+}
+
+absl::Status Coordinator::Impl::AddWatcher(Watcher* watcher) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (stopping_) return absl::UnavailableError("coordinator is shutting down");
+  watcher->Ref();
+  watchers_.emplace(watcher->job, watcher);
+  return absl::OkStatus();
+}
+
+void Coordinator::Impl::RemoveWatcher(Watcher* watcher) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto [begin, end] = watchers_.equal_range(watcher->job);
+  for (auto it = begin; it != end; ++it) {
+    if (it->second == watcher) {
+      watchers_.erase(it);
+      watcher->Unref();
+      return;
+    }
+  }
+}
+
+// ---- Workers ------------------------------------------------------------------------------
+
+void Coordinator::Impl::OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& message) {
+  Sends sends;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    const absl::Time now = options_.clock();
+    if (!conn->registered) {
+      if (!message.has_register_()) {
+        sends.closes.emplace_back(conn, grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                                                     "register: must be the first message"));
+        conn->Ref();
+      } else {
+        RegisterLocked(conn, message.register_(), &sends);
+      }
+    } else if (!workers_.contains(conn->number)) {
+      // Declared lost (missed heartbeat) and closed; ignore stragglers until the stream ends.
+    } else {
+      conn->last_seen = now;
+      scheduler_.Touch(conn->number, now);
+      switch (message.kind_case()) {
+        case v1::AttachRequest::kHeartbeat:
+          conn->counters = message.heartbeat().counters();
+          break;
+        case v1::AttachRequest::kResults:
+          ResultsLocked(conn, *message.mutable_results(), &sends);
+          break;
+        case v1::AttachRequest::kReturnTiles:
+          for (const auto& t : message.return_tiles().tiles()) {
+            if (JobRecord* job = jobs_.Find(t.job_id())) {
+              scheduler_.Return(conn->number, TileRef{job->number, t.tile_index()});
+            }
+          }
+          PumpLocked(now, &sends);
+          break;
+        case v1::AttachRequest::kJobFailure:
+          if (JobRecord* job = jobs_.Find(message.job_failure().job_id());
+              job != nullptr && !IsTerminal(job->state)) {
+            spdlog::warn("event=job_failure job={} worker={} code={} error=\"{}\"", job->id,
+                         conn->id, message.job_failure().code(), message.job_failure().message());
+            EndJobLocked(*job, JobState::kFailed,
+                         absl::StrCat("worker ", conn->id, ": ", message.job_failure().message()),
+                         &sends);
+            PumpLocked(now, &sends);
+          }
+          break;
+        case v1::AttachRequest::kDrain:
+          conn->draining = true;
+          scheduler_.SetDraining(conn->number);
+          spdlog::info("event=worker_draining worker={} in_flight={}", conn->id,
+                       scheduler_.InFlight(conn->number));
+          break;
+        default:
+          break;
+      }
+    }
+  }
+  sends.Flush();
+}
+
+void Coordinator::Impl::RegisterLocked(WorkerConn* conn, const v1::RegisterWorker& reg,
+                                       Sends* sends) {
+  if (reg.protocol_version() != 1 || reg.threads() < 1) {
+    conn->Ref();
+    sends->closes.emplace_back(
+        conn, grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                           reg.threads() < 1 ? "register.threads: must be >= 1"
+                                             : "register.protocol_version: must be 1"));
+    return;
+  }
+  if (stopping_) {
+    conn->Ref();
+    sends->closes.emplace_back(conn, grpc::Status(grpc::StatusCode::UNAVAILABLE, "stopping"));
+    return;
+  }
+  const absl::Time now = options_.clock();
+  conn->registered = true;
+  conn->number = next_worker_++;
+  conn->id = absl::StrCat("w-", conn->number);
+  conn->name = reg.name();
+  conn->threads = reg.threads();
+  conn->connect_time = now;
+  conn->last_seen = now;
+  conn->Ref();
+  workers_[conn->number] = conn;
+  scheduler_.AddWorker(conn->number, reg.threads(), std::max(reg.max_in_flight(), reg.threads()),
+                       now);
+  v1::AttachResponse ack;
+  ack.mutable_registered()->set_worker_id(conn->id);
+  SetDuration(options_.heartbeat_timeout, ack.mutable_registered()->mutable_heartbeat_timeout());
+  SendLocked(conn, std::move(ack), sends);
+  spdlog::info("event=worker_registered worker={} name={} peer={} threads={}", conn->id, conn->name,
+               conn->peer, conn->threads);
+  AssignLocked(conn, now, sends);
+}
+
+void Coordinator::Impl::AssignLocked(WorkerConn* conn, absl::Time now, Sends* sends) {
+  std::vector<TileScheduler::Assignment> assigned = scheduler_.Assign(conn->number, now);
+  if (assigned.empty()) return;
+  v1::AttachResponse msg;
+  auto* out = msg.mutable_assignments();
+  for (const auto& a : assigned) {
+    JobRecord* job = jobs_.Find(a.ref.job);
+    if (job == nullptr) continue;
+    if (job->state == JobState::kQueued) {
+      (void)jobs_.Transition(*job, JobState::kRunning, now);
+      spdlog::info("event=job_started job={} queued_seconds={:.3f}", job->id,
+                   absl::ToDoubleSeconds(now - job->create_time));
+    }
+    if (conn->known_jobs.insert(job->number).second) {
+      auto* spec = out->add_jobs();
+      spec->set_job_id(job->id);
+      spec->set_bundle_digest(job->spec.bundle_digest);
+      spec->mutable_bundle()->set_scene_path(job->spec.scene_path);
+      for (const auto& f : job->spec.files) {
+        auto* bf = spec->mutable_bundle()->add_files();
+        bf->set_path(f.path);
+        bf->set_digest(f.digest);
+        bf->set_size_bytes(f.size_bytes);
+      }
+      auto* s = spec->mutable_settings();
+      s->set_width(job->spec.settings.width);
+      s->set_height(job->spec.settings.height);
+      s->set_spp(job->spec.settings.spp);
+      s->set_max_depth(job->spec.settings.max_depth);
+      s->set_light_samples(job->spec.settings.light_samples);
+      s->set_seed(job->spec.settings.seed);
+    }
+    auto* t = out->add_tiles();
+    t->set_job_id(job->id);
+    t->set_tile_index(a.ref.tile);
+    *t->mutable_rect() = rpc::ToProto(a.rect);
+    SetTime(a.deadline, t->mutable_lease_deadline());
+  }
+  stats_.set_tiles_dispatched(stats_.tiles_dispatched() + int64_t(assigned.size()));
+  SendLocked(conn, std::move(msg), sends);
+}
+
+void Coordinator::Impl::PumpLocked(absl::Time now, Sends* sends) {
+  if (!scheduler_.AnyQueuedTiles() && !options_.duplicates) return;
+  for (auto& [n, conn] : workers_) AssignLocked(conn, now, sends);
+}
+
+void Coordinator::Impl::ResultsLocked(WorkerConn* conn, v1::TileResults& results, Sends* sends) {
+  const absl::Time now = options_.clock();
+  std::map<WorkerNumber, v1::AttachResponse> cancels;
+  for (v1::TileResult& r : *results.mutable_results()) {
+    JobRecord* job = jobs_.Find(r.job_id());
+    if (job == nullptr || IsTerminal(job->state)) continue;
+    const TileRef ref{job->number, r.tile_index()};
+    auto result = scheduler_.Complete(conn->number, ref, now);
+    if (result.outcome == TileScheduler::CompleteResult::kDuplicate) {
+      stats_.set_duplicate_results(stats_.duplicate_results() + 1);
+      continue;
+    }
+    if (result.outcome != TileScheduler::CompleteResult::kAccepted) continue;
+    const TileRect rect = rpc::FromProto(r.rect());
+    absl::Status pasted = assemblers_.at(job->number)->PasteBytes(rect, r.rgba());
+    if (!pasted.ok()) {
+      EndJobLocked(*job, JobState::kFailed,
+                   absl::StrCat("worker ", conn->id, " sent a bad tile: ", pasted.message()),
+                   sends);
+      continue;
+    }
+    ++job->tiles_done;
+    job->rays += rpc::FromProto(r.rays());
+    ++job->worker_tiles[conn->id];
+    ++conn->tiles_credited;
+    auto [wb, we] = watchers_.equal_range(job->number);
+    for (auto it = wb; it != we; ++it) {
+      if (it->second->include_tiles) it->second->AddTile(rect, r.rgba());
+    }
+    for (WorkerNumber other : result.other_holders) {
+      auto* t = cancels[other].mutable_cancel()->add_tiles();
+      t->set_job_id(job->id);
+      t->set_tile_index(r.tile_index());
+    }
+    if (result.job_done) {
+      scheduler_.RemoveJob(job->number);
+      to_finish_.push_back(job->number);
+      cv_.notify_all();
+    }
+  }
+  for (auto& [other, msg] : cancels) {
+    auto it = workers_.find(other);
+    if (it != workers_.end()) SendLocked(it->second, std::move(msg), sends);
+  }
+  AssignLocked(conn, now, sends);
+}
+
+void Coordinator::Impl::RemoveWorkerLocked(WorkerConn* conn, bool lost, const char* reason) {
+  auto it = workers_.find(conn->number);
+  if (it == workers_.end() || it->second != conn) return;
+  const int64_t requeued = scheduler_.RemoveWorker(conn->number);
+  workers_.erase(it);
+  stats_.set_tiles_requeued(stats_.tiles_requeued() + requeued);
+  if (lost) stats_.set_workers_lost(stats_.workers_lost() + 1);
+  spdlog::log(lost ? spdlog::level::warn : spdlog::level::info,
+              "event=worker_removed worker={} reason=\"{}\" requeued={}", conn->id, reason,
+              requeued);
+  conn->Unref();  // The map's reference.
+}
+
+void Coordinator::Impl::OnWorkerGone(WorkerConn* conn, const char* reason) {
+  Sends sends;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (!conn->registered || !workers_.contains(conn->number)) return;
+    const bool lost = !conn->draining || scheduler_.InFlight(conn->number) > 0;
+    RemoveWorkerLocked(conn, lost, reason);
+    PumpLocked(options_.clock(), &sends);
+  }
+  sends.Flush();
+}
+
+// ---- Background threads -------------------------------------------------------------------
+
+void Coordinator::Impl::TickerLoop() {
+  std::unique_lock<std::mutex> lock(mu_);
+  while (!stopping_) {
+    cv_.wait_for(lock, absl::ToChronoMilliseconds(options_.tick));
+    if (stopping_) break;
+    const absl::Time now = options_.clock();
+    Sends sends;
+    TileScheduler::ExpireResult expired = scheduler_.Expire(now);
+    stats_.set_tiles_requeued(stats_.tiles_requeued() + expired.requeued);
+    for (WorkerNumber n : expired.lost_workers) {
+      auto it = workers_.find(n);
+      if (it == workers_.end()) continue;
+      WorkerConn* conn = it->second;
+      workers_.erase(it);
+      stats_.set_workers_lost(stats_.workers_lost() + 1);
+      spdlog::warn("event=worker_removed worker={} reason=\"heartbeat missed\"", conn->id);
+      // The map's reference moves to the close.
+      sends.closes.emplace_back(
+          conn, grpc::Status(grpc::StatusCode::UNAVAILABLE, "heartbeat missed; tiles reassigned"));
+    }
+    for (const auto& [n, ref] : expired.expired_leases) {
+      auto wit = workers_.find(n);
+      JobRecord* job = jobs_.Find(ref.job);
+      if (wit == workers_.end() || job == nullptr) continue;
+      spdlog::warn("event=lease_expired worker={} job={} tile={}", wit->second->id, job->id,
+                   ref.tile);
+      v1::AttachResponse msg;
+      auto* t = msg.mutable_cancel()->add_tiles();
+      t->set_job_id(job->id);
+      t->set_tile_index(ref.tile);
+      SendLocked(wit->second, std::move(msg), &sends);
+    }
+    PumpLocked(now, &sends);
+    // Progress for watchers that are due (or whose job just ended).
+    std::vector<std::tuple<Watcher*, v1::JobStatus, bool>> offers;
+    for (auto& [number, watcher] : watchers_) {
+      JobRecord* job = jobs_.Find(number);
+      if (job == nullptr) continue;
+      const bool terminal = IsTerminal(job->state);
+      if (!terminal && now - watcher->last_sent < watcher->interval) continue;
+      watcher->last_sent = now;
+      v1::JobStatus status;
+      FillStatusLocked(*job, &status);
+      watcher->Ref();
+      offers.emplace_back(watcher, std::move(status), terminal);
+    }
+    lock.unlock();
+    sends.Flush();
+    for (auto& [watcher, status, terminal] : offers) {
+      watcher->Offer(status, terminal);
+      watcher->Unref();
+    }
+    lock.lock();
+  }
+}
+
+void Coordinator::Impl::FinisherLoop() {
+  std::unique_lock<std::mutex> lock(mu_);
+  while (true) {
+    cv_.wait(lock, [&] { return stopping_ || !to_finish_.empty(); });
+    if (stopping_) return;
+    const JobNumber number = to_finish_.front();
+    to_finish_.pop_front();
+    JobRecord* job = jobs_.Find(number);
+    auto ait = assemblers_.find(number);
+    if (job == nullptr || job->state != JobState::kRunning || ait == assemblers_.end()) continue;
+    Image image = ait->second->TakeImage();
+    assemblers_.erase(ait);
+    const OutputFormat format = job->spec.format;
+    const fs::path path =
+        options_.data_dir / "images" / absl::StrCat(job->id, ImageFormatExtension(ToCore(format)));
+    lock.unlock();
+    // Encoding a large image takes a while; no RPC waits on it and mu_ is free meanwhile.
+    absl::Status written = WriteImage(image, path, ToCore(format));
+    std::error_code ec;
+    const int64_t size = written.ok() ? int64_t(fs::file_size(path, ec)) : 0;
+    lock.lock();
+    job = jobs_.Find(number);
+    if (job == nullptr || job->state != JobState::kRunning) continue;  // Cancelled meanwhile.
+    Sends sends;
+    if (written.ok()) {
+      job->image_path = path.string();
+      job->image_size_bytes = size;
+      EndJobLocked(*job, JobState::kCompleted, "", &sends);
+    } else {
+      EndJobLocked(*job, JobState::kFailed, absl::StrCat("writing the image: ", written.message()),
+                   &sends);
+    }
+    lock.unlock();
+    sends.Flush();
+    lock.lock();
+  }
+}
+
+// ---- Coordinator --------------------------------------------------------------------------
+
+absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Start(CoordinatorOptions options) {
+  if (options.default_tile_size < 1) {
+    return absl::InvalidArgumentError("--default-tile: must be >= 1");
+  }
+  if (options.max_unfinished_jobs < 1) {
+    return absl::InvalidArgumentError("--max-queued-jobs: must be >= 1");
+  }
+  auto impl = std::make_unique<Impl>(std::move(options));
+  if (absl::Status s = impl->Start(); !s.ok()) return s;
+  return std::unique_ptr<Coordinator>(new Coordinator(std::move(impl)));
+}
+
+Coordinator::Coordinator(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Coordinator::~Coordinator() = default;
+int Coordinator::port() const { return impl_->port(); }
+void Coordinator::StartDrain() { impl_->StartDrain(); }
+bool Coordinator::WaitIdle(absl::Duration timeout) { return impl_->WaitIdle(timeout); }
+void Coordinator::Shutdown() { impl_->Shutdown(); }
+
+}  // namespace tilecast::server

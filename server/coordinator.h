@@ -1,0 +1,65 @@
+// The tilecast coordinator: accepts jobs from clients, schedules their tiles on the workers
+// attached to it, assembles the results and serves the final images (docs/protocol.md).
+// No gRPC in this header (pImpl), shaped like TensorStore's CoordinatorServer:
+//
+//   CoordinatorOptions options;
+//   options.listen = "127.0.0.1:0";
+//   TILECAST_ASSIGN_OR_RETURN(auto coordinator, Coordinator::Start(options));
+//   std::cout << coordinator->port();
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
+
+namespace tilecast::server {
+
+struct CoordinatorOptions {
+  std::string listen = "127.0.0.1:0";  // HOST:PORT; port 0 picks a free port (see port()).
+  std::filesystem::path data_dir;      // Uploaded files and images; empty: a fresh temp dir.
+  int default_tile_size = 32;          // Pixels, for jobs that leave tile_size at 0.
+  int64_t max_image_pixels = int64_t(1) << 26;  // width * height; RESOURCE_EXHAUSTED above.
+  int64_t max_tile_pixels = int64_t(1) << 22;   // One tile must fit one message.
+  int64_t max_tiles_per_job = int64_t(1) << 22;
+  int64_t max_bundle_bytes = int64_t(2) << 30;  // Per file and per bundle.
+  int max_unfinished_jobs = 64;                 // QUEUED + RUNNING; RESOURCE_EXHAUSTED above.
+  absl::Duration heartbeat_timeout = absl::Seconds(6);
+  absl::Duration tile_lease = absl::Seconds(120);
+  absl::Duration window_target = absl::Milliseconds(50);
+  int max_window = 512;
+  bool duplicates = true;                        // Tail-end speculative duplicates on idle workers.
+  absl::Duration tick = absl::Milliseconds(50);  // Expiry checks and progress pushes.
+  absl::Duration keepalive_time = absl::Seconds(20);
+  absl::Duration keepalive_timeout = absl::Seconds(10);
+  std::function<absl::Time()> clock = [] { return absl::Now(); };
+  std::string ToString() const;
+};
+
+class Coordinator {
+ public:
+  static absl::StatusOr<std::unique_ptr<Coordinator>> Start(CoordinatorOptions options);
+  ~Coordinator();  // Shuts down (cancels open streams).
+  Coordinator(const Coordinator&) = delete;
+  Coordinator& operator=(const Coordinator&) = delete;
+
+  int port() const;
+  // Stops accepting jobs (UNAVAILABLE) and reports NOT_SERVING on health checks.
+  void StartDrain();
+  // Waits until no job is QUEUED or RUNNING; false on timeout.
+  bool WaitIdle(absl::Duration timeout);
+  void Shutdown();
+
+  class Impl;  // Internal (coordinator_impl.h).
+
+ private:
+  explicit Coordinator(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tilecast::server

@@ -1,0 +1,386 @@
+// The coordinator's gRPC services: thin final classes that validate, call Coordinator::Impl and
+// finish. Streams are reactors; no reaction blocks (file chunks are small local reads/writes).
+#include <spdlog/spdlog.h>
+
+#include <fstream>
+#include <system_error>
+
+#include "absl/strings/str_cat.h"
+#include "proto/rpc_util.h"
+#include "server/coordinator_impl.h"
+
+namespace tilecast::server {
+namespace {
+
+namespace fs = std::filesystem;
+
+grpc::ServerUnaryReactor* FinishUnary(grpc::CallbackServerContext* context,
+                                      const absl::Status& status) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  reactor->Finish(rpc::ToGrpcStatus(status));
+  return reactor;
+}
+
+// Streams a local file in 1 MiB chunks (FetchImage, FetchBlob). `Response` has data and
+// size_bytes; `first` is applied to the first message.
+template <typename Response>
+class FileStreamer final : public grpc::ServerWriteReactor<Response> {
+ public:
+  FileStreamer(const absl::StatusOr<fs::path>& path, std::function<void(Response*)> first)
+      : first_(std::move(first)) {
+    if (!path.ok()) {
+      this->Finish(rpc::ToGrpcStatus(path.status()));
+      return;
+    }
+    in_.open(*path, std::ios::binary);
+    std::error_code ec;
+    size_ = int64_t(fs::file_size(*path, ec));
+    if (!in_ || ec) {
+      this->Finish(grpc::Status(grpc::StatusCode::INTERNAL, "stored file is unreadable"));
+      return;
+    }
+    WriteNext();
+  }
+
+ private:
+  void WriteNext() {
+    out_.Clear();
+    if (first_) {
+      first_(&out_);
+      first_ = nullptr;
+      out_.set_size_bytes(size_);
+    } else if (sent_ >= size_) {
+      this->Finish(grpc::Status::OK);
+      return;
+    }
+    const int64_t n = std::min<int64_t>(rpc::kChunkBytes, size_ - sent_);
+    std::string* data = out_.mutable_data();
+    data->resize(size_t(n));
+    in_.read(data->data(), n);
+    if (in_.gcount() != n) {
+      this->Finish(grpc::Status(grpc::StatusCode::DATA_LOSS, "stored file shrank while read"));
+      return;
+    }
+    sent_ += n;
+    this->StartWrite(&out_);
+  }
+  void OnWriteDone(bool ok) override {
+    if (!ok) {
+      this->Finish(grpc::Status(grpc::StatusCode::CANCELLED, "client went away"));
+      return;
+    }
+    WriteNext();
+  }
+  void OnDone() override { delete this; }
+
+  std::function<void(Response*)> first_;
+  std::ifstream in_;
+  int64_t size_ = 0;
+  int64_t sent_ = 0;
+  Response out_;
+};
+
+// UploadBlob: chunks go to a temp file, which is verified and moved into the store at the end.
+class UploadReader final : public grpc::ServerReadReactor<v1::UploadBlobRequest> {
+ public:
+  UploadReader(Coordinator::Impl* impl, v1::UploadBlobResponse* response)
+      : impl_(impl), response_(response) {
+    StartRead(&in_);
+  }
+
+ private:
+  void OnReadDone(bool ok) override {
+    if (!ok) {  // Client half-closed: the upload is complete.
+      if (!started_) return Fail(absl::InvalidArgumentError("digest: no message received"));
+      out_.close();
+      bool stored = false;
+      absl::Status s = impl_->CommitUpload(temp_, digest_, size_, &stored);
+      temp_.clear();
+      response_->set_digest(digest_);
+      response_->set_stored(stored);
+      if (s.ok()) {
+        spdlog::info("event=file_uploaded digest={} bytes={} stored={}", digest_.substr(0, 12),
+                     size_, stored);
+      }
+      Finish(rpc::ToGrpcStatus(s));
+      return;
+    }
+    if (!started_) {
+      started_ = true;
+      digest_ = in_.digest();
+      size_ = in_.size_bytes();
+      if (absl::Status s = impl_->CheckUpload(digest_, size_); !s.ok()) return Fail(s);
+      temp_ = impl_->NewUploadPath();
+      out_.open(temp_, std::ios::binary | std::ios::trunc);
+      if (!out_) return Fail(absl::InternalError("cannot create the upload file"));
+    }
+    received_ += int64_t(in_.data().size());
+    if (in_.data().size() > size_t(rpc::kChunkBytes) || received_ > size_) {
+      return Fail(absl::InvalidArgumentError(
+          absl::StrCat("data: more bytes than size_bytes (", size_, ") or a chunk over 1 MiB")));
+    }
+    out_.write(in_.data().data(), std::streamsize(in_.data().size()));
+    if (!out_) return Fail(absl::ResourceExhaustedError("coordinator disk full"));
+    StartRead(&in_);
+  }
+  void Fail(const absl::Status& status) {
+    if (out_.is_open()) out_.close();
+    Finish(rpc::ToGrpcStatus(status));
+  }
+  void OnDone() override {
+    if (!temp_.empty()) {
+      std::error_code ec;
+      fs::remove(temp_, ec);
+    }
+    delete this;
+  }
+
+  Coordinator::Impl* impl_;
+  v1::UploadBlobResponse* response_;
+  v1::UploadBlobRequest in_;
+  bool started_ = false;
+  std::string digest_;
+  int64_t size_ = 0;
+  int64_t received_ = 0;
+  fs::path temp_;
+  std::ofstream out_;
+};
+
+}  // namespace
+
+// ---- WorkerConn ---------------------------------------------------------------------------
+
+WorkerConn::WorkerConn(Coordinator::Impl* impl, grpc::CallbackServerContext* context)
+    : impl_(impl) {
+  peer = context->peer();
+  StartRead(&in_);
+}
+
+void WorkerConn::OnReadDone(bool ok) {
+  if (!ok) {
+    impl_->OnWorkerGone(this, "stream closed");
+    Close(grpc::Status::OK);
+    return;
+  }
+  impl_->OnWorkerMessage(this, in_);
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (finished_) return;
+  }
+  StartRead(&in_);
+}
+
+void WorkerConn::Send(v1::AttachResponse message) {
+  std::unique_lock<std::mutex> lock(mu_);
+  if (finished_ || finish_pending_) return;
+  outbox_.push_back(std::move(message));
+  if (!writing_) StartNextWriteLocked(lock);
+}
+
+void WorkerConn::StartNextWriteLocked(std::unique_lock<std::mutex>& lock) {
+  // Merge queued assignments into one message: fewer, larger writes at high tile rates.
+  out_ = std::move(outbox_.front());
+  outbox_.pop_front();
+  while (out_.has_assignments() && !outbox_.empty() && outbox_.front().has_assignments()) {
+    auto* dst = out_.mutable_assignments();
+    auto* src = outbox_.front().mutable_assignments();
+    for (auto& j : *src->mutable_jobs()) *dst->add_jobs() = std::move(j);
+    for (auto& t : *src->mutable_tiles()) *dst->add_tiles() = std::move(t);
+    outbox_.pop_front();
+  }
+  writing_ = true;
+  lock.unlock();
+  StartWrite(&out_);
+}
+
+void WorkerConn::OnWriteDone(bool ok) {
+  std::unique_lock<std::mutex> lock(mu_);
+  writing_ = false;
+  if (ok && !outbox_.empty() && !finished_) {
+    StartNextWriteLocked(lock);
+    return;
+  }
+  if (finish_pending_ && !finished_) {
+    finished_ = true;
+    const grpc::Status status = finish_status_;
+    lock.unlock();
+    Finish(status);
+  }
+}
+
+void WorkerConn::Close(const grpc::Status& status) {
+  std::unique_lock<std::mutex> lock(mu_);
+  if (finished_ || finish_pending_) return;
+  outbox_.clear();
+  if (writing_) {  // Finish after the write in flight completes.
+    finish_pending_ = true;
+    finish_status_ = status;
+    return;
+  }
+  finished_ = true;
+  lock.unlock();
+  Finish(status);
+}
+
+void WorkerConn::OnCancel() {
+  impl_->OnWorkerGone(this, "stream cancelled");
+  Close(grpc::Status::CANCELLED);
+}
+
+void WorkerConn::OnDone() {
+  impl_->OnWorkerGone(this, "stream done");
+  Unref();
+}
+
+// ---- Watcher ------------------------------------------------------------------------------
+
+Watcher::Watcher(Coordinator::Impl* impl, JobNumber job_number, bool tiles, absl::Duration every)
+    : job(job_number), include_tiles(tiles), interval(every), impl_(impl) {}
+
+void Watcher::AddTile(const TileRect& rect, const std::string& rgba) {
+  std::lock_guard<std::mutex> lock(mu_);
+  constexpr size_t kMaxPreviewBytes = 4 << 20;
+  if (rgba.size() > kMaxPreviewBytes) return;
+  while (!preview_.empty() && preview_bytes_ + rgba.size() > kMaxPreviewBytes) {
+    preview_bytes_ -= preview_.front().rgba().size();
+    preview_.erase(preview_.begin());  // A slow client loses the oldest preview tiles.
+  }
+  v1::TilePixels& t = preview_.emplace_back();
+  *t.mutable_rect() = rpc::ToProto(rect);
+  t.set_rgba(rgba);
+  preview_bytes_ += rgba.size();
+}
+
+void Watcher::Offer(const v1::JobStatus& status, bool terminal) {
+  std::unique_lock<std::mutex> lock(mu_);
+  if (writing_ || finished_ || terminal_sent_) return;
+  out_.Clear();
+  *out_.mutable_status() = status;
+  for (auto& t : preview_) *out_.add_tiles() = std::move(t);
+  preview_.clear();
+  preview_bytes_ = 0;
+  writing_ = true;
+  terminal_sent_ = terminal;
+  lock.unlock();
+  StartWrite(&out_);
+}
+
+void Watcher::Fail(const grpc::Status& status) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    finished_ = true;
+  }
+  Finish(status);
+}
+
+void Watcher::OnWriteDone(bool ok) {
+  std::unique_lock<std::mutex> lock(mu_);
+  writing_ = false;
+  if (finished_) return;
+  if (!ok || terminal_sent_) {
+    finished_ = true;
+    lock.unlock();
+    Finish(ok ? grpc::Status::OK : grpc::Status::CANCELLED);
+  }
+}
+
+void Watcher::OnCancel() {
+  std::unique_lock<std::mutex> lock(mu_);
+  if (finished_ || writing_) return;  // A write in flight fails and finishes in OnWriteDone.
+  finished_ = true;
+  lock.unlock();
+  Finish(grpc::Status::CANCELLED);
+}
+
+void Watcher::OnDone() {
+  impl_->RemoveWatcher(this);
+  Unref();
+}
+
+// ---- RenderService ------------------------------------------------------------------------
+
+grpc::ServerUnaryReactor* RenderServiceImpl::FindMissingBlobs(
+    grpc::CallbackServerContext* context, const v1::FindMissingBlobsRequest* request,
+    v1::FindMissingBlobsResponse* response) {
+  return FinishUnary(context, impl_->FindMissingBlobs(*request, response));
+}
+
+grpc::ServerReadReactor<v1::UploadBlobRequest>* RenderServiceImpl::UploadBlob(
+    grpc::CallbackServerContext* /*context*/, v1::UploadBlobResponse* response) {
+  return new UploadReader(impl_, response);
+}
+
+grpc::ServerUnaryReactor* RenderServiceImpl::SubmitJob(grpc::CallbackServerContext* context,
+                                                       const v1::SubmitJobRequest* request,
+                                                       v1::SubmitJobResponse* response) {
+  absl::Status s = impl_->SubmitJob(*request, response);
+  if (!s.ok())
+    spdlog::info("event=submit_rejected code={} error=\"{}\"", int(s.code()),
+                 std::string(s.message()));
+  return FinishUnary(context, s);
+}
+
+grpc::ServerWriteReactor<v1::WatchJobResponse>* RenderServiceImpl::WatchJob(
+    grpc::CallbackServerContext* /*context*/, const v1::WatchJobRequest* request) {
+  JobNumber number = 0;
+  const bool found = impl_->HasJob(request->job_id(), &number);
+  const int ms = request->interval_ms() == 0 ? 200 : std::clamp(request->interval_ms(), 20, 10000);
+  auto* watcher = new Watcher(impl_, number, request->include_tiles(), absl::Milliseconds(ms));
+  if (!found) {
+    watcher->Fail(grpc::Status(grpc::StatusCode::NOT_FOUND,
+                               absl::StrCat("job_id: no job \"", request->job_id(), "\"")));
+  } else if (absl::Status s = impl_->AddWatcher(watcher); !s.ok()) {
+    watcher->Fail(rpc::ToGrpcStatus(s));
+  }
+  return watcher;
+}
+
+grpc::ServerUnaryReactor* RenderServiceImpl::GetJob(grpc::CallbackServerContext* context,
+                                                    const v1::GetJobRequest* request,
+                                                    v1::GetJobResponse* response) {
+  return FinishUnary(context, impl_->GetJob(*request, response));
+}
+
+grpc::ServerUnaryReactor* RenderServiceImpl::ListJobs(grpc::CallbackServerContext* context,
+                                                      const v1::ListJobsRequest* request,
+                                                      v1::ListJobsResponse* response) {
+  return FinishUnary(context, impl_->ListJobs(*request, response));
+}
+
+grpc::ServerUnaryReactor* RenderServiceImpl::CancelJob(grpc::CallbackServerContext* context,
+                                                       const v1::CancelJobRequest* request,
+                                                       v1::CancelJobResponse* response) {
+  absl::Status s = impl_->CancelJob(*request, response);
+  if (s.ok()) spdlog::info("event=job_cancel_requested job={}", request->job_id());
+  return FinishUnary(context, s);
+}
+
+grpc::ServerWriteReactor<v1::FetchImageResponse>* RenderServiceImpl::FetchImage(
+    grpc::CallbackServerContext* /*context*/, const v1::FetchImageRequest* request) {
+  v1::ImageFormat format = v1::IMAGE_FORMAT_UNSPECIFIED;
+  absl::StatusOr<fs::path> path = impl_->ImagePath(request->job_id(), &format);
+  return new FileStreamer<v1::FetchImageResponse>(
+      path, [format](v1::FetchImageResponse* r) { r->set_format(format); });
+}
+
+grpc::ServerUnaryReactor* RenderServiceImpl::ListWorkers(grpc::CallbackServerContext* context,
+                                                         const v1::ListWorkersRequest* /*req*/,
+                                                         v1::ListWorkersResponse* response) {
+  return FinishUnary(context, impl_->ListWorkers(response));
+}
+
+// ---- WorkerService ------------------------------------------------------------------------
+
+grpc::ServerBidiReactor<v1::AttachRequest, v1::AttachResponse>* WorkerServiceImpl::Attach(
+    grpc::CallbackServerContext* context) {
+  return new WorkerConn(impl_, context);
+}
+
+grpc::ServerWriteReactor<v1::FetchBlobResponse>* WorkerServiceImpl::FetchBlob(
+    grpc::CallbackServerContext* /*context*/, const v1::FetchBlobRequest* request) {
+  absl::StatusOr<fs::path> path = impl_->BlobPath(request->digest());
+  if (path.ok()) impl_->CountFileServed();
+  return new FileStreamer<v1::FetchBlobResponse>(path, [](v1::FetchBlobResponse*) {});
+}
+
+}  // namespace tilecast::server

@@ -1,0 +1,96 @@
+// tilecast-coordinator: splits jobs into tiles, schedules them on attached workers, assembles
+// and serves the images. Flags also read TILECAST_* environment variables (see --help).
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+
+#include "proto/rpc_util.h"
+#include "server/coordinator.h"
+
+int main(int argc, char** argv) {
+  tilecast::server::CoordinatorOptions o;
+  std::string port_file, log_level = "info", data_dir;
+  double heartbeat_s = 6, lease_s = 120, drain_s = 300, max_bundle_mb = 2048;
+  bool no_duplicates = false;
+  CLI::App app{"tilecast coordinator: schedules render tiles on the workers that attach to it"};
+  app.add_option("--listen", o.listen, "HOST:PORT to serve on; port 0 picks a free port")
+      ->envname("TILECAST_LISTEN")
+      ->capture_default_str();
+  app.add_option("--port-file", port_file, "Write the bound port to this file once serving")
+      ->envname("TILECAST_PORT_FILE");
+  app.add_option("--data-dir", data_dir,
+                 "Folder for uploaded scene files and images "
+                 "(default: a temporary folder removed at exit)")
+      ->envname("TILECAST_DATA_DIR");
+  app.add_option("--default-tile", o.default_tile_size,
+                 "Tile size in pixels for jobs that "
+                 "do not choose one")
+      ->envname("TILECAST_DEFAULT_TILE")
+      ->capture_default_str();
+  app.add_option("--max-image-pixels", o.max_image_pixels, "Largest width*height accepted")
+      ->envname("TILECAST_MAX_IMAGE_PIXELS")
+      ->capture_default_str();
+  app.add_option("--max-bundle-mb", max_bundle_mb, "Largest scene bundle accepted, MiB")
+      ->envname("TILECAST_MAX_BUNDLE_MB")
+      ->capture_default_str();
+  app.add_option("--max-queued-jobs", o.max_unfinished_jobs, "Most QUEUED+RUNNING jobs at once")
+      ->envname("TILECAST_MAX_QUEUED_JOBS")
+      ->capture_default_str();
+  app.add_option("--heartbeat-timeout", heartbeat_s,
+                 "Seconds of worker silence before its "
+                 "tiles are reassigned")
+      ->envname("TILECAST_HEARTBEAT_TIMEOUT")
+      ->capture_default_str();
+  app.add_option("--tile-lease", lease_s, "Seconds a worker has to return a tile")
+      ->envname("TILECAST_TILE_LEASE")
+      ->capture_default_str();
+  app.add_flag("--no-duplicates", no_duplicates,
+               "Do not re-dispatch straggling tiles to idle "
+               "workers at the end of a job")
+      ->envname("TILECAST_NO_DUPLICATES");
+  app.add_option("--drain-timeout", drain_s, "On SIGTERM, seconds to let running jobs finish")
+      ->envname("TILECAST_DRAIN_TIMEOUT")
+      ->capture_default_str();
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
+      ->envname("TILECAST_LOG_LEVEL")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  tilecast::rpc::SetupLogging("coordinator", log_level);
+  o.data_dir = data_dir;
+  o.max_bundle_bytes = int64_t(max_bundle_mb * 1024 * 1024);
+  o.heartbeat_timeout = absl::Seconds(heartbeat_s);
+  o.tile_lease = absl::Seconds(lease_s);
+  o.duplicates = !no_duplicates;
+
+  // Signals are taken synchronously by this thread; block them before gRPC starts its threads.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  auto coordinator = tilecast::server::Coordinator::Start(o);
+  if (!coordinator.ok()) {
+    spdlog::error("event=start_failed error=\"{}\"", std::string(coordinator.status().message()));
+    std::cerr << "tilecast-coordinator: " << coordinator.status().message() << "\n";
+    return 1;
+  }
+  std::cout << "tilecast-coordinator listening port=" << (*coordinator)->port() << std::endl;
+  if (!port_file.empty()) {
+    const std::string tmp = port_file + ".tmp";
+    std::ofstream(tmp) << (*coordinator)->port() << "\n";
+    std::rename(tmp.c_str(), port_file.c_str());  // Readers never see a partial file.
+  }
+  int signal = 0;
+  sigwait(&signals, &signal);
+  spdlog::info("event=signal signal={} drain_timeout_s={}", signal, drain_s);
+  (*coordinator)->StartDrain();
+  const bool idle = (*coordinator)->WaitIdle(absl::Seconds(drain_s));
+  if (!idle) spdlog::warn("event=drain_timeout");
+  (*coordinator)->Shutdown();
+  return idle ? 0 : 2;
+}
