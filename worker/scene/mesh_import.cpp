@@ -1,0 +1,253 @@
+#include "worker/scene/mesh_import.h"
+
+#include <assimp/material.h>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <assimp/Importer.hpp>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <set>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/str_cat.h"
+#include "worker/scene/mesh_validation.h"
+#include "worker/scene/status_macros.h"
+
+namespace tilecast::scene_internal {
+namespace {
+
+// No aiProcess_GenNormals: a file without normals stays without them (flat shading), and no
+// aiProcess_PreTransformVertices: node transforms are applied below, in double precision.
+constexpr unsigned kImportFlags =
+    aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_ValidateDataStructure;
+
+glm::dmat4 ToGlm(const aiMatrix4x4& m) {
+  // assimp is row-major (a1 a2 a3 a4 is the first row); glm is indexed [column][row].
+  glm::dmat4 out;
+  const float* rows[4] = {&m.a1, &m.b1, &m.c1, &m.d1};
+  for (int row = 0; row < 4; ++row) {
+    for (int column = 0; column < 4; ++column) out[column][row] = rows[row][column];
+  }
+  return out;
+}
+
+// One placement of an aiMesh by the node hierarchy.
+struct MeshPlacement {
+  unsigned mesh_index;
+  glm::dmat4 mesh_to_file;
+  bool is_identity;
+};
+
+void CollectPlacements(const aiNode& node, const glm::dmat4& parent, bool parent_is_identity,
+                       int depth, std::vector<MeshPlacement>* placements) {
+  // A cyclic or absurdly deep hierarchy cannot come from a sane file; stop instead of recursing
+  // without end.
+  if (depth > 256) return;
+  const bool node_is_identity = node.mTransformation.IsIdentity();
+  const glm::dmat4 transform = node_is_identity ? parent : parent * ToGlm(node.mTransformation);
+  const bool is_identity = parent_is_identity && node_is_identity;
+  for (unsigned i = 0; i < node.mNumMeshes; ++i) {
+    placements->push_back({node.mMeshes[i], transform, is_identity});
+  }
+  for (unsigned i = 0; i < node.mNumChildren; ++i) {
+    if (node.mChildren[i] != nullptr) {
+      CollectPlacements(*node.mChildren[i], transform, is_identity, depth + 1, placements);
+    }
+  }
+}
+
+absl::Status CheckColor(const Rgb& color, absl::string_view subject, absl::string_view material,
+                        absl::string_view what) {
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(color[i]) || color[i] < 0.0f) {
+      return absl::InvalidArgumentError(absl::StrCat(subject, ": material \"", material,
+                                                     "\": ", what, " must be finite and >= 0"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Kd -> diffuse, Ks -> specular, Ns -> shininess, Ka -> ambient, Ke -> emission (OBJ/MTL names;
+// assimp maps other formats' equivalents, e.g. glTF baseColorFactor, to the same keys).
+absl::StatusOr<MaterialDesc> ConvertMaterial(const aiMaterial& source, std::string name,
+                                             absl::string_view subject) {
+  MaterialDesc material;
+  material.name = std::move(name);
+  const auto read_color = [&source](const char* key, unsigned type, unsigned index, Rgb* out) {
+    aiColor3D color;
+    if (source.Get(key, type, index, color) == AI_SUCCESS) *out = Rgb(color.r, color.g, color.b);
+  };
+  read_color(AI_MATKEY_COLOR_DIFFUSE, &material.diffuse);
+  read_color(AI_MATKEY_COLOR_SPECULAR, &material.specular);
+  read_color(AI_MATKEY_COLOR_AMBIENT, &material.ambient);
+  read_color(AI_MATKEY_COLOR_EMISSIVE, &material.emission);
+  float shininess = 0.0f;
+  if (source.Get(AI_MATKEY_SHININESS, shininess) == AI_SUCCESS) material.shininess = shininess;
+
+  SCENE_RETURN_IF_ERROR(CheckColor(material.diffuse, subject, material.name, "diffuse (Kd)"));
+  SCENE_RETURN_IF_ERROR(CheckColor(material.specular, subject, material.name, "specular (Ks)"));
+  SCENE_RETURN_IF_ERROR(CheckColor(material.ambient, subject, material.name, "ambient (Ka)"));
+  SCENE_RETURN_IF_ERROR(CheckColor(material.emission, subject, material.name, "emission (Ke)"));
+  if (!std::isfinite(material.shininess) || material.shininess < 0.0f) {
+    return absl::InvalidArgumentError(absl::StrCat(subject, ": material \"", material.name,
+                                                   "\": shininess (Ns) must be finite and >= 0"));
+  }
+  return material;
+}
+
+absl::Status ImportMaterials(const aiScene& scene, absl::string_view mesh_name,
+                             absl::string_view subject,
+                             const std::vector<unsigned>& file_material_per_triangle,
+                             ImportedMesh* imported) {
+  // Only materials that some triangle uses, in the file's order.
+  std::map<unsigned, uint32_t> used;  // File material index -> index in imported->materials.
+  for (const unsigned file_index : file_material_per_triangle) used.emplace(file_index, 0);
+  std::set<std::string> taken_names;
+  for (auto& [file_index, local_index] : used) {
+    if (file_index >= scene.mNumMaterials || scene.mMaterials[file_index] == nullptr) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(subject, ": a mesh uses material ", file_index, ", which is missing"));
+    }
+    const aiMaterial& source = *scene.mMaterials[file_index];
+    std::string material_name = source.GetName().C_Str();
+    if (material_name != AI_DEFAULT_MATERIAL_NAME) imported->has_own_materials = true;
+    if (material_name.empty()) material_name = absl::StrCat("material", file_index);
+    // Names identify materials in the scene, so two file materials must not share one.
+    if (!taken_names.insert(material_name).second) {
+      absl::StrAppend(&material_name, "#", file_index);
+      taken_names.insert(material_name);
+    }
+    SCENE_ASSIGN_OR_RETURN(
+        MaterialDesc material,
+        ConvertMaterial(source, absl::StrCat(mesh_name, ":", material_name), subject));
+    local_index = static_cast<uint32_t>(imported->materials.size());
+    imported->materials.push_back(std::move(material));
+  }
+  imported->triangle_material.reserve(file_material_per_triangle.size());
+  for (const unsigned file_index : file_material_per_triangle) {
+    imported->triangle_material.push_back(used.at(file_index));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolved_path,
+                                            absl::string_view mesh_name) {
+  const std::string subject = MeshSubject(mesh_name);
+  Assimp::Importer importer;
+  const std::string extension = absl::AsciiStrToLower(resolved_path.extension().string());
+  if (extension.empty() || !importer.IsExtensionSupported(extension)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        subject, ": unknown mesh format \"", extension,
+        "\": assimp cannot read it (supported formats include .obj, .ply, .gltf, .glb, .stl)"));
+  }
+  const aiScene* scene = importer.ReadFile(resolved_path.string(), kImportFlags);
+  if (scene == nullptr) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(subject, ": cannot be read: ", importer.GetErrorString()));
+  }
+  if ((scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0 || scene->mRootNode == nullptr) {
+    return absl::InvalidArgumentError(absl::StrCat(subject, ": contains no triangle meshes"));
+  }
+
+  std::vector<MeshPlacement> placements;
+  CollectPlacements(*scene->mRootNode, glm::dmat4(1.0), true, 0, &placements);
+
+  // Raw file coordinates are checked before transforming, so that one NaN counts once rather
+  // than spreading into every coordinate a transform mixes it with.
+  std::set<unsigned> used_meshes;
+  bool every_mesh_has_normals = true;
+  uint64_t vertex_total = 0;
+  for (const MeshPlacement& placement : placements) {
+    if (placement.mesh_index >= scene->mNumMeshes ||
+        scene->mMeshes[placement.mesh_index] == nullptr) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(subject, ": a node refers to missing mesh ", placement.mesh_index));
+    }
+    const aiMesh& mesh = *scene->mMeshes[placement.mesh_index];
+    if (!mesh.HasPositions()) {
+      return absl::InvalidArgumentError(absl::StrCat(subject, ": a mesh has no vertex positions"));
+    }
+    vertex_total += mesh.mNumVertices;
+    every_mesh_has_normals = every_mesh_has_normals && mesh.HasNormals();
+    used_meshes.insert(placement.mesh_index);
+  }
+  if (vertex_total > std::numeric_limits<uint32_t>::max()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(subject, ": has ", vertex_total, " vertices, more than 32-bit indices allow"));
+  }
+  size_t bad_coordinates = 0;
+  for (const unsigned mesh_index : used_meshes) {
+    const aiMesh& mesh = *scene->mMeshes[mesh_index];
+    for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+      const aiVector3D& p = mesh.mVertices[v];
+      bad_coordinates += (IsValidCoordinate(p.x) ? 0 : 1) + (IsValidCoordinate(p.y) ? 0 : 1) +
+                         (IsValidCoordinate(p.z) ? 0 : 1);
+    }
+  }
+  SCENE_RETURN_IF_ERROR(BadCoordinatesError(subject, bad_coordinates));
+
+  ImportedMesh imported;
+  imported.mesh = std::make_shared<MeshData>();
+  MeshData& out = *imported.mesh;
+  out.name = std::string(mesh_name);
+  out.positions.reserve(vertex_total);
+  // A file where only some meshes have normals cannot have one normal per vertex: drop them all.
+  const bool keep_normals = every_mesh_has_normals && !placements.empty();
+  if (keep_normals) out.normals.reserve(vertex_total);
+  std::vector<unsigned> file_material_per_triangle;
+
+  for (const MeshPlacement& placement : placements) {
+    const aiMesh& mesh = *scene->mMeshes[placement.mesh_index];
+    const uint32_t base = static_cast<uint32_t>(out.positions.size());
+    const glm::dmat3 normal_matrix =
+        glm::transpose(glm::inverse(glm::dmat3(placement.mesh_to_file)));
+    // A mirroring transform turns the winding around; swap two corners to keep faces facing out.
+    const bool mirrors = glm::determinant(glm::dmat3(placement.mesh_to_file)) < 0.0;
+    for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+      const aiVector3D& p = mesh.mVertices[v];
+      if (placement.is_identity) {
+        out.positions.emplace_back(p.x, p.y, p.z);
+      } else {
+        out.positions.emplace_back(placement.mesh_to_file * glm::dvec4(p.x, p.y, p.z, 1.0));
+      }
+      if (keep_normals) {
+        const aiVector3D& n = mesh.mNormals[v];
+        if (placement.is_identity) {
+          out.normals.emplace_back(n.x, n.y, n.z);
+        } else {
+          const glm::dvec3 transformed = normal_matrix * glm::dvec3(n.x, n.y, n.z);
+          const double length = glm::length(transformed);
+          out.normals.emplace_back(length > 0.0 ? transformed / length : transformed);
+        }
+      }
+    }
+    for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+      const aiFace& face = mesh.mFaces[f];
+      // Points and lines survive triangulation; they are not surfaces, so they are skipped.
+      if (face.mNumIndices != 3) continue;
+      for (unsigned corner = 0; corner < 3; ++corner) {
+        if (face.mIndices[corner] >= mesh.mNumVertices) {
+          return absl::InvalidArgumentError(
+              absl::StrCat(subject, ": face ", f, " uses vertex index ", face.mIndices[corner],
+                           ", out of range for ", mesh.mNumVertices, " vertices"));
+        }
+      }
+      std::array<uint32_t, 3> triangle = {base + face.mIndices[0], base + face.mIndices[1],
+                                          base + face.mIndices[2]};
+      if (mirrors) std::swap(triangle[1], triangle[2]);
+      out.triangles.push_back(triangle);
+      file_material_per_triangle.push_back(mesh.mMaterialIndex);
+    }
+  }
+  // Also catches coordinates that a node transform pushed out of range.
+  SCENE_RETURN_IF_ERROR(ValidateMeshData(out, subject));
+  SCENE_RETURN_IF_ERROR(
+      ImportMaterials(*scene, mesh_name, subject, file_material_per_triangle, &imported));
+  return imported;
+}
+
+}  // namespace tilecast::scene_internal

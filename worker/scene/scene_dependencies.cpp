@@ -1,0 +1,187 @@
+// ListSceneDependencies: the files a scene pulls in, found from the scene JSON and the mesh
+// files' text headers (OBJ mtllib lines, glTF buffer/image URIs) without importing any mesh.
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <set>
+#include <string>
+#include <system_error>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+#include "worker/scene/json_text.h"
+#include "worker/scene/mesh_validation.h"
+#include "worker/scene/scene_loader.h"
+#include "worker/scene/scene_parser.h"
+#include "worker/scene/status_macros.h"
+
+namespace tilecast {
+namespace {
+
+namespace fs = std::filesystem;
+using scene_internal::Json;
+
+// The "file" of every mesh object, groups included, as written. Malformed parts are skipped:
+// LoadSceneFile reports them; this only needs to find the files.
+void CollectMeshFiles(const Json& objects, int depth, std::vector<std::string>* files) {
+  if (!objects.is_array() || depth > scene_internal::kMaxGroupDepth) return;
+  for (const Json& object : objects) {
+    if (!object.is_object()) continue;
+    const auto type = object.find("type");
+    if (type == object.end() || !type->is_string()) continue;
+    if (*type == "mesh") {
+      const auto file = object.find("file");
+      if (file != object.end() && file->is_string() && !file->get<std::string>().empty()) {
+        files->push_back(file->get<std::string>());
+      }
+    } else if (*type == "group") {
+      const auto children = object.find("children");
+      if (children != object.end()) CollectMeshFiles(*children, depth + 1, files);
+    }
+  }
+}
+
+// glTF URIs are RFC 3986 references: "my%20file.bin" names "my file.bin".
+std::string PercentDecode(absl::string_view uri) {
+  std::string decoded;
+  decoded.reserve(uri.size());
+  for (size_t i = 0; i < uri.size(); ++i) {
+    if (uri[i] == '%' && i + 2 < uri.size() && absl::ascii_isxdigit(uri[i + 1]) &&
+        absl::ascii_isxdigit(uri[i + 2])) {
+      decoded.push_back(
+          static_cast<char>(std::stoi(std::string(uri.substr(i + 1, 2)), nullptr, 16)));
+      i += 2;
+    } else {
+      decoded.push_back(uri[i]);
+    }
+  }
+  return decoded;
+}
+
+// File names an OBJ pulls in: its mtllib lines. Like assimp, the rest of the line is one name.
+std::vector<std::string> ObjReferences(const fs::path& obj_path) {
+  std::vector<std::string> names;
+  std::ifstream in(obj_path, std::ios::binary);
+  std::string line;
+  while (std::getline(in, line)) {
+    absl::string_view rest = absl::StripLeadingAsciiWhitespace(line);
+    if (!absl::ConsumePrefix(&rest, "mtllib")) continue;
+    if (rest.empty() || !absl::ascii_isspace(static_cast<unsigned char>(rest.front()))) continue;
+    rest = absl::StripAsciiWhitespace(rest);
+    if (!rest.empty()) names.emplace_back(rest);
+  }
+  return names;
+}
+
+// External buffers and images of a glTF JSON document (data: URIs are embedded, not files).
+std::vector<std::string> GltfJsonReferences(absl::string_view json_text) {
+  std::vector<std::string> names;
+  absl::StatusOr<Json> document =
+      scene_internal::ParseJsonText(json_text, scene_internal::DuplicateKeys::kKeepLast);
+  if (!document.ok() || !document->is_object()) return names;
+  for (const char* list : {"buffers", "images"}) {
+    const auto entries = document->find(list);
+    if (entries == document->end() || !entries->is_array()) continue;
+    for (const Json& entry : *entries) {
+      if (!entry.is_object()) continue;
+      const auto uri = entry.find("uri");
+      if (uri == entry.end() || !uri->is_string()) continue;
+      const std::string value = uri->get<std::string>();
+      if (value.empty() || absl::StartsWithIgnoreCase(value, "data:")) continue;
+      names.push_back(PercentDecode(value));
+    }
+  }
+  return names;
+}
+
+// A .glb starts with a 12-byte header and a JSON chunk; only that chunk is read.
+std::vector<std::string> GlbReferences(const fs::path& glb_path) {
+  std::ifstream in(glb_path, std::ios::binary);
+  unsigned char header[20];
+  if (!in.read(reinterpret_cast<char*>(header), sizeof(header))) return {};
+  const auto read_u32 = [&header](size_t offset) {
+    return static_cast<uint32_t>(header[offset]) | static_cast<uint32_t>(header[offset + 1]) << 8 |
+           static_cast<uint32_t>(header[offset + 2]) << 16 |
+           static_cast<uint32_t>(header[offset + 3]) << 24;
+  };
+  constexpr uint32_t kMagicGltf = 0x46546C67;  // "glTF"
+  constexpr uint32_t kChunkJson = 0x4E4F534A;  // "JSON"
+  const uint32_t json_length = read_u32(12);
+  if (read_u32(0) != kMagicGltf || read_u32(16) != kChunkJson) return {};
+  // The whole file's length bounds the chunk, so a corrupt header cannot make us allocate 4 GB.
+  std::error_code error;
+  const uintmax_t file_size = fs::file_size(glb_path, error);
+  if (error || json_length > file_size) return {};
+  std::string json_text(json_length, '\0');
+  if (!in.read(json_text.data(), json_length)) return {};
+  return GltfJsonReferences(json_text);
+}
+
+std::vector<std::string> ReferencedFileNames(const fs::path& mesh_path) {
+  const std::string extension = absl::AsciiStrToLower(mesh_path.extension().string());
+  if (extension == ".obj") return ObjReferences(mesh_path);
+  if (extension == ".gltf") {
+    absl::StatusOr<std::string> text = scene_internal::ReadWholeFile(mesh_path, "glTF file");
+    return text.ok() ? GltfJsonReferences(*text) : std::vector<std::string>{};
+  }
+  if (extension == ".glb") return GlbReferences(mesh_path);
+  return {};
+}
+
+absl::StatusOr<std::vector<std::string>> ListDependencies(const fs::path& scene_path) {
+  SCENE_ASSIGN_OR_RETURN(const std::string text,
+                         scene_internal::ReadWholeFile(scene_path, "scene file"));
+  SCENE_ASSIGN_OR_RETURN(const Json root, scene_internal::ParseJsonText(text));
+  if (!root.is_object()) return absl::InvalidArgumentError("scene: must be a JSON object");
+  std::vector<std::string> mesh_files;
+  if (const auto objects = root.find("objects"); objects != root.end()) {
+    CollectMeshFiles(*objects, 0, &mesh_files);
+  }
+
+  std::error_code error;
+  fs::path scene_dir = fs::absolute(scene_path, error).parent_path();
+  if (error) scene_dir = scene_path.parent_path();
+  scene_dir = scene_dir.lexically_normal();
+  const auto relative_to_scene = [&scene_dir](const fs::path& absolute) {
+    return absolute.lexically_relative(scene_dir).generic_string();
+  };
+
+  std::set<std::string> dependencies;  // Sorted and without duplicates.
+  std::set<fs::path> scanned_meshes;
+  for (const std::string& file : mesh_files) {
+    const fs::path mesh_path = (scene_dir / fs::path(file)).lexically_normal();
+    if (!fs::is_regular_file(mesh_path, error)) {
+      return absl::NotFoundError(absl::StrCat(
+          scene_internal::MeshSubject(fs::path(file).lexically_normal().generic_string()),
+          ": file not found (resolved to ", mesh_path.string(), ")"));
+    }
+    dependencies.insert(relative_to_scene(mesh_path));
+    if (!scanned_meshes.insert(mesh_path).second) continue;
+    for (const std::string& name : ReferencedFileNames(mesh_path)) {
+      const fs::path referenced = (mesh_path.parent_path() / fs::path(name)).lexically_normal();
+      // A reference to a missing file is left out: the importers go on without it too (an OBJ
+      // without its .mtl gets a default material).
+      if (fs::is_regular_file(referenced, error))
+        dependencies.insert(relative_to_scene(referenced));
+    }
+  }
+  return std::vector<std::string>(dependencies.begin(), dependencies.end());
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<std::string>> ListSceneDependencies(
+    const std::filesystem::path& scene_path) {
+  try {
+    return ListDependencies(scene_path);
+  } catch (const std::bad_alloc&) {
+    return absl::ResourceExhaustedError("scene: out of memory while listing dependencies");
+  } catch (const std::exception& exception) {
+    return absl::InternalError(absl::StrCat("scene: unexpected error: ", exception.what()));
+  }
+}
+
+}  // namespace tilecast

@@ -1,0 +1,75 @@
+// The parts of a scene file, each parsed from its JSON value into scene_desc.h types. Internal
+// to the scene loader; scene_loader.cc ties them together.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <glm/glm.hpp>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "worker/core/scene_desc.h"
+#include "worker/scene/json_fields.h"
+#include "worker/scene/mesh_import.h"
+
+namespace tilecast::scene_internal {
+
+// Bounds of the numeric settings (docs/scene-format.md).
+inline constexpr int kMaxImageSide = 65536;
+inline constexpr int kMaxSpp = 65536;
+inline constexpr int kMaxDepth = 64;
+inline constexpr int kMaxAreaLightSamples = 4096;
+inline constexpr int kMaxGroupDepth = 100;
+
+// `path` is the material's JSON path ("materials.glass"); `name` becomes MaterialDesc::name.
+absl::StatusOr<MaterialDesc> ParseMaterial(const Json& value, const std::string& path,
+                                           const std::string& name);
+
+absl::StatusOr<LightDesc> ParseLight(const Json& value, const std::string& path);
+
+// Walks "objects" (spheres, meshes, groups), placing spheres in world space and meshes as
+// instances; each mesh file is imported once and shared by all its instances.
+class ObjectParser {
+ public:
+  // `materials` maps the scene's own material names to indices in scene->materials.
+  ObjectParser(std::filesystem::path base_dir, const std::map<std::string, uint32_t>& materials,
+               SceneDesc* scene)
+      : base_dir_(std::move(base_dir)), materials_(materials), scene_(scene) {}
+
+  absl::Status ParseObjectList(const Json& objects, const std::string& path,
+                               const glm::dmat4& parent_to_world, int depth);
+
+  // Appends the file materials that instances without their own material need, and moves the
+  // meshes into scene->meshes. Call once, after the last ParseObjectList.
+  void Finish();
+
+ private:
+  struct MeshEntry {
+    std::shared_ptr<MeshData> mesh;
+    ImportedMesh imported;  // Files only: the file's own materials.
+    bool uses_file_materials = false;
+  };
+
+  absl::Status ParseObject(const Json& value, const std::string& path,
+                           const glm::dmat4& parent_to_world, int depth);
+  absl::Status ParseSphere(const ObjectReader& object, const glm::dmat4& object_to_world);
+  absl::Status ParseMesh(const ObjectReader& object, const glm::dmat4& object_to_world);
+  absl::StatusOr<uint32_t> ParseInlineMesh(const ObjectReader& object);
+  absl::StatusOr<uint32_t> LoadMeshFile(const ObjectReader& object, const std::string& file);
+  // The object's own "transform" applied after the parent's.
+  absl::StatusOr<glm::dmat4> ObjectToWorld(const ObjectReader& object,
+                                           const glm::dmat4& parent_to_world) const;
+  absl::StatusOr<uint32_t> MaterialIndex(const ObjectReader& object) const;
+
+  std::filesystem::path base_dir_;
+  const std::map<std::string, uint32_t>& materials_;
+  SceneDesc* scene_;
+  std::vector<MeshEntry> meshes_;  // Same indices as scene_->meshes will have.
+  std::map<std::filesystem::path, uint32_t> mesh_by_file_;  // Canonical path -> meshes_ index.
+};
+
+}  // namespace tilecast::scene_internal
