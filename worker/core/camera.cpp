@@ -16,11 +16,4 @@ Camera::Camera(const CameraDesc& desc, int width, int height) {
   top_left_ = glm::vec3(forward - right * half_width + up * half_height);
 }
 
-Ray Camera::ConstructRayThroughPixel(float px, float py) const {
-  Ray ray;
-  ray.origin = glm::vec3(0.0f);
-  ray.dir = glm::normalize(top_left_ + px * right_ + py * down_);
-  return ray;
-}
-
 }  // namespace tilecast

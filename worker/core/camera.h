@@ -17,7 +17,12 @@ class Camera {
   // The ray through image position (px, py) in pixel units: (0, 0) is the top-left corner of
   // the image, (width, height) the bottom-right; pixel (x, y) has its centre at (x+0.5, y+0.5).
   // The direction is normalised; the origin is the eye (render-space origin).
-  Ray ConstructRayThroughPixel(float px, float py) const;
+  Ray ConstructRayThroughPixel(float px, float py) const {  // Inline: once per camera sample.
+    Ray ray;
+    ray.origin = glm::vec3(0.0f);
+    ray.dir = glm::normalize(top_left_ + px * right_ + py * down_);
+    return ray;
+  }
 
  private:
   glm::vec3 right_{1, 0, 0};      // Image-plane step per pixel to the right.

@@ -1,9 +1,12 @@
 #include "worker/core/embree_accelerator.h"
 
 #include <embree3/rtcore.h>
+#include <xmmintrin.h>
 
 #include <atomic>
 #include <cmath>
+#include <cstddef>
+#include <cstring>
 #include <mutex>
 #include <string>
 
@@ -252,14 +255,10 @@ EmbreeAccelerator::~EmbreeAccelerator() = default;
 namespace {
 
 void FillRay(const Ray& ray, RTCRay* out) {
-  out->org_x = ray.origin.x;
-  out->org_y = ray.origin.y;
-  out->org_z = ray.origin.z;
-  out->tnear = ray.t_near;
-  out->dir_x = ray.dir.x;
-  out->dir_y = ray.dir.y;
-  out->dir_z = ray.dir.z;
-  out->time = 0.0f;
+  // Embree reads org+tnear and dir+time with 16-byte loads; writing them with 16-byte stores
+  // avoids a store-forwarding stall per ray (Embree manual, "Performance Recommendations").
+  _mm_store_ps(&out->org_x, _mm_setr_ps(ray.origin.x, ray.origin.y, ray.origin.z, ray.t_near));
+  _mm_store_ps(&out->dir_x, _mm_setr_ps(ray.dir.x, ray.dir.y, ray.dir.z, 0.0f));
   out->tfar = ray.t_far;
   out->mask = 0xFFFFFFFFu;  // Masks are compiled into Debian's Embree: set them.
   out->id = 0;
@@ -286,8 +285,11 @@ bool EmbreeAccelerator::Intersect(const Ray& ray, bool coherent, RayHit* hit) co
   if (ray_hit.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
 
   hit->t = ray_hit.ray.tfar;
-  hit->u = ray_hit.hit.u;
-  hit->v = ray_hit.hit.v;
+  // One 8-byte copy: the caller reads u and v together, and a wide load of two narrow stores
+  // would stall on store forwarding.
+  static_assert(offsetof(RayHit, v) == offsetof(RayHit, u) + sizeof(float));
+  static_assert(offsetof(RTCHit, v) == offsetof(RTCHit, u) + sizeof(float));
+  std::memcpy(&hit->u, &ray_hit.hit.u, 2 * sizeof(float));
   hit->primitive = ray_hit.hit.primID;
   if (ray_hit.hit.instID[0] != RTC_INVALID_GEOMETRY_ID) {
     hit->kind = RayHit::Kind::kInstancedMesh;

@@ -56,7 +56,7 @@ Rgb RayCaster::SamplePixel(int x, int y, int sample_index) const {
 bool RayCaster::FindIntersection(const Ray& ray, bool coherent, SurfacePoint* surface) const {
   RayHit hit;
   if (!scene_.accelerator().Intersect(ray, coherent, &hit)) return false;
-  *surface = scene_.Surface(hit, ray);
+  scene_.Surface(hit, ray, surface);
   return true;
 }
 

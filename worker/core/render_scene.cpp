@@ -1,5 +1,6 @@
 #include "worker/core/render_scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/matrix_transform.hpp>
@@ -10,11 +11,25 @@
 namespace tilecast {
 namespace {
 
+// Normalises v; false (leaving *out alone) when v has no usable direction (zero, NaN or Inf).
+bool TryNormalize(const glm::vec3& v, glm::vec3* out) {
+  const float length2 = glm::dot(v, v);
+  if (length2 > 1e-30f && length2 < 1e30f) {  // The common case: one rsqrt-free division.
+    *out = v * (1.0f / std::sqrt(length2));
+    return true;
+  }
+  // Tiny vectors (whose squared length flushes to zero) and huge ones: rescale first.
+  if (!AllFinite(v)) return false;
+  const float largest = std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)});
+  if (!(largest > 0.0f)) return false;
+  const glm::vec3 scaled = v / largest;
+  *out = scaled * (1.0f / std::sqrt(glm::dot(scaled, scaled)));
+  return true;
+}
+
 glm::vec3 SafeNormalize(const glm::vec3& v, const glm::vec3& fallback) {
-  const float length = glm::length(v);
-  if (!(length > 0.0f) || !std::isfinite(length)) return fallback;
-  const glm::vec3 n = v / length;
-  return AllFinite(n) ? n : fallback;
+  glm::vec3 n;
+  return TryNormalize(v, &n) ? n : fallback;
 }
 
 bool Finite(const glm::dvec3& v) {
@@ -228,7 +243,8 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> RenderScene::Build(const Scen
   return scene;
 }
 
-SurfacePoint RenderScene::SphereSurface(uint32_t sphere, float t, const Ray& ray) const {
+void RenderScene::SphereSurface(uint32_t sphere, float t, const Ray& ray,
+                                SurfacePoint* surface) const {
   const SphereView& s = spheres_[sphere];
   // Re-project the hit onto the sphere in double: the point's error is then only the final
   // rounding to float, independent of how far the ray travelled.
@@ -236,17 +252,16 @@ SurfacePoint RenderScene::SphereSurface(uint32_t sphere, float t, const Ray& ray
   const double length = glm::length(along);
   const glm::dvec3 normal = length > 0.0 ? along / length : -glm::normalize(glm::dvec3(ray.dir));
   const glm::dvec3 position = s.center + s.radius * normal;
-  SurfacePoint sp;
+  SurfacePoint& sp = *surface;
   sp.position = glm::vec3(position);
   sp.position_error = Gamma(5) * glm::abs(sp.position);
   sp.geometric_normal = glm::vec3(normal);
   sp.shading_normal = sp.geometric_normal;
   sp.material = sphere_materials_[sphere];
-  return sp;
 }
 
-SurfacePoint RenderScene::Surface(const RayHit& hit, const Ray& ray) const {
-  if (hit.kind == RayHit::Kind::kSphere) return SphereSurface(hit.primitive, hit.t, ray);
+void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surface) const {
+  if (hit.kind == RayHit::Kind::kSphere) return SphereSurface(hit.primitive, hit.t, ray, surface);
 
   const Instance* instance =
       hit.kind == RayHit::Kind::kInstancedMesh ? &instances_[hit.geometry] : nullptr;
@@ -263,25 +278,29 @@ SurfacePoint RenderScene::Surface(const RayHit& hit, const Ray& ray) const {
   glm::vec3 position = b0 * p0 + b1 * p1 + b2 * p2;
   glm::vec3 error = Gamma(7) * (glm::abs(b0 * p0) + glm::abs(b1 * p1) + glm::abs(b2 * p2));
   glm::vec3 geometric = glm::cross(p1 - p0, p2 - p0);
-  glm::vec3 shading = mesh.normals.empty() ? geometric
-                                           : b0 * mesh.normals[tri[0]] + b1 * mesh.normals[tri[1]] +
-                                                 b2 * mesh.normals[tri[2]];
+  glm::vec3 shading(0.0f);
+  if (!mesh.normals.empty()) {
+    shading = b0 * mesh.normals[tri[0]] + b1 * mesh.normals[tri[1]] + b2 * mesh.normals[tri[2]];
+  }
   if (instance) {
     TransformPoint(instance->object_to_render, position, error, &position, &error);
     geometric = instance->normal_to_render * geometric;
-    shading = instance->normal_to_render * shading;
+    if (!mesh.normals.empty()) shading = instance->normal_to_render * shading;
   }
-  SurfacePoint sp;
+  SurfacePoint& sp = *surface;
   sp.position = position;
   sp.position_error = error;
   // Degenerate (zero-area) triangles have no normal; face the ray so shading stays finite.
-  sp.geometric_normal = SafeNormalize(geometric, SafeNormalize(-ray.dir, glm::vec3(0, 0, 1)));
-  sp.shading_normal = SafeNormalize(shading, sp.geometric_normal);
-  if (glm::dot(sp.shading_normal, sp.geometric_normal) < 0.0f)
+  if (!TryNormalize(geometric, &sp.geometric_normal)) {
+    sp.geometric_normal = SafeNormalize(-ray.dir, glm::vec3(0.0f, 0.0f, 1.0f));
+  }
+  if (mesh.normals.empty() || !TryNormalize(shading, &sp.shading_normal)) {
+    sp.shading_normal = sp.geometric_normal;
+  } else if (glm::dot(sp.shading_normal, sp.geometric_normal) < 0.0f) {
     sp.shading_normal = -sp.shading_normal;
+  }
   sp.material =
       instance && instance->material ? *instance->material : mesh.triangle_materials[hit.primitive];
-  return sp;
 }
 
 }  // namespace tilecast

@@ -64,7 +64,13 @@ class RenderScene {
 
   // Recomputes the hit point from the primitive (never from origin + t*dir) with its error
   // bound, and the normals.
-  SurfacePoint Surface(const RayHit& hit, const Ray& ray) const;
+  // Written through a pointer rather than returned: the hot path then stores each field once.
+  void Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surface) const;
+  SurfacePoint Surface(const RayHit& hit, const Ray& ray) const {
+    SurfacePoint surface;
+    Surface(hit, ray, &surface);
+    return surface;
+  }
 
  private:
   struct Mesh {                        // Float geometry in the space its BVH was built in.
@@ -82,7 +88,7 @@ class RenderScene {
   };
 
   RenderScene() = default;
-  SurfacePoint SphereSurface(uint32_t sphere, float t, const Ray& ray) const;
+  void SphereSurface(uint32_t sphere, float t, const Ray& ray, SurfacePoint* surface) const;
 
   CameraDesc camera_;
   glm::dvec3 world_origin_{0.0};

@@ -21,16 +21,22 @@ inline uint32_t HashUint32(uint32_t x) {
 class SampleStream {
  public:
   SampleStream(uint32_t seed, uint32_t x, uint32_t y, uint32_t sample_index)
-      : state_(HashUint32(seed ^ HashUint32(x ^ HashUint32(y ^ HashUint32(sample_index))))) {}
+      : seed_(seed), x_(x), y_(y), sample_index_(sample_index) {}
 
   // Uniform in [0, 1), with 24 random bits so the value is exact in float and never 1.
   float Next() {
+    if (!started_) {  // Hash lazily: most camera samples (no area lights) never draw a number.
+      state_ = HashUint32(seed_ ^ HashUint32(x_ ^ HashUint32(y_ ^ HashUint32(sample_index_))));
+      started_ = true;
+    }
     state_ = HashUint32(state_ + 0x9e3779b9u);
     return float(state_ >> 8) * 0x1p-24f;
   }
 
  private:
-  uint32_t state_;
+  uint32_t seed_, x_, y_, sample_index_;
+  uint32_t state_ = 0;
+  bool started_ = false;
 };
 
 // Stratified 2D grid of size cols x rows covering count samples (cols * rows >= count).

@@ -1,0 +1,122 @@
+// Primary- and shadow-ray throughput of the renderer core on one mesh, with the camera given the
+// way Embree's viewer takes it (-vp/-vi/-vu/-fov), so both render the same view of the same
+// model. Prints one CSV line per timed run and a summary with medians.
+#include <sys/resource.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "worker/core/render.h"
+#include "worker/core/render_scene.h"
+#include "worker/scene/scene_loader.h"
+
+namespace {
+
+double Median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  const size_t n = values.size();
+  return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
+int64_t PeakRssBytes() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return int64_t(usage.ru_maxrss) * 1024;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tilecast core ray-throughput benchmark"};
+  std::string mesh;
+  std::array<double, 3> eye{0, 0, 5}, look_at{0, 0, 0}, up{0, 1, 0};
+  double fov = 37;
+  int width = 1024, height = 1024, threads = 1, runs = 5, warmup = 1, tile = 16;
+  bool shadows = false;
+  std::string label;
+  app.add_option("--mesh", mesh, "Mesh file (OBJ, PLY, glTF)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--vp", eye, "Camera position");
+  app.add_option("--vi", look_at, "Camera look-at point");
+  app.add_option("--vu", up, "Camera up vector");
+  app.add_option("--fov", fov, "Vertical field of view in degrees");
+  app.add_option("--width", width)->check(CLI::Range(1, 65536));
+  app.add_option("--height", height)->check(CLI::Range(1, 65536));
+  app.add_option("--threads", threads)->check(CLI::Range(1, 1024));
+  app.add_option("--runs", runs, "Timed runs")->check(CLI::Range(1, 1000));
+  app.add_option("--warmup", warmup, "Untimed runs first")->check(CLI::Range(0, 1000));
+  app.add_option("--tile", tile, "Tile size in pixels")->check(CLI::Range(1, 65536));
+  app.add_flag("--shadows", shadows,
+               "Add a shadow-casting directional light: one shadow ray per lit primary hit");
+  app.add_option("--label", label, "Name printed in the CSV");
+  CLI11_PARSE(app, argc, argv);
+
+  // The scene: the mesh in one grey Lambert material, ambient light so unlit pixels are not
+  // black, and optionally the light of Embree viewer's default shader (direction (-1,-1,-1)).
+  nlohmann::json scene = {
+      {"camera", {{"eye", eye}, {"look_at", look_at}, {"up", up}, {"vfov_deg", fov}}},
+      {"image", {{"width", width}, {"height", height}}},
+      {"ambient", {0.2, 0.2, 0.2}},
+      {"materials", {{"grey", {{"diffuse", {0.8, 0.8, 0.8}}}}}},
+      {"lights", nlohmann::json::array()},
+      {"objects",
+       {{{"type", "mesh"},
+         {"file", std::filesystem::absolute(mesh).string()},
+         {"material", "grey"}}}}};
+  if (shadows) {
+    scene["lights"].push_back(
+        {{"type", "directional"}, {"direction", {-1, -1, -1}}, {"intensity", 1.0}});
+  }
+  auto desc = tilecast::ParseScene(scene.dump(), std::filesystem::current_path());
+  if (!desc.ok()) {
+    std::cerr << "error: " << desc.status() << "\n";
+    return 1;
+  }
+  const int64_t rss_before_build = PeakRssBytes();
+  auto render_scene = tilecast::BuildRenderScene(*desc);
+  if (!render_scene.ok()) {
+    std::cerr << "error: " << render_scene.status() << "\n";
+    return 1;
+  }
+  tilecast::RenderSettings settings;
+  settings.width = width;
+  settings.height = height;
+  settings.spp = 1;
+  settings.max_depth = 0;
+  tilecast::FrameOptions options;
+  options.threads = threads;
+  options.tile_size = tile;
+
+  std::printf("label,run,threads,seconds,primary_mrays_per_s,total_mrays_per_s\n");
+  std::vector<double> primary_rates, total_rates;
+  for (int run = -warmup; run < runs; ++run) {
+    auto frame = tilecast::RenderFrame(**render_scene, settings, options);
+    if (!frame.ok()) {
+      std::cerr << "error: " << frame.status() << "\n";
+      return 1;
+    }
+    if (run < 0) continue;
+    const double primary = double(frame->stats.primary_rays) / frame->seconds / 1e6;
+    const double total = double(frame->stats.total_rays()) / frame->seconds / 1e6;
+    primary_rates.push_back(primary);
+    total_rates.push_back(total);
+    std::printf("%s,%d,%d,%.4f,%.3f,%.3f\n", label.c_str(), run, threads, frame->seconds, primary,
+                total);
+  }
+  std::printf(
+      "summary label=%s threads=%d triangles=%lld median_primary_mrays_per_s=%.3f "
+      "median_total_mrays_per_s=%.3f per_thread_primary=%.3f bvh_bytes=%lld "
+      "peak_rss_bytes=%lld rss_before_build_bytes=%lld\n",
+      label.c_str(), threads, (long long)(*render_scene)->triangle_count(), Median(primary_rates),
+      Median(total_rates), Median(primary_rates) / threads, (long long)(*render_scene)->bvh_bytes(),
+      (long long)PeakRssBytes(), (long long)rss_before_build);
+  return 0;
+}
