@@ -42,11 +42,9 @@ class RefCounted {
   std::atomic<int> refs_{1};
 };
 
-class Coordinator::Impl;
-
 // One worker's Attach stream.
-class WorkerConn final : public grpc::ServerBidiReactor<v1::AttachRequest, v1::AttachResponse>,
-                         public RefCounted {
+class WorkerConn final : public RefCounted,
+                         public grpc::ServerBidiReactor<v1::AttachRequest, v1::AttachResponse> {
  public:
   WorkerConn(Coordinator::Impl* impl, grpc::CallbackServerContext* context);
   void Send(v1::AttachResponse message);
@@ -85,7 +83,7 @@ class WorkerConn final : public grpc::ServerBidiReactor<v1::AttachRequest, v1::A
 };
 
 // One WatchJob stream.
-class Watcher final : public grpc::ServerWriteReactor<v1::WatchJobResponse>, public RefCounted {
+class Watcher final : public RefCounted, public grpc::ServerWriteReactor<v1::WatchJobResponse> {
  public:
   Watcher(Coordinator::Impl* impl, JobNumber job, bool include_tiles, absl::Duration interval);
   // Writes the snapshot unless a write is in flight (the next tick retries).

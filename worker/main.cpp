@@ -1,0 +1,84 @@
+// tilecast-worker: attaches to a coordinator and renders the tiles it is given. SIGTERM drains
+// (queued tiles go back, tiles being rendered finish), a second SIGTERM/SIGINT exits at once.
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <cstdlib>
+#include <iostream>
+#include <thread>
+
+#include "proto/rpc_util.h"
+#include "worker/worker.h"
+
+int main(int argc, char** argv) {
+  tilecast::worker::WorkerOptions o;
+  std::string log_level = "info", cache_dir;
+  double cache_mb = 4096, reconnect_s = 60, drain_s = 120;
+  CLI::App app{"tilecast worker: renders tiles for a tilecast coordinator"};
+  app.add_option("--coordinator", o.coordinator, "Coordinator HOST:PORT")
+      ->envname("TILECAST_COORDINATOR")
+      ->required();
+  app.add_option("--threads", o.threads, "Render threads (0: one per hardware thread)")
+      ->envname("TILECAST_THREADS")
+      ->capture_default_str();
+  app.add_option("--max-in-flight", o.max_in_flight, "Most tiles held at once")
+      ->envname("TILECAST_MAX_IN_FLIGHT")
+      ->capture_default_str();
+  app.add_option("--cache-mb", cache_mb, "Memory budget for cached scenes (geometry + BVH), MiB")
+      ->envname("TILECAST_CACHE_MB")
+      ->capture_default_str();
+  app.add_option("--cache-dir", cache_dir,
+                 "Folder for downloaded scene files "
+                 "(default: a temporary folder removed at exit)")
+      ->envname("TILECAST_CACHE_DIR");
+  app.add_option("--name", o.name, "Display name (default: hostname-pid)")
+      ->envname("TILECAST_WORKER_NAME");
+  app.add_option("--reconnect-timeout", reconnect_s, "Seconds to keep retrying the coordinator")
+      ->envname("TILECAST_RECONNECT_TIMEOUT")
+      ->capture_default_str();
+  app.add_option("--drain-timeout", drain_s, "On SIGTERM, seconds to finish tiles in progress")
+      ->envname("TILECAST_DRAIN_TIMEOUT")
+      ->capture_default_str();
+  app.add_option("--health-listen", o.health_listen,
+                 "Serve grpc.health.v1 and reflection on "
+                 "HOST:PORT (for container probes)")
+      ->envname("TILECAST_HEALTH_LISTEN");
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
+      ->envname("TILECAST_LOG_LEVEL")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  tilecast::rpc::SetupLogging("worker", log_level);
+  o.cache_bytes = int64_t(cache_mb * 1024 * 1024);
+  o.cache_dir = cache_dir;
+  o.reconnect_timeout = absl::Seconds(reconnect_s);
+  o.drain_timeout = absl::Seconds(drain_s);
+
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);  // Inherited by every thread started below.
+
+  auto worker = tilecast::worker::Worker::Start(o);
+  if (!worker.ok()) {
+    std::cerr << "tilecast-worker: " << worker.status().message() << "\n";
+    return 1;
+  }
+  std::thread([&signals, w = worker->get()] {
+    int signal = 0;
+    sigwait(&signals, &signal);
+    spdlog::info("event=signal signal={} action=drain", signal);
+    w->Drain();
+    sigwait(&signals, &signal);
+    spdlog::warn("event=signal signal={} action=exit", signal);
+    std::_Exit(130);
+  }).detach();
+  absl::Status status = (*worker)->Wait();
+  if (!status.ok()) {
+    std::cerr << "tilecast-worker: " << status.message() << "\n";
+    std::_Exit(1);
+  }
+  spdlog::info("event=worker_exit");
+  std::_Exit(0);  // The signal thread is still parked in sigwait.
+}
