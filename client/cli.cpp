@@ -1,0 +1,260 @@
+// The `tilecast` command line: submit/watch/fetch against a coordinator, or `render`, which
+// runs a coordinator and a worker in this process (same code path, loopback) and renders.
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+
+#include "absl/strings/str_format.h"
+#include "absl/time/clock.h"
+#include "client/client.h"
+#include "proto/rpc_util.h"
+#include "server/coordinator.h"
+#include "worker/image/image_io.h"
+#include "worker/worker.h"
+
+namespace tilecast::client {
+namespace {
+
+int Fail(const absl::Status& status) {
+  std::cerr << "tilecast: " << status.message() << "\n";
+  return 1;
+}
+
+bool ParseSize(const std::string& text, JobRequest* r) {
+  int w = 0, h = 0;
+  char x = 0, extra = 0;
+  if (std::sscanf(text.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X') ||
+      w < 1 || h < 1) {
+    return false;
+  }
+  r->width = w;
+  r->height = h;
+  return true;
+}
+
+// One line, redrawn in place; only when stderr is a terminal.
+void ShowProgress(const Progress& p) {
+  static const bool tty = isatty(STDERR_FILENO) == 1;
+  if (!tty) return;
+  const double frac = p.tiles_total ? double(p.tiles_done) / double(p.tiles_total) : 0.0;
+  const int filled = int(frac * 30);
+  std::string bar(size_t(filled), '#');
+  bar.resize(30, ' ');
+  std::string eta = p.eta_seconds >= 0 ? absl::StrFormat("ETA %.1fs", p.eta_seconds) : "ETA -";
+  if (p.state == "QUEUED") eta = absl::StrFormat("queued (position %d)", p.queue_position);
+  std::fprintf(stderr, "\r[%s] %5.1f%% %lld/%lld tiles %7.2f Mrays/s %-20s", bar.c_str(),
+               100 * frac, static_cast<long long>(p.tiles_done),
+               static_cast<long long>(p.tiles_total), p.rays_per_second * 1e-6, eta.c_str());
+  if (p.state != "QUEUED" && p.state != "RUNNING") std::fprintf(stderr, "\n");
+  std::fflush(stderr);
+}
+
+struct Common {
+  CallOptions call;
+  double rpc_timeout_s = 30, wait_timeout_s = 86400;
+  void Finalize() {
+    call.rpc_timeout = absl::Seconds(rpc_timeout_s);
+    call.wait_timeout = absl::Seconds(wait_timeout_s);
+  }
+};
+
+struct SubmitArgs {
+  JobRequest request;
+  std::string size;
+  std::string out;
+  bool detach = false;
+  int threads = 0;
+  bool verbose = false;
+};
+
+void AddJobFlags(CLI::App* cmd, SubmitArgs* a) {
+  cmd->add_option("SCENE", a->request.scene, "Scene JSON file (docs/scene-format.md)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("-o,--output", a->out,
+                  "Output image; the extension picks the format "
+                  "(.exr keeps linear float; .png .tif .jpg are 8-bit sRGB). Default: "
+                  "SCENE's name with .png");
+  cmd->add_option("--size", a->size, "Image size WxH in pixels (default: the scene's)");
+  cmd->add_option("--spp", a->request.spp, "Samples per pixel (default: the scene's)")
+      ->check(CLI::Range(1, 1 << 16));
+  cmd->add_option("--max-depth", a->request.max_depth, "Bounce limit (default: the scene's)")
+      ->check(CLI::Range(0, 1000));
+  cmd->add_option("--tile", a->request.tile_size,
+                  "Tile edge in pixels (0: the coordinator's "
+                  "default, 32)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--seed", a->request.seed, "Random seed mixed into every pixel");
+}
+
+absl::Status PrepareJob(SubmitArgs* a) {
+  if (!a->size.empty() && !ParseSize(a->size, &a->request)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--size: \"", a->size, "\" is not WxH with positive integers (e.g. 640x480)"));
+  }
+  if (a->out.empty()) a->out = a->request.scene.stem().string() + ".png";
+  absl::StatusOr<ImageFormat> format = ImageFormatFromPath(a->out);
+  if (!format.ok())
+    return absl::InvalidArgumentError(absl::StrCat("-o: ", format.status().message()));
+  static const char* kNames[] = {"exr", "png", "tiff", "jpeg"};
+  a->request.format = kNames[int(*format)];
+  return absl::OkStatus();
+}
+
+// Submit, follow, fetch: shared by `submit` and `render`.
+int SubmitFlow(const CallOptions& call, SubmitArgs& a, bool summary_on_stdout) {
+  const absl::Time start = absl::Now();
+  absl::StatusOr<Submitted> job = Submit(call, a.request);
+  if (!job.ok()) return Fail(job.status());
+  if (a.verbose || a.detach) {
+    std::cerr << "submitted " << job->job_id << " (" << job->upload.files_uploaded << " of "
+              << job->upload.files << " files uploaded, " << job->upload.bytes_uploaded
+              << " bytes)\n";
+  }
+  if (a.detach) {
+    std::cout << job->job_id << "\n";
+    return 0;
+  }
+  absl::StatusOr<Progress> last = Watch(call, job->job_id, ShowProgress);
+  if (!last.ok()) return Fail(last.status());
+  if (last->state != "COMPLETED") {
+    return Fail(absl::AbortedError(
+        absl::StrCat(job->job_id, " ", last->state, last->error.empty() ? "" : ": ", last->error)));
+  }
+  if (absl::Status s = FetchImage(call, job->job_id, a.out); !s.ok()) return Fail(s);
+  const double secs = absl::ToDoubleSeconds(absl::Now() - start);
+  const std::string line =
+      absl::StrFormat("%s: %dx%d spp=%d in %.3f s (render %.3f s), %.1f Mrays, %.2f Mrays/s -> %s",
+                      job->job_id, job->width, job->height, job->spp, secs, last->elapsed_seconds,
+                      double(last->rays) * 1e-6, last->rays_per_second * 1e-6, a.out);
+  (summary_on_stdout ? std::cout : std::cerr) << line << std::endl;
+  return 0;
+}
+
+int RunRender(SubmitArgs& a, const std::string& log_level) {
+  rpc::SetupLogging("tilecast", a.verbose ? "info" : log_level);
+  if (absl::Status s = PrepareJob(&a); !s.ok()) return Fail(s);
+  server::CoordinatorOptions co;
+  co.listen = "127.0.0.1:0";
+  auto coordinator = server::Coordinator::Start(co);
+  if (!coordinator.ok()) return Fail(coordinator.status());
+  worker::WorkerOptions wo;
+  wo.coordinator = absl::StrCat("127.0.0.1:", (*coordinator)->port());
+  wo.threads = a.threads;
+  wo.name = "embedded";
+  auto worker = worker::Worker::Start(wo);
+  if (!worker.ok()) return Fail(worker.status());
+  CallOptions call;
+  call.coordinator = wo.coordinator;
+  const int rc = SubmitFlow(call, a, /*summary_on_stdout=*/true);
+  (*worker)->Drain();  // Idle by now: detaches cleanly at once.
+  (void)(*worker)->Wait();
+  worker->reset();
+  (*coordinator)->Shutdown();
+  return rc;
+}
+
+}  // namespace
+
+int RunCli(int argc, char** argv) {
+  CLI::App app{
+      "tilecast: distributed tile-based ray casting.\n"
+      "  tilecast render SCENE -o OUT          render here (embedded coordinator + worker)\n"
+      "  tilecast submit SCENE --coordinator H:P -o OUT   render on a farm"};
+  app.require_subcommand(1);
+  std::string log_level = "warn";
+  app.add_option("--log-level", log_level, "Log level of embedded services and the client")
+      ->envname("TILECAST_LOG_LEVEL")
+      ->capture_default_str();
+  Common common;
+  auto add_common = [&](CLI::App* cmd) {
+    cmd->add_option("--coordinator", common.call.coordinator, "Coordinator HOST:PORT")
+        ->envname("TILECAST_COORDINATOR")
+        ->required();
+    cmd->add_option("--rpc-timeout", common.rpc_timeout_s, "Deadline of each call, seconds")
+        ->capture_default_str();
+  };
+
+  SubmitArgs render_args;
+  CLI::App* render = app.add_subcommand("render",
+                                        "Render SCENE on this machine through an "
+                                        "in-process coordinator and worker (loopback gRPC)");
+  AddJobFlags(render, &render_args);
+  render->add_option("--threads", render_args.threads, "Render threads (0: all cores)")
+      ->check(CLI::NonNegativeNumber);
+  render->add_flag("-v,--verbose", render_args.verbose, "Log the services' events");
+
+  SubmitArgs submit_args;
+  CLI::App* submit = app.add_subcommand("submit",
+                                        "Upload SCENE (what the coordinator lacks), "
+                                        "submit it, show progress and write the image");
+  AddJobFlags(submit, &submit_args);
+  add_common(submit);
+  submit->add_option("--priority", submit_args.request.priority, "-100..100, higher first")
+      ->check(CLI::Range(-100, 100));
+  submit->add_flag("--detach", submit_args.detach, "Print the job id and return at once");
+  submit
+      ->add_option("--timeout", common.wait_timeout_s,
+                   "Give up waiting after this many "
+                   "seconds")
+      ->capture_default_str();
+
+  std::string job_id, out;
+  auto job_cmd = [&](const char* name, const char* help) {
+    CLI::App* cmd = app.add_subcommand(name, help);
+    add_common(cmd);
+    cmd->add_option("JOB", job_id, "Job id (from submit or jobs)")->required();
+    return cmd;
+  };
+  CLI::App* jobs = app.add_subcommand("jobs", "List jobs, newest first");
+  add_common(jobs);
+  CLI::App* status = job_cmd("status", "Show one job");
+  CLI::App* watch = job_cmd("watch", "Follow a job until it ends");
+  watch->add_option("--timeout", common.wait_timeout_s, "Seconds")->capture_default_str();
+  CLI::App* fetch = job_cmd("fetch", "Download the image of a completed job");
+  fetch->add_option("-o,--output", out, "Output file")->required();
+  CLI::App* cancel = job_cmd("cancel", "Cancel a queued or running job");
+  CLI::App* workers = app.add_subcommand("workers", "List workers and coordinator counters");
+  add_common(workers);
+
+  CLI11_PARSE(app, argc, argv);
+  common.Finalize();
+  if (render->parsed()) return RunRender(render_args, log_level);
+  rpc::SetupLogging("tilecast", log_level);
+  if (submit->parsed()) {
+    if (absl::Status s = PrepareJob(&submit_args); !s.ok()) return Fail(s);
+    return SubmitFlow(common.call, submit_args, /*summary_on_stdout=*/false);
+  }
+  absl::StatusOr<std::string> text;
+  if (jobs->parsed()) text = ListJobs(common.call);
+  if (status->parsed()) text = DescribeJob(common.call, job_id);
+  if (workers->parsed()) text = ListWorkers(common.call);
+  if (watch->parsed()) {
+    absl::StatusOr<Progress> p = Watch(common.call, job_id, ShowProgress);
+    if (!p.ok()) return Fail(p.status());
+    text = absl::StrFormat("%s %s %lld/%lld tiles%s\n", p->job_id, p->state, p->tiles_done,
+                           p->tiles_total, p->error.empty() ? "" : " error=\"" + p->error + "\"");
+    if (p->state != "COMPLETED") {
+      std::cout << *text;
+      return 3;
+    }
+  }
+  if (fetch->parsed()) {
+    if (absl::Status s = FetchImage(common.call, job_id, out); !s.ok()) return Fail(s);
+    text = absl::StrCat(job_id, " -> ", out, "\n");
+  }
+  if (cancel->parsed()) {
+    absl::StatusOr<Progress> p = Cancel(common.call, job_id);
+    if (!p.ok()) return Fail(p.status());
+    text = absl::StrCat(job_id, " ", p->state, "\n");
+  }
+  if (!text.ok()) return Fail(text.status());
+  std::cout << *text;
+  return 0;
+}
+
+}  // namespace tilecast::client

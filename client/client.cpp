@@ -1,0 +1,359 @@
+#include "client/client.h"
+
+#include <algorithm>
+#include <fstream>
+#include <map>
+#include <system_error>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "proto/rpc_util.h"
+#include "tilecast/v1/render_service.grpc.pb.h"
+#include "worker/image/image_io.h"
+#include "worker/scene/scene_loader.h"
+
+namespace tilecast::client {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::unique_ptr<v1::RenderService::Stub> Stub(const CallOptions& call) {
+  return v1::RenderService::NewStub(rpc::MakeChannel(call.coordinator));
+}
+
+void SetDeadline(grpc::ClientContext* context, absl::Duration timeout) {
+  context->set_deadline(rpc::DeadlineAfter(timeout));
+}
+
+// Errors from the coordinator keep their code; the message says where it came from.
+absl::Status Remote(const grpc::Status& status, const CallOptions& call) {
+  absl::Status s = rpc::FromGrpcStatus(status);
+  if (s.code() == absl::StatusCode::kUnavailable &&
+      status.error_message().find("draining") == std::string::npos) {
+    return absl::UnavailableError(
+        absl::StrCat("coordinator ", call.coordinator, " unreachable: ", status.error_message()));
+  }
+  return s;
+}
+
+const char* StateName(v1::JobState s) {
+  switch (s) {
+    case v1::JOB_STATE_QUEUED:
+      return "QUEUED";
+    case v1::JOB_STATE_RUNNING:
+      return "RUNNING";
+    case v1::JOB_STATE_COMPLETED:
+      return "COMPLETED";
+    case v1::JOB_STATE_FAILED:
+      return "FAILED";
+    case v1::JOB_STATE_CANCELLED:
+      return "CANCELLED";
+    default:
+      return "UNSPECIFIED";
+  }
+}
+
+double Seconds(const google::protobuf::Timestamp& a, const google::protobuf::Timestamp& b) {
+  return double(b.seconds() - a.seconds()) + double(b.nanos() - a.nanos()) * 1e-9;
+}
+
+Progress ToProgress(const v1::JobStatus& st) {
+  Progress p;
+  p.job_id = st.job_id();
+  p.state = StateName(st.state());
+  p.error = st.error();
+  p.tiles_done = st.tiles_done();
+  p.tiles_total = st.tiles_total();
+  p.rays = st.rays().primary_rays() + st.rays().shadow_rays() + st.rays().secondary_rays();
+  p.rays_per_second = st.rays_per_second();
+  if (st.has_eta()) p.eta_seconds = double(st.eta().seconds()) + st.eta().nanos() * 1e-9;
+  if (st.has_start_time()) {
+    p.elapsed_seconds = st.has_end_time() ? Seconds(st.start_time(), st.end_time()) : 0;
+  }
+  p.queue_position = st.queue_position();
+  return p;
+}
+
+struct BundleFileOnDisk {
+  fs::path path;
+  std::string relative;
+};
+
+// The scene and its dependencies, with paths relative to their deepest common folder (so a
+// mesh at "../meshes/x.obj" keeps its place relative to the scene on the worker).
+absl::StatusOr<std::vector<BundleFileOnDisk>> CollectBundle(const fs::path& scene,
+                                                            std::string* scene_relative) {
+  std::error_code ec;
+  const fs::path scene_abs = fs::absolute(scene, ec).lexically_normal();
+  if (!fs::is_regular_file(scene_abs, ec)) {
+    return absl::NotFoundError(absl::StrCat("scene \"", scene.string(), "\": file not found"));
+  }
+  absl::StatusOr<std::vector<std::string>> deps = ListSceneDependencies(scene_abs);
+  if (!deps.ok()) return deps.status();
+  std::vector<fs::path> files{scene_abs};
+  for (const std::string& d : *deps) {
+    files.push_back((scene_abs.parent_path() / d).lexically_normal());
+  }
+  fs::path root = scene_abs.parent_path();
+  for (const fs::path& f : files) {
+    while (!root.empty() && f.lexically_relative(root).string().starts_with("..")) {
+      root = root.parent_path();
+    }
+  }
+  std::vector<BundleFileOnDisk> out;
+  for (const fs::path& f : files) {
+    if (!fs::is_regular_file(f, ec)) {
+      return absl::NotFoundError(
+          absl::StrCat("\"", f.string(), "\" (needed by the scene): file not found"));
+    }
+    out.push_back({f, f.lexically_relative(root).generic_string()});
+  }
+  *scene_relative = out.front().relative;
+  return out;
+}
+
+absl::Status UploadFile(v1::RenderService::Stub& stub, const CallOptions& call,
+                        const fs::path& path, const std::string& digest, int64_t size) {
+  grpc::ClientContext context;
+  // Generous per-file deadline: rpc_timeout plus 1 s per 10 MiB.
+  SetDeadline(&context, call.rpc_timeout + absl::Seconds(size / (10 << 20)));
+  v1::UploadBlobResponse response;
+  auto writer = stub.UploadBlob(&context, &response);
+  std::ifstream in(path, std::ios::binary);
+  v1::UploadBlobRequest chunk;
+  chunk.set_digest(digest);
+  chunk.set_size_bytes(size);
+  int64_t sent = 0;
+  do {
+    const int64_t n = std::min<int64_t>(rpc::kChunkBytes, size - sent);
+    chunk.mutable_data()->resize(size_t(n));
+    in.read(chunk.mutable_data()->data(), n);
+    if (in.gcount() != n) {
+      return absl::DataLossError(absl::StrCat("\"", path.string(), "\": changed while uploading"));
+    }
+    if (!writer->Write(chunk)) break;
+    sent += n;
+    chunk.clear_digest();
+    chunk.clear_size_bytes();
+  } while (sent < size);
+  writer->WritesDone();
+  grpc::Status status = writer->Finish();
+  if (!status.ok()) return Remote(status, call);
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& request) {
+  absl::StatusOr<ImageFormat> format = ImageFormatFromName(request.format);
+  if (!format.ok()) return format.status();
+  Submitted result;
+  // Scene defaults (and a full local validation with messages naming the field).
+  RenderDefaults defaults;
+  if (!request.width || !request.height || !request.spp || !request.max_depth) {
+    absl::StatusOr<SceneDesc> desc = LoadSceneFile(request.scene);
+    if (!desc.ok()) return desc.status();
+    defaults = desc->defaults;
+  }
+  std::string scene_relative;
+  absl::StatusOr<std::vector<BundleFileOnDisk>> files =
+      CollectBundle(request.scene, &scene_relative);
+  if (!files.ok()) return files.status();
+  v1::SubmitJobRequest submit;
+  auto* bundle = submit.mutable_bundle();
+  bundle->set_scene_path(scene_relative);
+  std::map<std::string, std::pair<fs::path, int64_t>> by_digest;
+  for (const BundleFileOnDisk& f : *files) {
+    absl::StatusOr<std::string> digest = rpc::Sha256File(f.path);
+    if (!digest.ok()) return digest.status();
+    std::error_code ec;
+    const int64_t size = int64_t(fs::file_size(f.path, ec));
+    auto* bf = bundle->add_files();
+    bf->set_path(f.relative);
+    bf->set_digest(*digest);
+    bf->set_size_bytes(size);
+    by_digest[*digest] = {f.path, size};
+  }
+  result.upload.files = bundle->files_size();
+  auto stub = Stub(call);
+  v1::FindMissingBlobsRequest find;
+  for (const auto& [digest, file] : by_digest) find.add_digests(digest);
+  v1::FindMissingBlobsResponse missing;
+  {
+    grpc::ClientContext context;
+    SetDeadline(&context, call.rpc_timeout);
+    grpc::Status s = stub->FindMissingBlobs(&context, find, &missing);
+    if (!s.ok()) return Remote(s, call);
+  }
+  for (const std::string& digest : missing.missing_digests()) {
+    const auto& [path, size] = by_digest[digest];
+    if (absl::Status s = UploadFile(*stub, call, path, digest, size); !s.ok()) return s;
+    ++result.upload.files_uploaded;
+    result.upload.bytes_uploaded += size;
+  }
+  auto* settings = submit.mutable_settings();
+  settings->set_width(request.width.value_or(defaults.width));
+  settings->set_height(request.height.value_or(defaults.height));
+  settings->set_spp(request.spp.value_or(defaults.spp));
+  settings->set_max_depth(request.max_depth.value_or(defaults.max_depth));
+  settings->set_seed(request.seed);
+  submit.set_tile_size(request.tile_size);
+  submit.set_priority(request.priority);
+  static const v1::ImageFormat kFormats[] = {v1::IMAGE_FORMAT_EXR, v1::IMAGE_FORMAT_PNG,
+                                             v1::IMAGE_FORMAT_TIFF, v1::IMAGE_FORMAT_JPEG};
+  submit.set_format(kFormats[int(*format)]);
+  submit.set_label(request.label.empty() ? request.scene.filename().string() : request.label);
+  grpc::ClientContext context;
+  SetDeadline(&context, call.rpc_timeout);
+  v1::SubmitJobResponse response;
+  grpc::Status s = stub->SubmitJob(&context, submit, &response);
+  if (!s.ok()) return Remote(s, call);
+  result.job_id = response.job_id();
+  result.width = settings->width();
+  result.height = settings->height();
+  result.spp = settings->spp();
+  return result;
+}
+
+absl::StatusOr<Progress> Watch(const CallOptions& call, const std::string& job_id,
+                               const std::function<void(const Progress&)>& on_progress) {
+  auto stub = Stub(call);
+  grpc::ClientContext context;
+  SetDeadline(&context, call.wait_timeout);
+  v1::WatchJobRequest request;
+  request.set_job_id(job_id);
+  request.set_interval_ms(200);
+  auto reader = stub->WatchJob(&context, request);
+  v1::WatchJobResponse message;
+  Progress last;
+  bool any = false;
+  while (reader->Read(&message)) {
+    last = ToProgress(message.status());
+    any = true;
+    if (on_progress) on_progress(last);
+  }
+  grpc::Status s = reader->Finish();
+  if (!s.ok()) return Remote(s, call);
+  if (!any) return absl::InternalError("watch ended without a status");
+  return last;
+}
+
+absl::Status FetchImage(const CallOptions& call, const std::string& job_id, const fs::path& out) {
+  auto stub = Stub(call);
+  grpc::ClientContext context;
+  SetDeadline(&context, call.rpc_timeout * 10);
+  v1::FetchImageRequest request;
+  request.set_job_id(job_id);
+  auto reader = stub->FetchImage(&context, request);
+  const fs::path temp = out.string() + ".part";
+  std::ofstream file(temp, std::ios::binary | std::ios::trunc);
+  if (!file)
+    return absl::PermissionDeniedError(absl::StrCat("-o \"", out.string(), "\": cannot write"));
+  v1::FetchImageResponse chunk;
+  v1::ImageFormat format = v1::IMAGE_FORMAT_UNSPECIFIED;
+  while (reader->Read(&chunk)) {
+    if (chunk.format() != v1::IMAGE_FORMAT_UNSPECIFIED) format = chunk.format();
+    file.write(chunk.data().data(), std::streamsize(chunk.data().size()));
+  }
+  file.close();
+  grpc::Status s = reader->Finish();
+  std::error_code ec;
+  if (!s.ok() || !file) {
+    fs::remove(temp, ec);
+    return s.ok() ? absl::DataLossError(absl::StrCat("writing \"", out.string(), "\" failed"))
+                  : Remote(s, call);
+  }
+  fs::rename(temp, out, ec);
+  if (ec)
+    return absl::PermissionDeniedError(absl::StrCat("-o \"", out.string(), "\": ", ec.message()));
+  (void)format;
+  return absl::OkStatus();
+}
+
+absl::StatusOr<Progress> Cancel(const CallOptions& call, const std::string& job_id) {
+  auto stub = Stub(call);
+  grpc::ClientContext context;
+  SetDeadline(&context, call.rpc_timeout);
+  v1::CancelJobRequest request;
+  request.set_job_id(job_id);
+  v1::CancelJobResponse response;
+  grpc::Status s = stub->CancelJob(&context, request, &response);
+  if (!s.ok()) return Remote(s, call);
+  return ToProgress(response.status());
+}
+
+namespace {
+std::string JobLine(const v1::JobStatus& st) {
+  const Progress p = ToProgress(st);
+  std::string line = absl::StrFormat(
+      "%-11s %-9s %5.1f%% %lld/%lld tiles  %dx%d spp=%d tile=%d prio=%d  %.1f Mrays/s  %s",
+      st.job_id(), p.state, p.tiles_total ? 100.0 * p.tiles_done / p.tiles_total : 0.0,
+      p.tiles_done, p.tiles_total, st.settings().width(), st.settings().height(),
+      st.settings().spp(), st.tile_size(), st.priority(), p.rays_per_second * 1e-6, st.label());
+  if (p.queue_position >= 0) line += absl::StrCat("  queue_position=", p.queue_position);
+  if (!p.error.empty()) line += absl::StrCat("  error=\"", p.error, "\"");
+  return line;
+}
+}  // namespace
+
+absl::StatusOr<std::string> DescribeJob(const CallOptions& call, const std::string& job_id) {
+  auto stub = Stub(call);
+  grpc::ClientContext context;
+  SetDeadline(&context, call.rpc_timeout);
+  v1::GetJobRequest request;
+  request.set_job_id(job_id);
+  v1::GetJobResponse response;
+  grpc::Status s = stub->GetJob(&context, request, &response);
+  if (!s.ok()) return Remote(s, call);
+  const v1::JobStatus& st = response.status();
+  std::string out = JobLine(st) + "\n";
+  for (const auto& w : st.worker_tiles()) {
+    out += absl::StrFormat("  worker %-6s %lld tiles\n", w.worker_id(), w.tiles());
+  }
+  return out;
+}
+
+absl::StatusOr<std::string> ListJobs(const CallOptions& call) {
+  auto stub = Stub(call);
+  grpc::ClientContext context;
+  SetDeadline(&context, call.rpc_timeout);
+  v1::ListJobsResponse response;
+  grpc::Status s = stub->ListJobs(&context, v1::ListJobsRequest(), &response);
+  if (!s.ok()) return Remote(s, call);
+  std::string out;
+  for (const auto& st : response.jobs()) out += JobLine(st) + "\n";
+  if (out.empty()) out = "no jobs\n";
+  return out;
+}
+
+absl::StatusOr<std::string> ListWorkers(const CallOptions& call) {
+  auto stub = Stub(call);
+  grpc::ClientContext context;
+  SetDeadline(&context, call.rpc_timeout);
+  v1::ListWorkersResponse response;
+  grpc::Status s = stub->ListWorkers(&context, v1::ListWorkersRequest(), &response);
+  if (!s.ok()) return Remote(s, call);
+  std::string out;
+  for (const auto& w : response.workers()) {
+    const auto& c = w.counters();
+    out += absl::StrFormat(
+        "%-6s %-8s threads=%d in_flight=%d window=%d credited=%lld rendered=%lld "
+        "scene_builds=%lld cache_hits=%lld files_fetched=%lld cached_scenes=%d cache_mb=%.1f "
+        "name=%s peer=%s\n",
+        w.worker_id(), w.state() == v1::WORKER_STATE_DRAINING ? "DRAINING" : "ACTIVE", w.threads(),
+        w.tiles_in_flight(), w.window(), w.tiles_credited(), c.tiles_rendered(), c.scene_builds(),
+        c.scene_cache_hits(), c.files_fetched(), c.cached_scenes(), c.cache_bytes() / 1048576.0,
+        w.name(), w.peer());
+  }
+  const auto& st = response.stats();
+  out += absl::StrFormat(
+      "coordinator: workers=%d jobs_submitted=%lld files_uploaded=%lld bytes_uploaded=%lld "
+      "files_stored=%lld files_served=%lld tiles_dispatched=%lld duplicates=%lld "
+      "duplicate_results=%lld tiles_requeued=%lld workers_lost=%lld draining=%v\n",
+      response.workers_size(), st.jobs_submitted(), st.files_uploaded(), st.bytes_uploaded(),
+      st.files_stored(), st.files_served(), st.tiles_dispatched(), st.duplicates_dispatched(),
+      st.duplicate_results(), st.tiles_requeued(), st.workers_lost(), st.draining());
+  return out;
+}
+
+}  // namespace tilecast::client

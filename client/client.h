@@ -1,0 +1,75 @@
+// Client operations of the tilecast CLI, usable from tests and benchmarks too. No gRPC in this
+// header: every call takes the coordinator address and returns absl types.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+
+namespace tilecast::client {
+
+struct JobRequest {
+  std::filesystem::path scene;
+  std::optional<int> width, height, spp, max_depth;  // Unset: the scene's defaults.
+  int tile_size = 0;                                 // 0: the coordinator's default.
+  int priority = 0;
+  uint32_t seed = 0;
+  std::string format = "exr";  // exr, png, tiff, jpeg.
+  std::string label;
+};
+
+struct UploadStats {
+  int files = 0;           // Files in the bundle.
+  int files_uploaded = 0;  // Files the coordinator did not have.
+  int64_t bytes_uploaded = 0;
+};
+
+struct Submitted {
+  std::string job_id;
+  UploadStats upload;
+  int width = 0, height = 0, spp = 0;
+};
+
+// A progress snapshot, as the CLI shows it.
+struct Progress {
+  std::string job_id;
+  std::string state;  // QUEUED, RUNNING, COMPLETED, FAILED, CANCELLED.
+  std::string error;
+  int64_t tiles_done = 0, tiles_total = 0;
+  uint64_t rays = 0;
+  double rays_per_second = 0;
+  double eta_seconds = -1;  // -1: unknown.
+  double elapsed_seconds = 0;
+  int queue_position = -1;
+};
+
+struct CallOptions {
+  std::string coordinator;                         // HOST:PORT.
+  absl::Duration rpc_timeout = absl::Seconds(30);  // Unary calls and each upload.
+  absl::Duration wait_timeout = absl::Hours(24);   // Watching a job.
+};
+
+// Bundles the scene with its dependencies, uploads what the coordinator lacks, and submits.
+absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& request);
+// Streams progress until the job ends; returns its last snapshot.
+absl::StatusOr<Progress> Watch(const CallOptions& call, const std::string& job_id,
+                               const std::function<void(const Progress&)>& on_progress);
+absl::Status FetchImage(const CallOptions& call, const std::string& job_id,
+                        const std::filesystem::path& out);
+absl::StatusOr<Progress> Cancel(const CallOptions& call, const std::string& job_id);
+// Human-readable tables / key=value lines.
+absl::StatusOr<std::string> DescribeJob(const CallOptions& call, const std::string& job_id);
+absl::StatusOr<std::string> ListJobs(const CallOptions& call);
+absl::StatusOr<std::string> ListWorkers(const CallOptions& call);
+
+// The CLI (`tilecast --help`); returns the process exit code.
+int RunCli(int argc, char** argv);
+
+}  // namespace tilecast::client
