@@ -1,18 +1,24 @@
 // Primary- and shadow-ray throughput of the renderer core on one mesh, with the camera given the
 // way Embree's viewer takes it (-vp/-vi/-vu/-fov), so both render the same view of the same
 // model. Prints one CSV line per timed run and a summary with medians.
+#include <pmmintrin.h>
 #include <sys/resource.h>
+#include <xmmintrin.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
+#include "worker/core/camera.h"
 #include "worker/core/render.h"
 #include "worker/core/render_scene.h"
 #include "worker/scene/scene_loader.h"
@@ -31,6 +37,37 @@ int64_t PeakRssBytes() {
   return int64_t(usage.ru_maxrss) * 1024;
 }
 
+// Every camera ray as an occlusion query, on `threads` threads over interleaved rows. Counts
+// the queries as primary rays.
+absl::StatusOr<tilecast::FrameResult> TraceOcclusion(const tilecast::RenderScene& scene,
+                                                     const tilecast::RenderSettings& settings,
+                                                     int threads) {
+  const tilecast::Camera camera(scene.camera(), settings.width, settings.height);
+  const auto start = std::chrono::steady_clock::now();
+  std::atomic<int64_t> occluded{0};
+  const auto rows = [&](int first) {
+    _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
+    _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
+    int64_t count = 0;
+    for (int y = first; y < settings.height; y += threads) {
+      for (int x = 0; x < settings.width; ++x) {
+        const tilecast::Ray ray = camera.ConstructRayThroughPixel(x + 0.5f, y + 0.5f);
+        count += scene.accelerator().Occluded(ray, /*coherent=*/true);
+      }
+    }
+    occluded += count;
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(rows, t);
+  rows(0);
+  for (std::thread& t : pool) t.join();
+  tilecast::FrameResult result;
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  result.stats.primary_rays = uint64_t(settings.width) * uint64_t(settings.height);
+  if (occluded.load() == 0) return absl::InternalError("no camera ray hit the model");
+  return result;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -40,6 +77,7 @@ int main(int argc, char** argv) {
   double fov = 37;
   int width = 1024, height = 1024, threads = 1, runs = 5, warmup = 1, tile = 16;
   bool shadows = false;
+  bool occlusion = false;
   std::string label;
   app.add_option("--mesh", mesh, "Mesh file (OBJ, PLY, glTF)")
       ->required()
@@ -56,6 +94,9 @@ int main(int argc, char** argv) {
   app.add_option("--tile", tile, "Tile size in pixels")->check(CLI::Range(1, 65536));
   app.add_flag("--shadows", shadows,
                "Add a shadow-casting directional light: one shadow ray per lit primary hit");
+  app.add_flag("--occlusion", occlusion,
+               "Trace every camera ray as an occlusion (shadow) query instead of rendering, like "
+               "Embree viewer's occlusion shader: raw shadow-ray throughput");
   app.add_option("--label", label, "Name printed in the CSV");
   CLI11_PARSE(app, argc, argv);
 
@@ -96,9 +137,11 @@ int main(int argc, char** argv) {
   options.tile_size = tile;
 
   std::printf("label,run,threads,seconds,primary_mrays_per_s,total_mrays_per_s\n");
-  std::vector<double> primary_rates, total_rates;
+  std::vector<double> primary_rates, total_rates, seconds;
+  uint64_t shadow_rays = 0;
   for (int run = -warmup; run < runs; ++run) {
-    auto frame = tilecast::RenderFrame(**render_scene, settings, options);
+    auto frame = occlusion ? TraceOcclusion(**render_scene, settings, threads)
+                           : tilecast::RenderFrame(**render_scene, settings, options);
     if (!frame.ok()) {
       std::cerr << "error: " << frame.status() << "\n";
       return 1;
@@ -106,17 +149,21 @@ int main(int argc, char** argv) {
     if (run < 0) continue;
     const double primary = double(frame->stats.primary_rays) / frame->seconds / 1e6;
     const double total = double(frame->stats.total_rays()) / frame->seconds / 1e6;
+    seconds.push_back(frame->seconds);
+    shadow_rays = frame->stats.shadow_rays;
     primary_rates.push_back(primary);
     total_rates.push_back(total);
     std::printf("%s,%d,%d,%.4f,%.3f,%.3f\n", label.c_str(), run, threads, frame->seconds, primary,
                 total);
   }
   std::printf(
-      "summary label=%s threads=%d triangles=%lld median_primary_mrays_per_s=%.3f "
+      "summary label=%s threads=%d triangles=%lld median_seconds=%.5f shadow_rays=%llu "
+      "median_primary_mrays_per_s=%.3f "
       "median_total_mrays_per_s=%.3f per_thread_primary=%.3f bvh_bytes=%lld "
       "peak_rss_bytes=%lld rss_before_build_bytes=%lld\n",
-      label.c_str(), threads, (long long)(*render_scene)->triangle_count(), Median(primary_rates),
-      Median(total_rates), Median(primary_rates) / threads, (long long)(*render_scene)->bvh_bytes(),
+      label.c_str(), threads, (long long)(*render_scene)->triangle_count(), Median(seconds),
+      (unsigned long long)shadow_rays, Median(primary_rates), Median(total_rates),
+      Median(primary_rates) / threads, (long long)(*render_scene)->bvh_bytes(),
       (long long)PeakRssBytes(), (long long)rss_before_build);
   return 0;
 }

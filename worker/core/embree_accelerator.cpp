@@ -275,6 +275,20 @@ RTCIntersectContext MakeContext(bool coherent) {
 
 }  // namespace
 
+RayHit::Kind EmbreeAccelerator::Decode(unsigned geometry_id, unsigned instance_id,
+                                       uint32_t* geometry) const {
+  if (instance_id != RTC_INVALID_GEOMETRY_ID) {
+    *geometry = instance_id - impl_->instance_base;
+    return RayHit::Kind::kInstancedMesh;
+  }
+  if (geometry_id == impl_->sphere_geometry_id) {
+    *geometry = 0;
+    return RayHit::Kind::kSphere;
+  }
+  *geometry = geometry_id;
+  return RayHit::Kind::kTopMesh;
+}
+
 bool EmbreeAccelerator::Intersect(const Ray& ray, bool coherent, RayHit* hit) const {
   RTCIntersectContext context = MakeContext(coherent);
   alignas(16) RTCRayHit ray_hit;
@@ -291,17 +305,45 @@ bool EmbreeAccelerator::Intersect(const Ray& ray, bool coherent, RayHit* hit) co
   static_assert(offsetof(RTCHit, v) == offsetof(RTCHit, u) + sizeof(float));
   std::memcpy(&hit->u, &ray_hit.hit.u, 2 * sizeof(float));
   hit->primitive = ray_hit.hit.primID;
-  if (ray_hit.hit.instID[0] != RTC_INVALID_GEOMETRY_ID) {
-    hit->kind = RayHit::Kind::kInstancedMesh;
-    hit->geometry = ray_hit.hit.instID[0] - impl_->instance_base;
-  } else if (ray_hit.hit.geomID == impl_->sphere_geometry_id) {
-    hit->kind = RayHit::Kind::kSphere;
-    hit->geometry = 0;
-  } else {
-    hit->kind = RayHit::Kind::kTopMesh;
-    hit->geometry = ray_hit.hit.geomID;
-  }
+  hit->kind = Decode(ray_hit.hit.geomID, ray_hit.hit.instID[0], &hit->geometry);
   return true;
+}
+
+void EmbreeAccelerator::Intersect8(const Ray (&rays)[kPacketSize],
+                                   const bool (&active)[kPacketSize], RayHit (&hits)[kPacketSize],
+                                   bool (&found)[kPacketSize]) const {
+  static_assert(kPacketSize == 8);
+  RTCIntersectContext context = MakeContext(/*coherent=*/true);
+  alignas(32) RTCRayHit8 packet;
+  alignas(32) int valid[8];
+  for (int i = 0; i < 8; ++i) {
+    valid[i] = active[i] ? -1 : 0;
+    packet.ray.org_x[i] = rays[i].origin.x;
+    packet.ray.org_y[i] = rays[i].origin.y;
+    packet.ray.org_z[i] = rays[i].origin.z;
+    packet.ray.tnear[i] = rays[i].t_near;
+    packet.ray.dir_x[i] = rays[i].dir.x;
+    packet.ray.dir_y[i] = rays[i].dir.y;
+    packet.ray.dir_z[i] = rays[i].dir.z;
+    packet.ray.time[i] = 0.0f;
+    packet.ray.tfar[i] = rays[i].t_far;
+    packet.ray.mask[i] = 0xFFFFFFFFu;
+    packet.ray.id[i] = unsigned(i);
+    packet.ray.flags[i] = 0;
+    packet.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    packet.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+  }
+  rtcIntersect8(valid, impl_->top, &context, &packet);
+  for (int i = 0; i < 8; ++i) {
+    found[i] = active[i] && packet.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+    if (!found[i]) continue;
+    RayHit& hit = hits[i];
+    hit.t = packet.ray.tfar[i];
+    hit.u = packet.hit.u[i];
+    hit.v = packet.hit.v[i];
+    hit.primitive = packet.hit.primID[i];
+    hit.kind = Decode(packet.hit.geomID[i], packet.hit.instID[0][i], &hit.geometry);
+  }
 }
 
 bool EmbreeAccelerator::Occluded(const Ray& ray, bool coherent) const {

@@ -65,6 +65,12 @@ class EmbreeAccelerator {
   // Closest hit in (ray.t_near, ray.t_far). `coherent` selects Embree's coherent traversal
   // hint (camera rays of one tile), otherwise incoherent (secondary rays).
   bool Intersect(const Ray& ray, bool coherent, RayHit* hit) const;
+  // Closest hits of kPacketSize coherent rays traced as one Embree packet (camera rays).
+  // Inactive lanes are not traced and report no hit. A lane's result depends only on the
+  // packet's rays, so callers that always group the same rays get bit-identical hits.
+  static constexpr int kPacketSize = 8;
+  void Intersect8(const Ray (&rays)[kPacketSize], const bool (&active)[kPacketSize],
+                  RayHit (&hits)[kPacketSize], bool (&found)[kPacketSize]) const;
   // Any hit in (ray.t_near, ray.t_far), for shadow rays.
   bool Occluded(const Ray& ray, bool coherent) const;
 
@@ -73,6 +79,7 @@ class EmbreeAccelerator {
 
  private:
   struct Impl;
+  RayHit::Kind Decode(unsigned geometry_id, unsigned instance_id, uint32_t* geometry) const;
   explicit EmbreeAccelerator(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
   int64_t bvh_bytes_ = 0;

@@ -38,19 +38,39 @@ RayCaster::RayCaster(const RenderScene& scene, const RenderSettings& settings, R
       max_depth_(scene.features().reflection || scene.features().refraction ? settings.max_depth
                                                                             : 0) {}
 
-Rgb RayCaster::SamplePixel(int x, int y, int sample_index) const {
-  SampleStream random(settings_.seed, uint32_t(x), uint32_t(y), uint32_t(sample_index));
-  float jitter_x = 0.5f;
-  float jitter_y = 0.5f;
-  if (settings_.spp > 1) {
-    const uint32_t pattern = HashUint32(
-        settings_.seed ^ HashUint32(uint32_t(x) * 0x9e3779b1u ^ HashUint32(uint32_t(y))));
-    CorrelatedMultiJitter(uint32_t(sample_index), uint32_t(settings_.spp), pattern, &jitter_x,
-                          &jitter_y);
+void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane_begin,
+                                  int lane_end, Rgb (&colors)[kPacketSize]) const {
+  Ray rays[kPacketSize];
+  bool active[kPacketSize];
+  for (int i = 0; i < kPacketSize; ++i) {
+    const int x = block_x + i;
+    // Lanes beyond the image edge stay empty; which lanes those are depends only on the image.
+    active[i] = x < settings_.width;
+    if (!active[i]) continue;
+    float jitter_x = 0.5f;
+    float jitter_y = 0.5f;
+    if (settings_.spp > 1) {
+      const uint32_t pattern = HashUint32(
+          settings_.seed ^ HashUint32(uint32_t(x) * 0x9e3779b1u ^ HashUint32(uint32_t(y))));
+      CorrelatedMultiJitter(uint32_t(sample_index), uint32_t(settings_.spp), pattern, &jitter_x,
+                            &jitter_y);
+    }
+    rays[i] = camera_.ConstructRayThroughPixel(float(x) + jitter_x, float(y) + jitter_y);
   }
-  const Ray ray = camera_.ConstructRayThroughPixel(float(x) + jitter_x, float(y) + jitter_y);
-  ++stats_->primary_rays;
-  return GetColor(ray, 0, /*coherent=*/true, random);
+  RayHit hits[kPacketSize];
+  bool found[kPacketSize];
+  scene_.accelerator().Intersect8(rays, active, hits, found);
+  stats_->primary_rays += uint64_t(lane_end - lane_begin);
+  for (int i = lane_begin; i < lane_end; ++i) {
+    if (!found[i]) {
+      colors[i] = scene_.background();
+      continue;
+    }
+    SurfacePoint surface;
+    scene_.Surface(hits[i], rays[i], &surface);
+    SampleStream random(settings_.seed, uint32_t(block_x + i), uint32_t(y), uint32_t(sample_index));
+    colors[i] = Shade(rays[i], surface, 0, random);
+  }
 }
 
 bool RayCaster::FindIntersection(const Ray& ray, bool coherent, SurfacePoint* surface) const {
@@ -63,6 +83,11 @@ bool RayCaster::FindIntersection(const Ray& ray, bool coherent, SurfacePoint* su
 Rgb RayCaster::GetColor(const Ray& ray, int depth, bool coherent, SampleStream& random) const {
   SurfacePoint surface;
   if (!FindIntersection(ray, coherent, &surface)) return scene_.background();
+  return Shade(ray, surface, depth, random);
+}
+
+Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth,
+                     SampleStream& random) const {
   const MaterialDesc& material = scene_.materials()[surface.material];
 
   // Orient both normals towards the side the ray came from.

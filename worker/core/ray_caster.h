@@ -14,9 +14,15 @@ class RayCaster {
  public:
   RayCaster(const RenderScene& scene, const RenderSettings& settings, RenderStats* stats);
 
-  // Colour of camera sample `sample_index` of pixel (x, y): a pure function of its arguments,
-  // the scene and the settings.
-  Rgb SamplePixel(int x, int y, int sample_index) const;
+  static constexpr int kPacketSize = EmbreeAccelerator::kPacketSize;
+
+  // Colours of camera sample `sample_index` of the pixels (block_x + i, y), i in
+  // [lane_begin, lane_end), written to colors[i]. block_x must be a multiple of kPacketSize:
+  // camera rays travel in packets of kPacketSize horizontally adjacent pixels aligned to the
+  // image, so each pixel's rays are always traced with the same companions and its colour is a
+  // pure function of (scene, settings, pixel, sample), whatever the tile size.
+  void SamplePixelPacket(int block_x, int y, int sample_index, int lane_begin, int lane_end,
+                         Rgb (&colors)[kPacketSize]) const;
 
   // Radiance arriving along `ray`; `depth` counts the bounces so far.
   Rgb GetColor(const Ray& ray, int depth, bool coherent, SampleStream& random) const;
@@ -24,6 +30,8 @@ class RayCaster {
   bool FindIntersection(const Ray& ray, bool coherent, SurfacePoint* surface) const;
 
  private:
+  // Colour leaving `surface` back along `ray`.
+  Rgb Shade(const Ray& ray, const SurfacePoint& surface, int depth, SampleStream& random) const;
   Rgb DirectLight(const SurfacePoint& surface, const MaterialDesc& material,
                   const glm::vec3& normal, const glm::vec3& to_eye, SampleStream& random) const;
   // Casts a shadow ray from the surface along unit direction `to_light`, up to the light's

@@ -1,6 +1,8 @@
 #include <pmmintrin.h>
 #include <xmmintrin.h>
 
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
 #include "worker/core/ray_caster.h"
 #include "worker/core/render.h"
@@ -60,20 +62,31 @@ absl::Status RenderTile(const RenderScene& scene, const RenderSettings& settings
   const RayCaster caster(scene, settings, &tile_stats);
   const float inverse_spp = 1.0f / float(settings.spp);
   float* out = rgba_out.data();
+  constexpr int kPacket = RayCaster::kPacketSize;
   for (int y = rect.y0; y < rect.y1; ++y) {
     if (cancel != nullptr && cancel->cancelled()) {
       if (stats != nullptr) *stats += tile_stats;
       return absl::CancelledError("render cancelled");
     }
-    for (int x = rect.x0; x < rect.x1; ++x) {
-      Rgb sum(0.0f);
-      for (int s = 0; s < settings.spp; ++s) sum += caster.SamplePixel(x, y, s);
-      const Rgb mean = sum * inverse_spp;
-      out[0] = mean.r;
-      out[1] = mean.g;
-      out[2] = mean.b;
-      out[3] = 1.0f;
-      out += 4;
+    // Packets are aligned to the image, not to the tile (see RayCaster::SamplePixelPacket).
+    for (int block_x = rect.x0 - rect.x0 % kPacket; block_x < rect.x1; block_x += kPacket) {
+      const int lane_begin = std::max(rect.x0, block_x) - block_x;
+      const int lane_end = std::min(rect.x1, block_x + kPacket) - block_x;
+      Rgb sums[kPacket] = {};
+      Rgb colors[kPacket];
+      for (int s = 0; s < settings.spp; ++s) {
+        caster.SamplePixelPacket(block_x, y, s, lane_begin, lane_end, colors);
+        for (int i = lane_begin; i < lane_end; ++i) sums[i] += colors[i];
+      }
+      for (int i = lane_begin; i < lane_end; ++i) {
+        const Rgb mean = sums[i] * inverse_spp;
+        float* pixel =
+            out + (size_t(y - rect.y0) * size_t(rect.width()) + size_t(block_x + i - rect.x0)) * 4;
+        pixel[0] = mean.r;
+        pixel[1] = mean.g;
+        pixel[2] = mean.b;
+        pixel[3] = 1.0f;
+      }
     }
   }
   if (stats != nullptr) *stats += tile_stats;
