@@ -36,6 +36,41 @@ bool Finite(const glm::dvec3& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
+bool FiniteRgb(const Rgb& c) {
+  return std::isfinite(c.r) && std::isfinite(c.g) && std::isfinite(c.b);
+}
+
+// Embree's commit silently drops primitives with coordinates beyond ~1.844e18 (or NaN/Inf):
+// render-space values must stay inside this bound, with margin.
+constexpr double kMaxRenderCoordinate = 1e18;
+
+// Number of vertex coordinates that `to_render` (object to render space) makes non-finite or
+// larger than kMaxRenderCoordinate. Checks the 8 corners of the bounding box first (an affine
+// map's extremes), so that the common, valid case costs O(1) per placement.
+int64_t CoordinatesOutOfRange(const MeshData& mesh, const glm::dmat4& to_render) {
+  const auto out_of_range = [&](const glm::dvec3& p) {
+    const glm::dvec3 q(to_render * glm::dvec4(p, 1.0));
+    int64_t count = 0;
+    for (int c = 0; c < 3; ++c) count += !(std::abs(q[c]) <= kMaxRenderCoordinate);
+    return count;
+  };
+  if (mesh.positions.empty()) return 0;
+  glm::dvec3 lo(mesh.positions[0]), hi(mesh.positions[0]);
+  for (const glm::vec3& p : mesh.positions) {
+    lo = glm::min(lo, glm::dvec3(p));
+    hi = glm::max(hi, glm::dvec3(p));
+  }
+  int64_t corners = 0;
+  for (int corner = 0; corner < 8; ++corner) {
+    corners += out_of_range(
+        {corner & 1 ? hi.x : lo.x, corner & 2 ? hi.y : lo.y, corner & 4 ? hi.z : lo.z});
+  }
+  if (corners == 0) return 0;
+  int64_t count = 0;
+  for (const glm::vec3& p : mesh.positions) count += out_of_range(glm::dvec3(p));
+  return std::max<int64_t>(count, 1);  // A NaN transform may leave no single vertex "out".
+}
+
 // The renderer's own safety net. The scene loader gives friendlier, path-named messages; this
 // catches scenes built in code (tests, benchmarks) so that nothing invalid reaches Embree.
 absl::Status ValidateSceneDesc(const SceneDesc& desc) {
@@ -63,6 +98,14 @@ absl::Status ValidateSceneDesc(const SceneDesc& desc) {
     }
     if (!material_ok(s.material)) {
       return absl::InvalidArgumentError(absl::StrCat("spheres[", i, "].material: out of range"));
+    }
+    const glm::dvec3 render_center = s.center - cam.eye;
+    const double extent = std::max({std::abs(render_center.x), std::abs(render_center.y),
+                                    std::abs(render_center.z)}) +
+                          s.radius;
+    if (!(extent <= kMaxRenderCoordinate)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "spheres[", i, "]: reaches ", extent, " from the camera, beyond the supported 1e18"));
     }
   }
   for (size_t i = 0; i < desc.meshes.size(); ++i) {
@@ -110,12 +153,49 @@ absl::Status ValidateSceneDesc(const SceneDesc& desc) {
       return absl::InvalidArgumentError(
           absl::StrCat("mesh_instances[", i, "].material: missing or out of range"));
     }
-  }
-  for (size_t i = 0; i < desc.lights.size(); ++i) {
-    if (desc.lights[i].type == LightType::kArea && desc.lights[i].samples < 1) {
-      return absl::InvalidArgumentError(absl::StrCat("lights[", i, "].samples: must be >= 1"));
+    const glm::dmat4 to_render = glm::translate(glm::dmat4(1.0), -cam.eye) * inst.object_to_world;
+    if (const int64_t bad = CoordinatesOutOfRange(*desc.meshes[inst.mesh], to_render); bad > 0) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "mesh \"", desc.meshes[inst.mesh]->name, "\" (mesh_instances[", i, "]): ", bad,
+          " vertex coordinates are NaN, Inf or beyond 1e18 after placement"));
     }
   }
+  for (size_t i = 0; i < desc.lights.size(); ++i) {
+    const LightDesc& light = desc.lights[i];
+    if (light.type == LightType::kArea && light.samples < 1) {
+      return absl::InvalidArgumentError(absl::StrCat("lights[", i, "].samples: must be >= 1"));
+    }
+    // A non-finite light value, or a direction/normal that cannot be normalised, would reach
+    // every lit pixel as NaN.
+    if (!FiniteRgb(light.color) || !std::isfinite(light.intensity) || !Finite(light.position) ||
+        !Finite(light.direction) || !Finite(light.edge_u) || !Finite(light.edge_v) ||
+        !std::isfinite(light.inner_angle_deg) || !std::isfinite(light.outer_angle_deg)) {
+      return absl::InvalidArgumentError(absl::StrCat("lights[", i, "]: values must be finite"));
+    }
+    if ((light.type == LightType::kDirectional || light.type == LightType::kSpot) &&
+        !(glm::length(light.direction) > 0.0)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("lights[", i, "].direction: must not be zero"));
+    }
+    if (light.type == LightType::kArea &&
+        !(glm::length(glm::cross(light.edge_u, light.edge_v)) > 0.0)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("lights[", i, "]: edge_u and edge_v must span a rectangle"));
+    }
+  }
+  for (size_t i = 0; i < desc.materials.size(); ++i) {
+    const MaterialDesc& m = desc.materials[i];
+    if (!FiniteRgb(m.ambient) || !FiniteRgb(m.diffuse) || !FiniteRgb(m.specular) ||
+        !FiniteRgb(m.reflectivity) || !FiniteRgb(m.transparency) || !FiniteRgb(m.emission) ||
+        !std::isfinite(m.shininess) || !std::isfinite(m.ior) || !(m.ior > 0.0f)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("materials[", i, "] (\"", m.name, "\"): values must be finite and ior > 0"));
+    }
+  }
+  if (!FiniteRgb(desc.background)) {
+    return absl::InvalidArgumentError("background: must be finite");
+  }
+  if (!FiniteRgb(desc.ambient)) return absl::InvalidArgumentError("ambient: must be finite");
   return absl::OkStatus();
 }
 

@@ -1,0 +1,8 @@
+# The numerics suite: the renderer core at the extremes of scale, position, direction, geometry
+# and image size, each case checked against an independent expectation (docs/numerics.md).
+add_executable(numerics_tests
+  degenerate_input_test.cpp
+)
+target_link_libraries(numerics_tests PRIVATE tilecast::core GTest::gmock GTest::gtest_main
+  tilecast::warnings tilecast::opt)
+gtest_discover_tests(numerics_tests PROPERTIES LABELS numerics DISCOVERY_TIMEOUT 60)
