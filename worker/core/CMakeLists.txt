@@ -5,6 +5,7 @@ add_library(tilecast_core
   camera.cpp
   embree_accelerator.cpp
   image.cpp
+  quality_presets.cpp
   ray_caster.cpp
   render_frame.cpp
   render_scene.cpp
