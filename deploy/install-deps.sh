@@ -12,7 +12,7 @@ build_packages=(
   libcli11-dev nlohmann-json3-dev libspdlog-dev libassimp-dev
 )
 # Tools used by benchmarks and tests only (Embree's own viewer for the side-by-side benchmark).
-tool_packages=(embree-tools python3 time clang-format)
+tool_packages=(embree-tools python3 python3-matplotlib time clang-format)
 
 wanted=("${build_packages[@]}")
 if [[ "${TILECAST_WITH_TOOLS:-1}" == 1 ]]; then
