@@ -91,6 +91,7 @@ int main(int argc, char** argv) {
   (*coordinator)->StartDrain();
   const bool idle = (*coordinator)->WaitIdle(absl::Seconds(drain_s));
   if (!idle) spdlog::warn("event=drain_timeout");
+  absl::SleepFor(absl::Milliseconds(300));  // Watchers receive the final states.
   (*coordinator)->Shutdown();
   return idle ? 0 : 2;
 }

@@ -1,0 +1,215 @@
+// Every error status of the client-facing API, triggered against a real coordinator, with a
+// message that names the field. Also health checking and draining.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <future>
+
+#include "absl/strings/str_cat.h"
+#include "client/client.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "proto/rpc_util.h"
+#include "tests/integration/harness.h"
+#include "tilecast/v1/worker_service.grpc.pb.h"
+
+namespace tilecast::testing {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Digest(const std::string& text) { return rpc::Sha256Hex(text); }
+
+struct Call {
+  grpc::ClientContext context;
+  Call() { context.set_deadline(rpc::DeadlineAfter(absl::Seconds(10))); }
+};
+
+// Uploads `text` as one blob.
+grpc::Status Upload(v1::RenderService::Stub& stub, const std::string& text,
+                    int64_t declared_size = -1) {
+  Call call;
+  v1::UploadBlobResponse response;
+  auto writer = stub.UploadBlob(&call.context, &response);
+  v1::UploadBlobRequest chunk;
+  chunk.set_digest(Digest(text));
+  chunk.set_size_bytes(declared_size >= 0 ? declared_size : int64_t(text.size()));
+  chunk.set_data(text);
+  writer->Write(chunk);
+  writer->WritesDone();
+  return writer->Finish();
+}
+
+v1::SubmitJobRequest ValidJob(const std::string& scene_text) {
+  v1::SubmitJobRequest r;
+  r.mutable_bundle()->set_scene_path("scene.json");
+  auto* f = r.mutable_bundle()->add_files();
+  f->set_path("scene.json");
+  f->set_digest(Digest(scene_text));
+  f->set_size_bytes(int64_t(scene_text.size()));
+  r.mutable_settings()->set_width(64);
+  r.mutable_settings()->set_height(48);
+  r.mutable_settings()->set_spp(1);
+  r.mutable_settings()->set_max_depth(1);
+  r.set_tile_size(16);
+  r.set_format(v1::IMAGE_FORMAT_EXR);
+  return r;
+}
+
+grpc::Status Submit(v1::RenderService::Stub& stub, const v1::SubmitJobRequest& r,
+                    std::string* job_id = nullptr) {
+  Call call;
+  v1::SubmitJobResponse response;
+  grpc::Status s = stub.SubmitJob(&call.context, r, &response);
+  if (job_id != nullptr) *job_id = response.job_id();
+  return s;
+}
+
+#define EXPECT_STATUS(expr, code, needle)                                          \
+  do {                                                                             \
+    const grpc::Status s_ = (expr);                                                \
+    EXPECT_EQ(s_.error_code(), grpc::StatusCode::code) << s_.error_message();      \
+    EXPECT_NE(s_.error_message().find(needle), std::string::npos)                  \
+        << "message \"" << s_.error_message() << "\" should mention " << (needle); \
+  } while (0)
+
+TEST(Errors, EveryStatusCodeNamesTheField) {
+  Cluster cluster(
+      {"--max-queued-jobs", "1", "--max-image-pixels", "100000", "--max-bundle-mb", "1"});
+  auto& stub = cluster.stub();
+  const std::string scene = "{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 0]}}";
+  ASSERT_TRUE(Upload(stub, scene).ok());
+
+  // INVALID_ARGUMENT.
+  auto bad = ValidJob(scene);
+  bad.mutable_settings()->set_width(0);
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "settings.width");
+  bad = ValidJob(scene);
+  bad.set_format(v1::IMAGE_FORMAT_UNSPECIFIED);
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "format");
+  bad = ValidJob(scene);
+  bad.mutable_bundle()->mutable_files(0)->set_path("../escape.json");
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "bundle.files[0].path");
+  bad = ValidJob(scene);
+  bad.set_tile_size(-3);
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "tile_size");
+  bad = ValidJob(scene);
+  bad.set_priority(1000);
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "priority");
+  EXPECT_STATUS(Upload(stub, "abc", 5), INVALID_ARGUMENT, "size_bytes");
+
+  // RESOURCE_EXHAUSTED: image size, scene size, queued jobs.
+  bad = ValidJob(scene);
+  bad.mutable_settings()->set_width(1000);
+  bad.mutable_settings()->set_height(1000);
+  EXPECT_STATUS(Submit(stub, bad), RESOURCE_EXHAUSTED, "settings.width x settings.height");
+  EXPECT_STATUS(Upload(stub, "big", 2 << 20), RESOURCE_EXHAUSTED, "size_bytes");
+  bad = ValidJob(scene);
+  bad.mutable_bundle()->mutable_files(0)->set_size_bytes(3 << 20);
+  EXPECT_STATUS(Submit(stub, bad), RESOURCE_EXHAUSTED, "bundle");
+
+  // FAILED_PRECONDITION: a file that was never uploaded.
+  bad = ValidJob(scene);
+  auto* extra = bad.mutable_bundle()->add_files();
+  extra->set_path("meshes/never.obj");
+  extra->set_digest(Digest("never uploaded"));
+  extra->set_size_bytes(14);
+  EXPECT_STATUS(Submit(stub, bad), FAILED_PRECONDITION, "bundle.files[1]");
+
+  // One job may be queued (no workers): the second is over the limit.
+  std::string job_id;
+  ASSERT_TRUE(Submit(stub, ValidJob(scene), &job_id).ok());
+  EXPECT_STATUS(Submit(stub, ValidJob(scene)), RESOURCE_EXHAUSTED, "jobs");
+  auto queued = cluster.GetJob(job_id);
+  ASSERT_TRUE(queued.ok());
+  EXPECT_EQ(queued->state(), v1::JOB_STATE_QUEUED);
+  EXPECT_EQ(queued->queue_position(), 0);
+
+  // FAILED_PRECONDITION: the image of a job that has not completed; cancelling twice.
+  {
+    Call call;
+    v1::FetchImageRequest r;
+    r.set_job_id(job_id);
+    auto reader = stub.FetchImage(&call.context, r);
+    v1::FetchImageResponse chunk;
+    while (reader->Read(&chunk)) {
+    }
+    EXPECT_STATUS(reader->Finish(), FAILED_PRECONDITION, "job_id");
+  }
+  {
+    Call call;
+    v1::CancelJobRequest r;
+    r.set_job_id(job_id);
+    v1::CancelJobResponse response;
+    ASSERT_TRUE(stub.CancelJob(&call.context, r, &response).ok());
+    Call again;
+    EXPECT_STATUS(stub.CancelJob(&again.context, r, &response), FAILED_PRECONDITION, "CANCELLED");
+  }
+
+  // NOT_FOUND: unknown job (get, watch, cancel) and unknown file on the worker side.
+  {
+    Call call;
+    v1::GetJobRequest r;
+    r.set_job_id("job-999999");
+    v1::GetJobResponse response;
+    EXPECT_STATUS(stub.GetJob(&call.context, r, &response), NOT_FOUND, "job_id");
+  }
+  {
+    Call call;
+    v1::WatchJobRequest r;
+    r.set_job_id("job-999999");
+    auto reader = stub.WatchJob(&call.context, r);
+    v1::WatchJobResponse m;
+    while (reader->Read(&m)) {
+    }
+    EXPECT_STATUS(reader->Finish(), NOT_FOUND, "job_id");
+  }
+  {
+    auto worker_stub = v1::WorkerService::NewStub(rpc::MakeChannel(cluster.address()));
+    Call call;
+    v1::FetchBlobRequest r;
+    r.set_digest(Digest("nothing"));
+    auto reader = worker_stub->FetchBlob(&call.context, r);
+    v1::FetchBlobResponse m;
+    while (reader->Read(&m)) {
+    }
+    EXPECT_STATUS(reader->Finish(), NOT_FOUND, "digest");
+  }
+}
+
+TEST(Errors, HealthAndUnavailableWhileDraining) {
+  Cluster cluster({"--drain-timeout", "20"});
+  auto& stub = cluster.stub();
+  auto health = grpc::health::v1::Health::NewStub(rpc::MakeChannel(cluster.address()));
+  auto serving = [&] {
+    Call call;
+    grpc::health::v1::HealthCheckRequest r;
+    grpc::health::v1::HealthCheckResponse response;
+    grpc::Status s = health->Check(&call.context, r, &response);
+    return s.ok() ? int(response.status()) : -1;
+  };
+  EXPECT_EQ(serving(), int(grpc::health::v1::HealthCheckResponse::SERVING));
+
+  const std::string scene = "{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 0]}}";
+  ASSERT_TRUE(Upload(stub, scene).ok());
+  std::string job_id;
+  ASSERT_TRUE(Submit(stub, ValidJob(scene), &job_id).ok());  // Queued: no workers.
+  cluster.coordinator().Signal(SIGTERM);
+  // The queued job keeps the coordinator draining (up to --drain-timeout).
+  ASSERT_TRUE(WaitFor([&] { return serving() == 2; }, absl::Seconds(5)));
+  EXPECT_STATUS(Submit(stub, ValidJob(scene)), UNAVAILABLE, "draining");
+  EXPECT_STATUS(Upload(stub, "more"), UNAVAILABLE, "draining");
+  // Existing jobs are still served: a worker finishes the queued job and the coordinator exits.
+  client::CallOptions watch_call;
+  watch_call.coordinator = cluster.address();
+  watch_call.wait_timeout = absl::Seconds(20);
+  auto watch =
+      std::async(std::launch::async, [&] { return client::Watch(watch_call, job_id, nullptr); });
+  cluster.AddWorker(1);
+  auto done = watch.get();
+  ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
+  EXPECT_EQ(done->state, "COMPLETED");
+  EXPECT_EQ(cluster.coordinator().Wait(absl::Seconds(10)), 0) << cluster.Logs();
+}
+
+}  // namespace
+}  // namespace tilecast::testing

@@ -1,0 +1,269 @@
+#include "tests/integration/harness.h"
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "proto/rpc_util.h"
+#include "worker/core/render.h"
+#include "worker/scene/scene_loader.h"
+
+namespace tilecast::testing {
+
+namespace fs = std::filesystem;
+
+fs::path SourceDir() { return TILECAST_SOURCE_DIR; }
+std::string ClientBinary() { return TILECAST_CLIENT_BIN; }
+
+fs::path MakeTempDir(const std::string& name) {
+  const fs::path dir =
+      fs::temp_directory_path() /
+      absl::StrCat("tilecast-it-", name, "-", getpid(), "-", absl::ToUnixMicros(absl::Now()));
+  fs::create_directories(dir);
+  return dir;
+}
+
+Process::Process(const std::string& binary, const std::vector<std::string>& args,
+                 const fs::path& log)
+    : log_(log) {
+  std::vector<std::string> argv_storage{binary};
+  argv_storage.insert(argv_storage.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_storage) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t parent = getpid();
+  pid_ = fork();
+  if (pid_ == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGKILL);  // Die with the test, even if it crashes.
+    if (getppid() != parent) _exit(127);
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) {
+      dup2(fd, STDOUT_FILENO);
+      dup2(fd, STDERR_FILENO);
+      close(fd);
+    }
+    // The test blocks nothing, but make sure signals are default in the child.
+    sigset_t none;
+    sigemptyset(&none);
+    sigprocmask(SIG_SETMASK, &none, nullptr);
+    execv(binary.c_str(), argv.data());
+    _exit(127);
+  }
+}
+
+Process::~Process() {
+  if (pid_ > 0 && !status_) {
+    kill(pid_, SIGKILL);
+    kill(pid_, SIGCONT);
+    Wait(absl::Seconds(10));
+  }
+}
+
+void Process::Signal(int signal) {
+  if (pid_ > 0 && !status_) kill(pid_, signal);
+}
+
+std::optional<int> Process::Wait(absl::Duration timeout) {
+  if (status_) return status_;
+  const absl::Time deadline = absl::Now() + timeout;
+  while (true) {
+    int status = 0;
+    const pid_t r = waitpid(pid_, &status, WNOHANG);
+    if (r == pid_) {
+      status_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      return status_;
+    }
+    if (r < 0 || absl::Now() > deadline) return std::nullopt;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+bool Process::running() { return !Wait(absl::ZeroDuration()).has_value(); }
+
+std::string Process::log_text() const {
+  std::ifstream in(log_);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+bool WaitFor(const std::function<bool()>& done, absl::Duration timeout) {
+  const absl::Time deadline = absl::Now() + timeout;
+  while (absl::Now() < deadline) {
+    if (done()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return done();
+}
+
+Cluster::Cluster(std::vector<std::string> coordinator_flags) : dir_(MakeTempDir("cluster")) {
+  const fs::path port_file = dir_ / "coordinator.port";
+  std::vector<std::string> args{"--listen",         "127.0.0.1:0", "--port-file",
+                                port_file.string(), "--data-dir",  (dir_ / "data").string()};
+  args.insert(args.end(), coordinator_flags.begin(), coordinator_flags.end());
+  coordinator_ =
+      std::make_unique<Process>(TILECAST_COORDINATOR_BIN, args, dir_ / "coordinator.log");
+  std::string port;
+  WaitFor(
+      [&] {
+        std::ifstream in(port_file);
+        return bool(in >> port);
+      },
+      absl::Seconds(15));
+  address_ = absl::StrCat("127.0.0.1:", port);
+  stub_ = v1::RenderService::NewStub(rpc::MakeChannel(address_));
+}
+
+Cluster::~Cluster() {
+  workers_.clear();
+  coordinator_.reset();
+  std::error_code ec;
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir_, ec);
+}
+
+int Cluster::AddWorker(int threads, std::vector<std::string> flags) {
+  const int index = int(workers_.size());
+  std::vector<std::string> args{
+      "--coordinator",       address_,
+      "--threads",           std::to_string(threads),
+      "--reconnect-timeout", "10",
+      "--cache-dir",         (dir_ / absl::StrCat("worker", index)).string()};
+  args.insert(args.end(), flags.begin(), flags.end());
+  workers_.push_back(std::make_unique<Process>(TILECAST_WORKER_BIN, args,
+                                               dir_ / absl::StrCat("worker", index, ".log")));
+  return index;
+}
+
+bool Cluster::WaitForWorkers(int n, absl::Duration timeout) {
+  return WaitFor(
+      [&] {
+        auto w = ListWorkers();
+        return w.ok() && w->workers_size() == n;
+      },
+      timeout);
+}
+
+absl::StatusOr<v1::JobStatus> Cluster::GetJob(const std::string& job_id) {
+  grpc::ClientContext context;
+  context.set_deadline(rpc::DeadlineAfter(absl::Seconds(5)));
+  v1::GetJobRequest request;
+  request.set_job_id(job_id);
+  v1::GetJobResponse response;
+  grpc::Status s = stub_->GetJob(&context, request, &response);
+  if (!s.ok()) return rpc::FromGrpcStatus(s);
+  return response.status();
+}
+
+absl::StatusOr<v1::ListWorkersResponse> Cluster::ListWorkers() {
+  grpc::ClientContext context;
+  context.set_deadline(rpc::DeadlineAfter(absl::Seconds(5)));
+  v1::ListWorkersResponse response;
+  grpc::Status s = stub_->ListWorkers(&context, v1::ListWorkersRequest(), &response);
+  if (!s.ok()) return rpc::FromGrpcStatus(s);
+  return response;
+}
+
+absl::StatusOr<v1::JobStatus> Cluster::WaitForJob(const std::string& job_id,
+                                                  absl::Duration timeout) {
+  absl::StatusOr<v1::JobStatus> last = absl::DeadlineExceededError("no status");
+  WaitFor(
+      [&] {
+        last = GetJob(job_id);
+        return last.ok() && last->state() >= v1::JOB_STATE_COMPLETED;
+      },
+      timeout);
+  if (last.ok() && last->state() < v1::JOB_STATE_COMPLETED) {
+    return absl::DeadlineExceededError(
+        absl::StrCat(job_id, " still ", last->state(), " after ", absl::FormatDuration(timeout),
+                     ": ", last->tiles_done(), "/", last->tiles_total(), " tiles"));
+  }
+  return last;
+}
+
+std::string Cluster::Logs() const {
+  std::string out = "--- coordinator\n" + coordinator_->log_text();
+  for (size_t i = 0; i < workers_.size(); ++i) {
+    out += absl::StrCat("--- worker ", i, "\n", workers_[i]->log_text());
+  }
+  return out.size() > 20000 ? out.substr(out.size() - 20000) : out;
+}
+
+absl::StatusOr<Image> RenderLocally(const fs::path& scene, int width, int height, int spp,
+                                    int max_depth) {
+  absl::StatusOr<SceneDesc> desc = LoadSceneFile(scene);
+  if (!desc.ok()) return desc.status();
+  auto built = BuildRenderScene(*desc);
+  if (!built.ok()) return built.status();
+  RenderSettings settings;
+  settings.width = width;
+  settings.height = height;
+  settings.spp = spp;
+  settings.max_depth = max_depth;
+  FrameOptions options;
+  options.tile_size = 16;
+  options.threads = 2;
+  auto frame = RenderFrame(**built, settings, options);
+  if (!frame.ok()) return frame.status();
+  return std::move(frame->image);
+}
+
+std::string CompareBits(const Image& expected, const Image& actual) {
+  if (expected.width != actual.width || expected.height != actual.height) {
+    return absl::StrCat("size ", actual.width, "x", actual.height, " != ", expected.width, "x",
+                        expected.height);
+  }
+  int64_t differing = 0;
+  std::string first;
+  for (size_t i = 0; i < expected.rgba.size(); ++i) {
+    if (std::memcmp(&expected.rgba[i], &actual.rgba[i], sizeof(float)) != 0) {
+      if (differing++ == 0) {
+        const size_t pixel = i / 4;
+        first = absl::StrCat("pixel (", pixel % size_t(expected.width), ",",
+                             pixel / size_t(expected.width), ") channel ", i % 4, ": ",
+                             actual.rgba[i], " != ", expected.rgba[i]);
+      }
+    }
+  }
+  if (differing == 0) return "";
+  return absl::StrCat(differing, " floats differ; first at ", first);
+}
+
+fs::path WriteTestScene(const fs::path& dir) {
+  fs::create_directories(dir / "meshes");
+  std::ofstream(dir / "meshes" / "quad.obj") << "v -3 0 -3\nv 3 0 -3\nv 3 0 3\nv -3 0 3\n"
+                                                "f 1 3 2\nf 1 4 3\n";
+  std::ofstream(dir / "scene.json") << R"({
+  "camera": {"eye": [0, 1.5, 6], "look_at": [0, 0.5, 0], "vfov_deg": 45},
+  "image": {"width": 64, "height": 48},
+  "render": {"spp": 2, "max_depth": 3},
+  "background": [0.1, 0.1, 0.2],
+  "materials": {
+    "red": {"diffuse": [0.8, 0.2, 0.2], "specular": 0.5, "shininess": 64},
+    "mirror": {"diffuse": 0.1, "reflectivity": 0.8},
+    "floor": {"diffuse": 0.7}
+  },
+  "lights": [
+    {"type": "point", "position": [2, 4, 3], "intensity": 20},
+    {"type": "area", "corner": [-1, 3, -1], "edge_u": [2, 0, 0], "edge_v": [0, 0, 2],
+     "intensity": 5, "samples": 4}
+  ],
+  "objects": [
+    {"type": "sphere", "center": [-0.8, 0.7, 0], "radius": 0.7, "material": "red"},
+    {"type": "sphere", "center": [0.9, 0.6, -0.5], "radius": 0.6, "material": "mirror"},
+    {"type": "mesh", "file": "meshes/quad.obj", "material": "floor"}
+  ]
+})";
+  return dir / "scene.json";
+}
+
+}  // namespace tilecast::testing

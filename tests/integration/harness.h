@@ -1,0 +1,89 @@
+// Test harness for the integration suite: starts the real binaries on 127.0.0.1 with free ports,
+// and always cleans them up (destructors SIGKILL; children also die with the test process via
+// PR_SET_PDEATHSIG). Every wait is bounded.
+#pragma once
+
+#include <sys/types.h>
+
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "tilecast/v1/render_service.grpc.pb.h"
+#include "worker/core/image.h"
+
+namespace tilecast::testing {
+
+std::filesystem::path MakeTempDir(const std::string& name);
+
+class Process {
+ public:
+  Process(const std::string& binary, const std::vector<std::string>& args,
+          const std::filesystem::path& log);
+  ~Process();  // SIGKILL + reap if still running.
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+
+  pid_t pid() const { return pid_; }
+  void Signal(int signal);
+  // Exit code (or 128 + signal), or nullopt if it did not end within `timeout`.
+  std::optional<int> Wait(absl::Duration timeout);
+  bool running();
+  std::string log_text() const;
+
+ private:
+  pid_t pid_ = -1;
+  std::optional<int> status_;
+  std::filesystem::path log_;
+};
+
+// Polls `done` every 20 ms until it is true or `timeout` passes.
+bool WaitFor(const std::function<bool()>& done, absl::Duration timeout);
+
+// A coordinator and workers, all real processes.
+class Cluster {
+ public:
+  explicit Cluster(std::vector<std::string> coordinator_flags = {});
+  ~Cluster();
+
+  const std::string& address() const { return address_; }
+  Process& coordinator() { return *coordinator_; }
+  // Starts a worker; returns its index in workers().
+  int AddWorker(int threads = 1, std::vector<std::string> flags = {});
+  Process& worker(int i) { return *workers_.at(size_t(i)); }
+  // Waits until the coordinator lists `n` workers.
+  bool WaitForWorkers(int n, absl::Duration timeout = absl::Seconds(10));
+
+  v1::RenderService::Stub& stub() { return *stub_; }
+  absl::StatusOr<v1::JobStatus> GetJob(const std::string& job_id);
+  absl::StatusOr<v1::ListWorkersResponse> ListWorkers();
+  // Polls until the job is in a terminal state.
+  absl::StatusOr<v1::JobStatus> WaitForJob(const std::string& job_id,
+                                           absl::Duration timeout = absl::Seconds(60));
+  const std::filesystem::path& dir() const { return dir_; }
+  std::string Logs() const;  // All process logs, for failure messages.
+
+ private:
+  std::filesystem::path dir_;
+  std::unique_ptr<Process> coordinator_;
+  std::vector<std::unique_ptr<Process>> workers_;
+  std::string address_;
+  std::unique_ptr<v1::RenderService::Stub> stub_;
+};
+
+// The reference: the core rendering the scene alone in this process.
+absl::StatusOr<Image> RenderLocally(const std::filesystem::path& scene, int width, int height,
+                                    int spp, int max_depth);
+// Bitwise comparison; empty string when equal, else a description of the first difference.
+std::string CompareBits(const Image& expected, const Image& actual);
+// Writes a small self-contained scene (spheres, a mesh file, point + area light) into `dir`.
+std::filesystem::path WriteTestScene(const std::filesystem::path& dir);
+std::filesystem::path SourceDir();
+std::string ClientBinary();
+
+}  // namespace tilecast::testing
