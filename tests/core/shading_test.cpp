@@ -214,3 +214,27 @@ TEST(ShadingTest, AreaLightGivesAPenumbraAndPointLikeLightFarAway) {
 
 }  // namespace
 }  // namespace tilecast
+
+namespace tilecast {
+namespace {
+
+TEST(ShadingTest, OverflowingLightNeverPutsInfOrNanInAPixel) {
+  SceneDesc desc;
+  desc.camera.eye = {0, 0, 0};
+  desc.camera.look_at = {0, 0, -1};
+  const uint32_t m = testing::AddMaterial(desc, testing::Diffuse(Rgb(1.0f)));
+  testing::AddQuad(desc, {-1, -1, -1e-3}, {2, 0, 0}, {0, 2, 0}, m);  // Right in front.
+  LightDesc lamp;
+  lamp.position = {0, 0, 0};
+  lamp.intensity = 3e38f;  // Finite, but intensity / d^2 overflows float.
+  desc.lights.push_back(lamp);
+  auto scene = testing::Build(desc);
+  RenderStats stats;
+  const Image image = testing::RenderWhole(*scene, testing::Settings(8, 8, 4, 0), &stats);
+  for (float v : image.rgba) ASSERT_TRUE(std::isfinite(v));
+  EXPECT_GT(stats.clamped_samples, 0u);
+  EXPECT_EQ(image.pixel(4, 4)[0], 1e30f);
+}
+
+}  // namespace
+}  // namespace tilecast

@@ -12,6 +12,25 @@ namespace {
 // geometry exactly at the light does not occlude it.
 constexpr float kShadowEpsilon = 1e-4f;
 
+// Radiance per camera sample is capped so that no NaN or Inf ever reaches a pixel, even when a
+// huge (finite) light intensity overflows float: NaN becomes 0, anything above kMaxSampleValue
+// becomes kMaxSampleValue (low enough that 65536 samples still sum to a finite float).
+constexpr float kMaxSampleValue = 1e30f;
+Rgb KeepFinite(Rgb c, RenderStats* stats) {
+  bool clamped = false;
+  for (int i = 0; i < 3; ++i) {
+    if (std::isnan(c[i])) {
+      c[i] = 0.0f;
+      clamped = true;
+    } else if (c[i] > kMaxSampleValue) {
+      c[i] = kMaxSampleValue;
+      clamped = true;
+    }
+  }
+  stats->clamped_samples += clamped;
+  return c;
+}
+
 bool IsBlack(const Rgb& c) { return c.r <= 0.0f && c.g <= 0.0f && c.b <= 0.0f; }
 
 float SmoothStep(float edge0, float edge1, float x) {
@@ -69,7 +88,7 @@ void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane
     SurfacePoint surface;
     scene_.Surface(hits[i], rays[i], &surface);
     SampleStream random(settings_.seed, uint32_t(block_x + i), uint32_t(y), uint32_t(sample_index));
-    colors[i] = Shade(rays[i], surface, 0, random);
+    colors[i] = KeepFinite(Shade(rays[i], surface, 0, random), stats_);
   }
 }
 

@@ -34,12 +34,16 @@ struct RenderStats {
   uint64_t primary_rays = 0;
   uint64_t shadow_rays = 0;
   uint64_t secondary_rays = 0;  // Reflection and refraction rays.
+  // Camera samples whose radiance was NaN or above 1e30 (float overflow from extreme light
+  // intensities) and was clamped so that every pixel stays finite. Normally 0.
+  uint64_t clamped_samples = 0;
 
   uint64_t total_rays() const { return primary_rays + shadow_rays + secondary_rays; }
   RenderStats& operator+=(const RenderStats& other) {
     primary_rays += other.primary_rays;
     shadow_rays += other.shadow_rays;
     secondary_rays += other.secondary_rays;
+    clamped_samples += other.clamped_samples;
     return *this;
   }
 };
