@@ -51,6 +51,11 @@ void SceneCache::EvictLocked() {
   }
 }
 
+void SceneCache::Trim() {
+  std::lock_guard<std::mutex> lock(mu_);
+  EvictLocked();
+}
+
 int64_t SceneCache::bytes() const {
   std::lock_guard<std::mutex> lock(mu_);
   return bytes_;

@@ -32,6 +32,10 @@ class SceneCache {
   absl::StatusOr<std::shared_ptr<const RenderScene>> Get(const std::string& digest,
                                                          const Builder& build, bool* hit);
 
+  // Evicts unused scenes while over budget (a scene in use when it was inserted may have kept
+  // the cache over budget; the worker calls this when a job ends).
+  void Trim();
+
   int64_t bytes() const;
   int32_t size() const;
   int64_t evictions() const;

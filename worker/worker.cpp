@@ -16,6 +16,7 @@
 #include <set>
 #include <system_error>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -33,6 +34,8 @@ namespace fs = std::filesystem;
 using Stream = grpc::ClientReaderWriter<v1::AttachRequest, v1::AttachResponse>;
 
 constexpr size_t kMaxResultBatchBytes = 1 << 20;
+constexpr size_t kResultBatchTiles = 32;
+constexpr absl::Duration kResultLinger = absl::Milliseconds(10);
 
 int64_t GeometryBytes(const SceneDesc& desc) {
   int64_t bytes = 0;
@@ -113,10 +116,13 @@ class Worker::Impl {
   std::set<Running*> running_;
   std::vector<v1::AttachRequest> control_out_;
   std::vector<v1::TileResult> results_out_;
+  size_t results_bytes_ = 0;
+  absl::Time first_result_time_;
   uint64_t session_ = 0;
   bool session_active_ = false;
   grpc::ClientContext* session_context_ = nullptr;
   bool draining_ = false;
+  bool trim_cache_ = false;  // A job ended: let the sender trim the cache (outside mu_).
   bool stopping_ = false;
   bool finished_ = false;
   absl::Status final_status_;
@@ -349,6 +355,7 @@ bool Worker::Impl::RunSession(absl::Status* end) {
     queue_.clear();
     jobs_.clear();
     results_out_.clear();
+    results_bytes_ = 0;
     control_out_.clear();
   }
   send_cv_.notify_all();
@@ -423,6 +430,7 @@ void Worker::Impl::HandleLocked(v1::AttachResponse& message) {
       }
       jobs_.erase(id);
     }
+    if (message.cancel().job_ids_size() > 0) trim_cache_ = true;
     for (const auto& ref : message.cancel().tiles()) {
       DropQueuedLocked(
           [&](const Task& t) { return t.tile == ref.tile_index() && t.job->id == ref.job_id(); });
@@ -455,12 +463,26 @@ void Worker::Impl::SenderLoop(Stream* stream, uint64_t session, absl::Duration h
     std::vector<v1::AttachRequest> control;
     v1::AttachRequest results;
     bool drained = false;
+    bool trim = false;
     {
       std::unique_lock<std::mutex> lock(mu_);
-      send_cv_.wait_for(lock, absl::ToChronoMilliseconds(next_heartbeat - absl::Now()), [&] {
-        return stopping_ || session_ != session || !control_out_.empty() || !results_out_.empty() ||
-               (draining_ && queue_.empty() && running_.empty());
-      });
+      // Results linger up to kResultLinger so that several travel in one message: fewer
+      // writes and wake-ups on both sides. They go at once when the batch is full, when the
+      // worker has nothing else to render (end of a job), and with control messages.
+      const auto ready = [&] {
+        if (stopping_ || session_ != session || !control_out_.empty()) return true;
+        if (draining_ && queue_.empty() && running_.empty()) return true;
+        if (results_out_.empty()) return false;
+        return results_out_.size() >= kResultBatchTiles || results_bytes_ >= kMaxResultBatchBytes ||
+               (queue_.empty() && running_.empty()) ||
+               absl::Now() >= first_result_time_ + kResultLinger;
+      };
+      while (!ready()) {
+        absl::Time wake = next_heartbeat;
+        if (!results_out_.empty()) wake = std::min(wake, first_result_time_ + kResultLinger);
+        if (absl::Now() >= next_heartbeat) break;
+        send_cv_.wait_for(lock, absl::ToChronoMicroseconds(wake - absl::Now()));
+      }
       if (stopping_ || session_ != session) return;
       control.swap(control_out_);
       size_t bytes = 0, taken = 0;
@@ -469,8 +491,12 @@ void Worker::Impl::SenderLoop(Stream* stream, uint64_t session, absl::Duration h
         *results.mutable_results()->add_results() = std::move(results_out_[taken]);
       }
       results_out_.erase(results_out_.begin(), results_out_.begin() + long(taken));
+      results_bytes_ -= bytes;
+      first_result_time_ = absl::Now();
       drained = draining_ && queue_.empty() && running_.empty() && results_out_.empty();
+      trim = std::exchange(trim_cache_, false);
     }
+    if (trim) cache_.Trim();
     bool ok = true;
     for (const auto& m : control) ok = ok && stream->Write(m);
     if (ok && results.has_results()) ok = stream->Write(results);
@@ -563,10 +589,17 @@ void Worker::Impl::RenderLoop() {
         result.set_tile_index(task.tile);
         *result.mutable_rect() = rpc::ToProto(task.rect);
         rpc::ToProto(stats, result.mutable_rays());
+        if (results_out_.empty()) first_result_time_ = absl::Now();
+        results_bytes_ += result.rgba().size();
         results_out_.push_back(std::move(result));
       }
     }
-    send_cv_.notify_all();
+    // Wake the sender only when it has something to decide (see SenderLoop).
+    const bool idle = queue_.empty() && running_.empty();
+    if (results_out_.size() <= 1 || results_out_.size() >= kResultBatchTiles || idle || draining_ ||
+        !control_out_.empty()) {
+      send_cv_.notify_all();
+    }
   }
 }
 

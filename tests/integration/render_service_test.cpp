@@ -305,6 +305,43 @@ TEST(RenderService, WorkerDrainsOnSigterm) {
   EXPECT_EQ(cluster.ListWorkers()->stats().workers_lost(), 0);
 }
 
+TEST(RenderService, WatchStreamsProgressAndPreviewTiles) {
+  Cluster cluster;
+  const fs::path scene = WriteTestScene(cluster.dir() / "scene");
+  const std::string id = SubmitOrDie(cluster, Job(scene, 64, 48, 8));
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  v1::WatchJobRequest request;
+  request.set_job_id(id);
+  request.set_include_tiles(true);
+  request.set_interval_ms(20);
+  auto reader = cluster.stub().WatchJob(&context, request);
+  v1::WatchJobResponse message;
+  ASSERT_TRUE(reader->Read(&message));
+  EXPECT_EQ(message.status().state(), v1::JOB_STATE_QUEUED);  // No worker yet.
+  EXPECT_EQ(message.status().queue_position(), 0);
+  cluster.AddWorker(1);
+  int64_t preview_pixels = 0;
+  int messages = 0;
+  v1::JobStatus last;
+  while (reader->Read(&message) && messages < 100000) {
+    ++messages;
+    for (const auto& t : message.tiles()) {
+      preview_pixels += int64_t(t.rect().x1() - t.rect().x0()) * (t.rect().y1() - t.rect().y0());
+      EXPECT_EQ(t.rgba().size(),
+                size_t((t.rect().x1() - t.rect().x0()) * (t.rect().y1() - t.rect().y0()) * 16));
+    }
+    last = message.status();
+  }
+  ASSERT_TRUE(reader->Finish().ok());
+  EXPECT_EQ(last.state(), v1::JOB_STATE_COMPLETED);
+  EXPECT_EQ(preview_pixels, 64 * 48);  // Every tile once.
+  EXPECT_EQ(last.tiles_done(), last.tiles_total());
+  EXPECT_GT(last.rays_per_second(), 0);
+  ASSERT_EQ(last.worker_tiles_size(), 1);
+  EXPECT_EQ(last.worker_tiles(0).tiles(), last.tiles_total());
+}
+
 // ---- The CLI binary ---------------------------------------------------------------------
 
 int RunCli(const std::vector<std::string>& args, const fs::path& log) {
