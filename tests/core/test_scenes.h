@@ -2,6 +2,7 @@
 #pragma once
 
 #include <memory>
+#include <stdexcept>
 #include <string>
 
 #include "worker/core/render.h"
@@ -30,22 +31,30 @@ inline MaterialDesc Emissive(Rgb emission) {
   return m;
 }
 
+// Adds `mesh` once, placed by `object_to_world`, every triangle in `material` (double: large
+// offsets stay exact until the renderer rebases them around the camera).
+inline void AddMesh(SceneDesc& scene, std::shared_ptr<MeshData> mesh,
+                    const glm::dmat4& object_to_world, uint32_t material) {
+  mesh->triangle_materials.assign(mesh->triangles.size(), material);
+  scene.meshes.push_back(std::move(mesh));
+  MeshInstanceDesc instance;
+  instance.mesh = uint32_t(scene.meshes.size() - 1);
+  instance.object_to_world = object_to_world;
+  scene.mesh_instances.push_back(instance);
+}
+
 // A two-triangle rectangle: corner + [0,1]*edge_u + [0,1]*edge_v, front side edge_u x edge_v.
 inline void AddQuad(SceneDesc& scene, glm::dvec3 corner, glm::dvec3 edge_u, glm::dvec3 edge_v,
                     uint32_t material) {
   auto mesh = std::make_shared<MeshData>();
   mesh->name = "quad" + std::to_string(scene.meshes.size());
-  mesh->positions = {glm::vec3(0, 0, 0), glm::vec3(1, 0, 0), glm::vec3(1, 1, 0),
-                     glm::vec3(0, 1, 0)};
+  mesh->positions = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
   mesh->triangles = {{0, 1, 2}, {0, 2, 3}};
-  mesh->triangle_materials = {material, material};
-  scene.meshes.push_back(mesh);
-  MeshInstanceDesc instance;
-  instance.mesh = uint32_t(scene.meshes.size() - 1);
-  instance.object_to_world =
-      glm::dmat4(glm::dvec4(edge_u, 0.0), glm::dvec4(edge_v, 0.0),
-                 glm::dvec4(glm::cross(edge_u, edge_v), 0.0), glm::dvec4(corner, 1.0));
-  scene.mesh_instances.push_back(instance);
+  // A unit third axis keeps the matrix well scaled at extreme edge lengths.
+  const glm::dmat4 placement(glm::dvec4(edge_u, 0.0), glm::dvec4(edge_v, 0.0),
+                             glm::dvec4(glm::normalize(glm::cross(edge_u, edge_v)), 0.0),
+                             glm::dvec4(corner, 1.0));
+  AddMesh(scene, std::move(mesh), placement, material);
 }
 
 inline std::shared_ptr<const RenderScene> Build(const SceneDesc& desc) {

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/core/test_scenes.h"
 #include "worker/core/float_util.h"
 #include "worker/core/image.h"
 #include "worker/core/render.h"
@@ -24,50 +25,14 @@
 
 namespace tilecast::numerics {
 
-inline uint32_t AddMaterial(SceneDesc& scene, MaterialDesc material) {
-  scene.materials.push_back(std::move(material));
-  return uint32_t(scene.materials.size() - 1);
-}
-
-inline MaterialDesc Diffuse(Rgb color) {
-  MaterialDesc m;
-  m.name = "diffuse";
-  m.diffuse = color;
-  return m;
-}
-
-inline MaterialDesc Emissive(Rgb emission) {
-  MaterialDesc m;
-  m.name = "emissive";
-  m.diffuse = Rgb(0.0f);
-  m.emission = emission;
-  return m;
-}
-
-// Adds `mesh` once, placed by `object_to_world` (double: large offsets stay exact until the
-// renderer rebases them around the camera).
-inline void AddMesh(SceneDesc& scene, std::shared_ptr<MeshData> mesh,
-                    const glm::dmat4& object_to_world, uint32_t material) {
-  mesh->triangle_materials.assign(mesh->triangles.size(), material);
-  scene.meshes.push_back(std::move(mesh));
-  MeshInstanceDesc instance;
-  instance.mesh = uint32_t(scene.meshes.size() - 1);
-  instance.object_to_world = object_to_world;
-  scene.mesh_instances.push_back(instance);
-}
-
-// A two-triangle rectangle corner + [0,1]*edge_u + [0,1]*edge_v, front side edge_u x edge_v.
-inline void AddQuad(SceneDesc& scene, glm::dvec3 corner, glm::dvec3 edge_u, glm::dvec3 edge_v,
-                    uint32_t material) {
-  auto mesh = std::make_shared<MeshData>();
-  mesh->name = "quad" + std::to_string(scene.meshes.size());
-  mesh->positions = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
-  mesh->triangles = {{0, 1, 2}, {0, 2, 3}};
-  const glm::dmat4 m(glm::dvec4(edge_u, 0.0), glm::dvec4(edge_v, 0.0),
-                     glm::dvec4(glm::normalize(glm::cross(edge_u, edge_v)), 0.0),
-                     glm::dvec4(corner, 1.0));
-  AddMesh(scene, std::move(mesh), m, material);
-}
+using testing::AddMaterial;
+using testing::AddMesh;
+using testing::AddQuad;
+using testing::Build;
+using testing::Diffuse;
+using testing::Emissive;
+using testing::RenderWhole;
+using testing::Settings;
 
 // The closed unit cube [0,1]^3, outward-facing triangles.
 inline std::shared_ptr<MeshData> CubeMesh(const std::string& name) {
@@ -161,29 +126,6 @@ inline SceneDesc ReferenceScene(double s, const glm::dvec3& T) {
   light.intensity = float(30.0 * s * s);
   desc.lights.push_back(light);
   return desc;
-}
-
-inline std::shared_ptr<const RenderScene> Build(const SceneDesc& desc) {
-  auto scene = BuildRenderScene(desc);
-  if (!scene.ok()) throw std::runtime_error(std::string(scene.status().message()));
-  return *scene;
-}
-
-inline RenderSettings Settings(int width, int height, int spp = 1, int max_depth = 5) {
-  RenderSettings s;
-  s.width = width;
-  s.height = height;
-  s.spp = spp;
-  s.max_depth = max_depth;
-  return s;
-}
-
-inline Image RenderWhole(const RenderScene& scene, const RenderSettings& settings) {
-  Image image(settings.width, settings.height);
-  const TileRect all{0, 0, settings.width, settings.height};
-  const absl::Status status = RenderTile(scene, settings, all, nullptr, image.rgba, nullptr);
-  if (!status.ok()) throw std::runtime_error(std::string(status.message()));
-  return image;
 }
 
 inline Image Render(const SceneDesc& desc, const RenderSettings& settings) {
