@@ -146,22 +146,23 @@ Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth,
     // An interpolated normal can send the mirror ray below the surface; use the true one then.
     if (glm::dot(reflected, facing_geometric) <= 0.0f)
       reflected = glm::reflect(ray.dir, facing_geometric);
-    Ray next;
-    next.origin =
-        OffsetRayOrigin(surface.position, surface.position_error, facing_geometric, reflected);
-    next.dir = reflected;
-    ++stats_->secondary_rays;
-    color += reflect_weight * GetColor(next, depth + 1, false, random);
+    color += reflect_weight * TraceSecondary(surface, facing_geometric, reflected, depth, random);
   }
   if (!IsBlack(refract_weight) && glm::dot(refracted, facing_geometric) < 0.0f) {
-    Ray next;
-    next.origin =
-        OffsetRayOrigin(surface.position, surface.position_error, facing_geometric, refracted);
-    next.dir = refracted;
-    ++stats_->secondary_rays;
-    color += refract_weight * GetColor(next, depth + 1, false, random);
+    color += refract_weight * TraceSecondary(surface, facing_geometric, refracted, depth, random);
   }
   return color;
+}
+
+Rgb RayCaster::TraceSecondary(const SurfacePoint& surface, const glm::vec3& facing_geometric,
+                              const glm::vec3& dir, int depth, SampleStream& random) const {
+  Ray next;
+  // The offset goes to whichever side `dir` leaves towards: outside for reflection, inside for
+  // refraction.
+  next.origin = OffsetRayOrigin(surface.position, surface.position_error, facing_geometric, dir);
+  next.dir = dir;
+  ++stats_->secondary_rays;
+  return GetColor(next, depth + 1, /*coherent=*/false, random);
 }
 
 bool RayCaster::Visible(const SurfacePoint& surface, const glm::vec3& to_light,

@@ -32,6 +32,9 @@ class RayCaster {
  private:
   // Colour leaving `surface` back along `ray`.
   Rgb Shade(const Ray& ray, const SurfacePoint& surface, int depth, SampleStream& random) const;
+  // Radiance along a reflection or refraction ray leaving `surface` in direction `dir`.
+  Rgb TraceSecondary(const SurfacePoint& surface, const glm::vec3& facing_geometric,
+                     const glm::vec3& dir, int depth, SampleStream& random) const;
   Rgb DirectLight(const SurfacePoint& surface, const MaterialDesc& material,
                   const glm::vec3& normal, const glm::vec3& to_eye, SampleStream& random) const;
   // Casts a shadow ray from the surface along unit direction `to_light`, up to the light's
