@@ -7,6 +7,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -73,6 +74,23 @@ struct Child {
   }
 };
 
+// CPU seconds (user + system) of this process, and of child processes by pid.
+double SelfCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         double(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+}
+double PidCpuSeconds(pid_t pid) {
+  std::ifstream in(absl::StrCat("/proc/", pid, "/stat"));
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t close = text.rfind(')');
+  if (close == std::string::npos) return 0;
+  std::vector<std::string> f = absl::StrSplit(text.substr(close + 2), ' ');
+  if (f.size() < 13) return 0;
+  return double(std::stoll(f[11]) + std::stoll(f[12])) / double(sysconf(_SC_CLK_TCK));
+}
+
 double ToSeconds(const google::protobuf::Timestamp& t) { return t.seconds() + t.nanos() * 1e-9; }
 
 // Server-side job time (submit accepted -> COMPLETED, image encoded) and the dispatch time
@@ -90,27 +108,28 @@ absl::StatusOr<JobTimes> RunJob(const std::string& address, const client::JobReq
   call.wait_timeout = absl::Seconds(600);
   auto job = client::Submit(call, request);
   if (!job.ok()) return job.status();
+  // Follow the job by its (push) progress stream, not by polling: a poll loop would steal CPU
+  // from the render it measures. Times come from the server-side timestamps.
+  auto last = client::Watch(call, job->job_id, nullptr);
+  if (!last.ok()) return last.status();
   auto stub = v1::RenderService::NewStub(rpc::MakeChannel(address));
-  for (int i = 0; i < 600000; ++i) {  // Bounded: 600 s at 1 ms.
-    grpc::ClientContext context;
-    context.set_deadline(rpc::DeadlineAfter(absl::Seconds(10)));
-    v1::GetJobRequest r;
-    r.set_job_id(job->job_id);
-    v1::GetJobResponse response;
-    grpc::Status s = stub->GetJob(&context, r, &response);
-    if (!s.ok()) return rpc::FromGrpcStatus(s);
-    const auto& st = response.status();
-    if (st.state() == v1::JOB_STATE_COMPLETED) {
-      JobTimes t;
-      t.total = ToSeconds(st.end_time()) - ToSeconds(st.create_time());
-      t.running = ToSeconds(st.end_time()) - ToSeconds(st.start_time());
-      t.tiles = st.tiles_total();
-      t.rays = st.rays().primary_rays() + st.rays().shadow_rays() + st.rays().secondary_rays();
-      return t;
-    }
-    if (st.state() > v1::JOB_STATE_COMPLETED) return absl::AbortedError(st.error());
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  grpc::ClientContext context;
+  context.set_deadline(rpc::DeadlineAfter(absl::Seconds(10)));
+  v1::GetJobRequest r;
+  r.set_job_id(job->job_id);
+  v1::GetJobResponse response;
+  grpc::Status s = stub->GetJob(&context, r, &response);
+  if (!s.ok()) return rpc::FromGrpcStatus(s);
+  const auto& st = response.status();
+  if (st.state() == v1::JOB_STATE_COMPLETED) {
+    JobTimes t;
+    t.total = ToSeconds(st.end_time()) - ToSeconds(st.create_time());
+    t.running = ToSeconds(st.end_time()) - ToSeconds(st.start_time());
+    t.tiles = st.tiles_total();
+    t.rays = st.rays().primary_rays() + st.rays().shadow_rays() + st.rays().secondary_rays();
+    return t;
   }
+  if (st.state() > v1::JOB_STATE_COMPLETED) return absl::AbortedError(st.error());
   return absl::DeadlineExceededError("job did not finish");
 }
 
@@ -260,13 +279,21 @@ int main(int argc, char** argv) {
   for (int i = 0; i < 2; ++i) run_job(dist_address, default_tile, nullptr);
 
   Stats core_render, core_total, emb_total, dist_total, emb_ratio, dist_ratio;
+  Stats cpu[3];
+  auto dist_cpu = [&] {
+    double c = PidCpuSeconds(coordinator->pid);
+    for (auto& w : workers) c += PidCpuSeconds(w->pid);
+    return c;
+  };
   for (int r = 0; r < runs; ++r) {
     double times[3] = {0, 0, 0};
     for (int k = 0; k < 3; ++k) {
       const int which = (k + r) % 3;
+      const double c0 = which == 2 ? dist_cpu() : SelfCpuSeconds();
       if (which == 0) times[0] = run_core(default_tile);
       if (which == 1) times[1] = run_job(embedded_address, default_tile, nullptr);
       if (which == 2) times[2] = run_job(dist_address, default_tile, nullptr);
+      cpu[which].v.push_back((which == 2 ? dist_cpu() : SelfCpuSeconds()) - c0);
       if (which == 0) core_render.v.push_back(core_render_last);
     }
     core_total.v.push_back(times[0]);
@@ -345,6 +372,11 @@ int main(int argc, char** argv) {
                     [](std::string* o, double v) { absl::StrAppendFormat(o, "%.3f", v); }),
       absl::StrJoin(dist_ratio.v, ", ",
                     [](std::string* o, double v) { absl::StrAppendFormat(o, "%.3f", v); }));
+  md << absl::StrFormat(
+      "CPU seconds per render (user + system, all processes of the path; median): core %.3f, "
+      "embedded %.3f (%+.1f%%), distributed %.3f (%+.1f%%).\n\n",
+      cpu[0].median(), cpu[1].median(), (cpu[1].median() / cpu[0].median() - 1) * 100,
+      cpu[2].median(), (cpu[2].median() / cpu[0].median() - 1) * 100);
   md << "## Tile-size sweep (embedded path vs the core at the same tile size)\n\n| tile | tiles | "
         "embedded median s | min s | max s | median ratio to core+encode "
         "|\n|---|---|---|---|---|---|\n";
