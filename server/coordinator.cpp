@@ -841,7 +841,9 @@ void Coordinator::Impl::OnWorkerGone(WorkerConn* conn, const char* reason) {
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (!conn->registered || !workers_.contains(conn->number)) return;
-    const bool lost = !conn->draining || scheduler_.InFlight(conn->number) > 0;
+    // A drained worker is not lost, even if assignments sent before its drain message arrived
+    // were still in transit when it closed: those are requeued here like any others.
+    const bool lost = !conn->draining;
     RemoveWorkerLocked(conn, lost, reason);
     PumpLocked(options_.clock(), &sends);
   }
