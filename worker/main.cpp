@@ -75,6 +75,7 @@ int main(int argc, char** argv) {
     std::_Exit(130);
   }).detach();
   absl::Status status = (*worker)->Wait();
+  worker->reset();  // Joins the threads, removes a temporary cache folder.
   if (!status.ok()) {
     std::cerr << "tilecast-worker: " << status.message() << "\n";
     std::_Exit(1);

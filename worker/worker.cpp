@@ -178,7 +178,7 @@ absl::Status Worker::Impl::Start() {
       options_.coordinator, {options_.keepalive_time, options_.keepalive_timeout}));
   for (int i = 0; i < options_.threads; ++i) render_threads_.emplace_back([this] { RenderLoop(); });
   session_thread_ = std::thread([this] { SessionLoop(); });
-  spdlog::info("event=worker_started {}", options_.ToString());
+  spdlog::info("event=worker_started health_port={} {}", health_port_, options_.ToString());
   return absl::OkStatus();
 }
 
