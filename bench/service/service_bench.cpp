@@ -256,11 +256,12 @@ int main(int argc, char** argv) {
   const std::string per_worker = std::to_string(std::max(1, threads / 2));
   std::vector<std::unique_ptr<Child>> workers;
   for (int i = 0; i < 2; ++i) {
-    workers.push_back(
-        std::make_unique<Child>(TILECAST_WORKER_BIN,
-                                std::vector<std::string>{"--coordinator", dist_address, "--threads",
-                                                         per_worker, "--log-level", "warn"},
-                                tmp / absl::StrCat("w", i, ".log")));
+    workers.push_back(std::make_unique<Child>(
+        TILECAST_WORKER_BIN,
+        std::vector<std::string>{"--coordinator", dist_address, "--threads", per_worker,
+                                 "--log-level", "warn", "--cache-dir",
+                                 (tmp / absl::StrCat("cache", i)).string()},
+        tmp / absl::StrCat("w", i, ".log")));
   }
   auto run_job = [&](const std::string& address, int tile, double* running) {
     client::JobRequest r = request;
