@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "grpcpp/generic/generic_stub.h"
 #include "proto/rpc_util.h"
 #include "tests/integration/harness.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
@@ -209,6 +210,51 @@ TEST(Errors, HealthAndUnavailableWhileDraining) {
   ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
   EXPECT_EQ(done->state, "COMPLETED");
   EXPECT_EQ(cluster.coordinator().Wait(absl::Seconds(10)), 0) << cluster.Logs();
+}
+
+// Server reflection (Debian ships libgrpc++_reflection, but not its .proto): a raw
+// ServerReflectionInfo call with list_services set, over the generic stub.
+TEST(StandardServices, ReflectionListsOurServices) {
+  Cluster cluster;
+  grpc::GenericStub generic(rpc::MakeChannel(cluster.address()));
+  grpc::CompletionQueue cq;
+  grpc::ClientContext context;
+  context.set_deadline(rpc::DeadlineAfter(absl::Seconds(10)));
+  auto call = generic.PrepareCall(
+      &context, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
+  void* tag = nullptr;
+  bool ok = false;
+  auto step = [&](intptr_t expected) {
+    EXPECT_TRUE(cq.Next(&tag, &ok));
+    EXPECT_EQ(reinterpret_cast<intptr_t>(tag), expected);
+    return ok;
+  };
+  call->StartCall(reinterpret_cast<void*>(1));
+  ASSERT_TRUE(step(1));
+  const std::string request("\x3a\x00", 2);  // ServerReflectionRequest{list_services: ""}.
+  grpc::Slice slice(request);
+  grpc::ByteBuffer out(&slice, 1);
+  call->Write(out, reinterpret_cast<void*>(2));
+  ASSERT_TRUE(step(2));
+  grpc::ByteBuffer in;
+  call->Read(&in, reinterpret_cast<void*>(3));
+  ASSERT_TRUE(step(3));
+  std::vector<grpc::Slice> slices;
+  ASSERT_TRUE(in.Dump(&slices).ok());
+  std::string response;
+  for (const auto& s : slices) response.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  EXPECT_NE(response.find("tilecast.v1.RenderService"), std::string::npos);
+  EXPECT_NE(response.find("tilecast.v1.WorkerService"), std::string::npos);
+  EXPECT_NE(response.find("grpc.health.v1.Health"), std::string::npos);
+  call->WritesDone(reinterpret_cast<void*>(4));
+  step(4);
+  grpc::Status status;
+  call->Finish(&status, reinterpret_cast<void*>(5));
+  step(5);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  cq.Shutdown();
+  while (cq.Next(&tag, &ok)) {
+  }
 }
 
 }  // namespace
