@@ -10,7 +10,7 @@ target_link_libraries(tilecast_coordinator_logic
   PRIVATE tilecast::warnings tilecast::opt)
 add_library(tilecast::coordinator_logic ALIAS tilecast_coordinator_logic)
 
-add_library(tilecast_coordinator_lib STATIC coordinator.cpp coordinator_services.cpp)
+add_library(tilecast_coordinator_lib STATIC coordinator.cpp coordinator_jobs.cpp coordinator_services.cpp)
 target_link_libraries(tilecast_coordinator_lib
   PUBLIC tilecast::coordinator_logic absl::statusor absl::time
   PRIVATE tilecast::rpc tilecast::image_io gRPC::grpc++_reflection spdlog::spdlog

@@ -1,0 +1,431 @@
+// Coordinator state, client-facing half: blobs, job submission and queries, watchers.
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <set>
+#include <system_error>
+
+#include "absl/strings/str_cat.h"
+#include "proto/rpc_util.h"
+#include "server/convert.h"
+#include "server/coordinator_impl.h"
+
+namespace tilecast::server {
+
+namespace fs = std::filesystem;
+
+// ---- Blobs -------------------------------------------------------------------------------
+
+absl::Status Coordinator::Impl::FindMissingBlobs(const v1::FindMissingBlobsRequest& request,
+                                                 v1::FindMissingBlobsResponse* response) {
+  if (request.digests_size() > 10000) {
+    return absl::InvalidArgumentError("digests: at most 10000 per request");
+  }
+  for (int i = 0; i < request.digests_size(); ++i) {
+    if (!rpc::IsHexDigest(request.digests(i))) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("digests[", i, "]: not a lowercase hex SHA-256"));
+    }
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  for (const auto& d : request.digests()) {
+    if (!blobs_.contains(d)) response->add_missing_digests(d);
+  }
+  return absl::OkStatus();
+}
+
+absl::Status Coordinator::Impl::CheckUpload(const std::string& digest, int64_t size_bytes) {
+  if (draining_) return absl::UnavailableError("coordinator is draining; not accepting uploads");
+  if (!rpc::IsHexDigest(digest)) {
+    return absl::InvalidArgumentError(
+        "digest: required in the first message, lowercase hex "
+        "SHA-256 (64 characters)");
+  }
+  if (size_bytes < 0) return absl::InvalidArgumentError("size_bytes: must be >= 0");
+  if (size_bytes > options_.max_bundle_bytes) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("size_bytes: ", size_bytes, " bytes exceeds the coordinator's limit of ",
+                     options_.max_bundle_bytes, " bytes per scene (--max-bundle-mb)"));
+  }
+  return absl::OkStatus();
+}
+
+fs::path Coordinator::Impl::NewUploadPath() {
+  return options_.data_dir / "uploads" / absl::StrCat("upload-", upload_seq_.fetch_add(1));
+}
+
+absl::Status Coordinator::Impl::CommitUpload(const fs::path& temp, const std::string& digest,
+                                             int64_t size_bytes, bool* stored) {
+  std::error_code ec;
+  const int64_t actual = int64_t(fs::file_size(temp, ec));
+  if (ec || actual != size_bytes) {
+    fs::remove(temp, ec);
+    return absl::InvalidArgumentError(
+        absl::StrCat("size_bytes: declared ", size_bytes, " bytes, received ", ec ? 0 : actual));
+  }
+  absl::StatusOr<std::string> hash = rpc::Sha256File(temp);
+  if (!hash.ok() || *hash != digest) {
+    fs::remove(temp, ec);
+    return absl::InvalidArgumentError(
+        absl::StrCat("digest: the data hashes to ", hash.ok() ? *hash : "?", ", not ", digest));
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  *stored = !blobs_.contains(digest);
+  if (*stored) {
+    fs::rename(temp, options_.data_dir / "blobs" / digest, ec);
+    if (ec) return absl::InternalError(absl::StrCat("storing upload: ", ec.message()));
+    blobs_.insert(digest);
+    stats_.set_files_uploaded(stats_.files_uploaded() + 1);
+    stats_.set_bytes_uploaded(stats_.bytes_uploaded() + size_bytes);
+    stats_.set_files_stored(int64_t(blobs_.size()));
+  } else {
+    fs::remove(temp, ec);
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<fs::path> Coordinator::Impl::BlobPath(const std::string& digest) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!blobs_.contains(digest)) {
+    return absl::NotFoundError(absl::StrCat("digest: no stored file ", digest));
+  }
+  return options_.data_dir / "blobs" / digest;
+}
+
+void Coordinator::Impl::CountFileServed() {
+  std::lock_guard<std::mutex> lock(mu_);
+  stats_.set_files_served(stats_.files_served() + 1);
+}
+
+// ---- Jobs ---------------------------------------------------------------------------------
+
+absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& request, JobSpec* spec) {
+  const v1::SceneBundle& bundle = request.bundle();
+  if (bundle.files_size() == 0) {
+    return absl::InvalidArgumentError("bundle.files: must list at least the scene file");
+  }
+  if (bundle.files_size() > 10000) {
+    return absl::InvalidArgumentError("bundle.files: at most 10000 files");
+  }
+  std::set<std::string> paths;
+  int64_t total_bytes = 0;
+  for (int i = 0; i < bundle.files_size(); ++i) {
+    const v1::BundleFile& f = bundle.files(i);
+    const std::string field = absl::StrCat("bundle.files[", i, "]");
+    if (!IsSafeRelativePath(f.path())) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          field, ".path: \"", f.path(), "\" must be relative, '/'-separated, without '..'"));
+    }
+    if (!paths.insert(f.path()).second) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, ".path: \"", f.path(), "\" listed twice"));
+    }
+    if (!rpc::IsHexDigest(f.digest())) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, ".digest: not a lowercase hex SHA-256"));
+    }
+    if (f.size_bytes() < 0) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ".size_bytes: must be >= 0"));
+    }
+    total_bytes += f.size_bytes();
+    spec->files.push_back({f.path(), f.digest(), f.size_bytes()});
+  }
+  if (!paths.contains(bundle.scene_path())) {
+    return absl::InvalidArgumentError(absl::StrCat("bundle.scene_path: \"", bundle.scene_path(),
+                                                   "\" is not one of bundle.files"));
+  }
+  if (total_bytes > options_.max_bundle_bytes) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("bundle: ", total_bytes, " bytes exceeds the coordinator's limit of ",
+                     options_.max_bundle_bytes, " bytes per scene (--max-bundle-mb)"));
+  }
+  const v1::RenderSettings& s = request.settings();
+  if (s.width() < 1) return absl::InvalidArgumentError("settings.width: must be >= 1");
+  if (s.height() < 1) return absl::InvalidArgumentError("settings.height: must be >= 1");
+  if (s.spp() < 1) return absl::InvalidArgumentError("settings.spp: must be >= 1");
+  if (!s.has_max_depth() || s.max_depth() < 0) {
+    return absl::InvalidArgumentError("settings.max_depth: required, must be >= 0");
+  }
+  if (s.light_samples() < 0) {
+    return absl::InvalidArgumentError("settings.light_samples: must be >= 0");
+  }
+  const int64_t pixels = int64_t(s.width()) * s.height();
+  if (pixels > options_.max_image_pixels) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("settings.width x settings.height: ", s.width(), "x", s.height(), " = ",
+                     pixels, " pixels exceeds the coordinator's limit of ",
+                     options_.max_image_pixels, " (--max-image-pixels)"));
+  }
+  spec->settings.width = s.width();
+  spec->settings.height = s.height();
+  spec->settings.spp = s.spp();
+  spec->settings.max_depth = s.max_depth();
+  spec->settings.light_samples = s.light_samples();
+  spec->settings.seed = s.seed();
+  if (absl::Status core = ValidateRenderSettings(spec->settings); !core.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("settings.", core.message()));
+  }
+  if (request.tile_size() < 0) return absl::InvalidArgumentError("tile_size: must be >= 0");
+  spec->tile_size = request.tile_size() == 0 ? options_.default_tile_size : request.tile_size();
+  const int64_t tile_pixels =
+      int64_t(std::min(spec->tile_size, s.width())) * std::min(spec->tile_size, s.height());
+  if (tile_pixels > options_.max_tile_pixels) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("tile_size: tiles of ", tile_pixels, " pixels exceed the limit of ",
+                     options_.max_tile_pixels, " pixels per tile message"));
+  }
+  const int64_t tiles = int64_t((s.width() + spec->tile_size - 1) / spec->tile_size) *
+                        ((s.height() + spec->tile_size - 1) / spec->tile_size);
+  if (tiles > options_.max_tiles_per_job) {
+    return absl::ResourceExhaustedError(absl::StrCat("tile_size: ", tiles,
+                                                     " tiles exceed the limit of ",
+                                                     options_.max_tiles_per_job, " per job"));
+  }
+  if (request.priority() < -100 || request.priority() > 100) {
+    return absl::InvalidArgumentError("priority: must be in [-100, 100]");
+  }
+  spec->priority = request.priority();
+  switch (request.format()) {
+    case v1::IMAGE_FORMAT_EXR:
+      spec->format = OutputFormat::kExr;
+      break;
+    case v1::IMAGE_FORMAT_PNG:
+      spec->format = OutputFormat::kPng;
+      break;
+    case v1::IMAGE_FORMAT_TIFF:
+      spec->format = OutputFormat::kTiff;
+      break;
+    case v1::IMAGE_FORMAT_JPEG:
+      spec->format = OutputFormat::kJpeg;
+      break;
+    default:
+      return absl::InvalidArgumentError("format: required (EXR, PNG, TIFF or JPEG)");
+  }
+  if (request.label().size() > 256) {
+    return absl::InvalidArgumentError("label: at most 256 bytes");
+  }
+  spec->label = request.label();
+  spec->scene_path = bundle.scene_path();
+  spec->bundle_digest = rpc::BundleDigest(bundle);
+  return absl::OkStatus();
+}
+
+absl::Status Coordinator::Impl::SubmitJob(const v1::SubmitJobRequest& request,
+                                          v1::SubmitJobResponse* response) {
+  if (draining_) {
+    return absl::UnavailableError("coordinator is draining; submit to another coordinator");
+  }
+  JobSpec spec;
+  if (absl::Status s = ValidateSubmit(request, &spec); !s.ok()) return s;
+  Sends sends;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (size_t i = 0; i < spec.files.size(); ++i) {
+      if (!blobs_.contains(spec.files[i].digest)) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            "bundle.files[", i, "] (\"", spec.files[i].path, "\"): digest ",
+            spec.files[i].digest.substr(0, 12), "... was not uploaded; call UploadBlob first"));
+      }
+    }
+    if (jobs_.CountUnfinished() >= options_.max_unfinished_jobs) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "jobs: ", options_.max_unfinished_jobs,
+          " queued or running jobs is the coordinator's limit (--max-queued-jobs); retry later"));
+    }
+    const absl::Time now = options_.clock();
+    std::vector<TileRect> tiles =
+        OrderTilesCenterOut(spec.settings.width, spec.settings.height, spec.tile_size);
+    const int width = spec.settings.width, height = spec.settings.height;
+    JobRecord& job = jobs_.Create(std::move(spec), int64_t(tiles.size()), now);
+    assemblers_[job.number] = std::make_unique<FrameAssembler>(width, height);
+    scheduler_.AddJob(job.number, job.spec.priority, std::move(tiles));
+    stats_.set_jobs_submitted(stats_.jobs_submitted() + 1);
+    spdlog::info(
+        "event=job_submitted job={} scene={} size={}x{} spp={} depth={} tile={} "
+        "tiles={} priority={} bundle={}",
+        job.id, job.spec.scene_path, width, height, job.spec.settings.spp,
+        job.spec.settings.max_depth, job.spec.tile_size, job.tiles_total, job.spec.priority,
+        job.spec.bundle_digest.substr(0, 12));
+    PumpLocked(now, &sends);
+    response->set_job_id(job.id);
+    FillStatusLocked(job, response->mutable_status());
+  }
+  sends.Flush();
+  return absl::OkStatus();
+}
+
+void Coordinator::Impl::FillStatusLocked(const JobRecord& job, v1::JobStatus* st) {
+  const absl::Time now = options_.clock();
+  st->set_job_id(job.id);
+  st->set_state(ToProto(job.state));
+  st->set_error(job.error);
+  auto* s = st->mutable_settings();
+  s->set_width(job.spec.settings.width);
+  s->set_height(job.spec.settings.height);
+  s->set_spp(job.spec.settings.spp);
+  s->set_max_depth(job.spec.settings.max_depth);
+  s->set_light_samples(job.spec.settings.light_samples);
+  s->set_seed(job.spec.settings.seed);
+  st->set_tile_size(job.spec.tile_size);
+  st->set_priority(job.spec.priority);
+  st->set_format(ToProto(job.spec.format));
+  st->set_bundle_digest(job.spec.bundle_digest);
+  st->set_scene_path(job.spec.scene_path);
+  st->set_label(job.spec.label);
+  st->set_tiles_total(job.tiles_total);
+  st->set_tiles_done(job.tiles_done);
+  st->set_tiles_in_flight(scheduler_.TilesInFlight(job.number));
+  for (const auto& [worker, tiles] : job.worker_tiles) {
+    auto* wt = st->add_worker_tiles();
+    wt->set_worker_id(worker);
+    wt->set_tiles(tiles);
+  }
+  rpc::ToProto(job.rays, st->mutable_rays());
+  SetTime(job.create_time, st->mutable_create_time());
+  if (job.start_time != absl::InfinitePast()) {
+    SetTime(job.start_time, st->mutable_start_time());
+    const absl::Time until = job.end_time != absl::InfinitePast() ? job.end_time : now;
+    const double secs = absl::ToDoubleSeconds(until - job.start_time);
+    if (secs > 0) st->set_rays_per_second(double(job.rays.total_rays()) / secs);
+    if (job.state == JobState::kRunning && job.tiles_done > 0 && secs > 0) {
+      const double remaining = double(job.tiles_total - job.tiles_done) / job.tiles_done * secs;
+      SetDuration(absl::Seconds(remaining), st->mutable_eta());
+    }
+  }
+  if (job.end_time != absl::InfinitePast()) SetTime(job.end_time, st->mutable_end_time());
+  st->set_queue_position(-1);
+  if (job.state == JobState::kQueued) {
+    const auto queued = scheduler_.QueuedJobs();
+    auto it = std::find(queued.begin(), queued.end(), job.number);
+    if (it != queued.end()) st->set_queue_position(int32_t(it - queued.begin()));
+  }
+  st->set_image_size_bytes(job.image_size_bytes);
+}
+
+absl::Status Coordinator::Impl::GetJob(const v1::GetJobRequest& request,
+                                       v1::GetJobResponse* response) {
+  std::lock_guard<std::mutex> lock(mu_);
+  JobRecord* job = jobs_.Find(request.job_id());
+  if (job == nullptr) {
+    return absl::NotFoundError(absl::StrCat("job_id: no job \"", request.job_id(), "\""));
+  }
+  FillStatusLocked(*job, response->mutable_status());
+  return absl::OkStatus();
+}
+
+absl::Status Coordinator::Impl::ListJobs(const v1::ListJobsRequest& request,
+                                         v1::ListJobsResponse* response) {
+  std::set<int> states(request.states().begin(), request.states().end());
+  std::lock_guard<std::mutex> lock(mu_);
+  for (const JobRecord* job : jobs_.NewestFirst()) {
+    if (!states.empty() && !states.contains(ToProto(job->state))) continue;
+    FillStatusLocked(*job, response->add_jobs());
+  }
+  return absl::OkStatus();
+}
+
+void Coordinator::Impl::EndJobLocked(JobRecord& job, JobState to, std::string error, Sends* sends) {
+  const absl::Time now = options_.clock();
+  if (!jobs_.Transition(job, to, now, std::move(error)).ok()) return;
+  scheduler_.RemoveJob(job.number);
+  assemblers_.erase(job.number);
+  // Every worker that saw the job drops what it still holds of it and forgets it.
+  for (auto& [n, conn] : workers_) {
+    if (conn->known_jobs.erase(job.number) == 0) continue;
+    v1::AttachResponse msg;
+    msg.mutable_cancel()->add_job_ids(job.id);
+    SendLocked(conn, std::move(msg), sends);
+  }
+  cv_.notify_all();
+  spdlog::info(
+      "event=job_ended job={} state={} tiles_done={}/{} seconds={:.3f} rays={} error=\"{}\"",
+      job.id, JobStateName(job.state), job.tiles_done, job.tiles_total,
+      absl::ToDoubleSeconds(job.end_time - job.start_time), job.rays.total_rays(), job.error);
+}
+
+absl::Status Coordinator::Impl::CancelJob(const v1::CancelJobRequest& request,
+                                          v1::CancelJobResponse* response) {
+  Sends sends;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    JobRecord* job = jobs_.Find(request.job_id());
+    if (job == nullptr) {
+      return absl::NotFoundError(absl::StrCat("job_id: no job \"", request.job_id(), "\""));
+    }
+    if (absl::Status s = CheckTransition(job->state, JobState::kCancelled); !s.ok()) {
+      return absl::FailedPreconditionError(absl::StrCat("job_id: ", job->id, " ", s.message()));
+    }
+    EndJobLocked(*job, JobState::kCancelled, "", &sends);
+    PumpLocked(options_.clock(), &sends);  // Its workers take other jobs' tiles.
+    FillStatusLocked(*job, response->mutable_status());
+  }
+  sends.Flush();
+  return absl::OkStatus();
+}
+
+absl::StatusOr<fs::path> Coordinator::Impl::ImagePath(const std::string& job_id,
+                                                      v1::ImageFormat* format) {
+  std::lock_guard<std::mutex> lock(mu_);
+  JobRecord* job = jobs_.Find(job_id);
+  if (job == nullptr) return absl::NotFoundError(absl::StrCat("job_id: no job \"", job_id, "\""));
+  if (job->state != JobState::kCompleted) {
+    return absl::FailedPreconditionError(absl::StrCat("job_id: ", job->id, " is ",
+                                                      JobStateName(job->state),
+                                                      "; the image exists once it is COMPLETED"));
+  }
+  *format = ToProto(job->spec.format);
+  return fs::path(job->image_path);
+}
+
+absl::Status Coordinator::Impl::ListWorkers(v1::ListWorkersResponse* response) {
+  std::lock_guard<std::mutex> lock(mu_);
+  for (const auto& [n, conn] : workers_) {
+    auto* w = response->add_workers();
+    w->set_worker_id(conn->id);
+    w->set_name(conn->name);
+    w->set_peer(conn->peer);
+    w->set_threads(conn->threads);
+    w->set_state(conn->draining ? v1::WORKER_STATE_DRAINING : v1::WORKER_STATE_ACTIVE);
+    w->set_tiles_in_flight(scheduler_.InFlight(n));
+    w->set_window(scheduler_.Window(n));
+    w->set_tiles_credited(conn->tiles_credited);
+    *w->mutable_counters() = conn->counters;
+    SetTime(conn->connect_time, w->mutable_connect_time());
+    SetTime(conn->last_seen, w->mutable_last_seen_time());
+  }
+  *response->mutable_stats() = stats_;
+  response->mutable_stats()->set_duplicates_dispatched(scheduler_.duplicates_dispatched());
+  return absl::OkStatus();
+}
+
+// ---- Watchers -----------------------------------------------------------------------------
+
+bool Coordinator::Impl::HasJob(const std::string& job_id, JobNumber* number) {
+  std::lock_guard<std::mutex> lock(mu_);
+  JobRecord* job = jobs_.Find(job_id);
+  if (job != nullptr) *number = job->number;
+  return job != nullptr;
+}
+
+absl::Status Coordinator::Impl::AddWatcher(Watcher* watcher) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (stopping_) return absl::UnavailableError("coordinator is shutting down");
+  watcher->Ref();
+  watchers_.emplace(watcher->job, watcher);
+  return absl::OkStatus();
+}
+
+void Coordinator::Impl::RemoveWatcher(Watcher* watcher) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto [begin, end] = watchers_.equal_range(watcher->job);
+  for (auto it = begin; it != end; ++it) {
+    if (it->second == watcher) {
+      watchers_.erase(it);
+      watcher->Unref();
+      return;
+    }
+  }
+}
+
+}  // namespace tilecast::server
