@@ -13,6 +13,7 @@
 #include "client/client.h"
 #include "proto/rpc_util.h"
 #include "server/coordinator.h"
+#include "worker/core/quality_presets.h"
 #include "worker/image/image_io.h"
 #include "worker/worker.h"
 
@@ -88,6 +89,16 @@ void AddJobFlags(CLI::App* cmd, SubmitArgs* a) {
                   "Tile edge in pixels (0: the coordinator's "
                   "default, 32)")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--light-samples", a->request.light_samples,
+                  "Area-light samples per shading point (default: each light's own)")
+      ->check(CLI::Range(1, 4096));
+  cmd->add_option("--quality", a->request.quality,
+                  "Quality preset: draft, preview or final (docs/quality-presets.md); it sets "
+                  "--spp, --max-depth and --light-samples unless they are given")
+      ->check([](const std::string& name) -> std::string {
+        absl::StatusOr<QualityPreset> preset = FindQualityPreset(name);
+        return preset.ok() ? "" : std::string(preset.status().message());
+      });
   cmd->add_option("--seed", a->request.seed, "Random seed mixed into every pixel");
 }
 

@@ -9,6 +9,7 @@
 #include "absl/strings/str_format.h"
 #include "proto/rpc_util.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
+#include "worker/core/quality_presets.h"
 #include "worker/image/image_io.h"
 #include "worker/scene/scene_loader.h"
 
@@ -150,7 +151,14 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
   Submitted result;
   // Scene defaults (and a full local validation with messages naming the field).
   RenderDefaults defaults;
-  if (!request.width || !request.height || !request.spp || !request.max_depth) {
+  const bool preset = !request.quality.empty();
+  if (preset) {
+    // Fail before uploading anything; the coordinator checks the name again.
+    if (absl::StatusOr<QualityPreset> p = FindQualityPreset(request.quality); !p.ok()) {
+      return p.status();
+    }
+  }
+  if (!request.width || !request.height || (!preset && (!request.spp || !request.max_depth))) {
     absl::StatusOr<SceneDesc> desc = LoadSceneFile(request.scene);
     if (!desc.ok()) return desc.status();
     defaults = desc->defaults;
@@ -194,8 +202,14 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
   auto* settings = submit.mutable_settings();
   settings->set_width(request.width.value_or(defaults.width));
   settings->set_height(request.height.value_or(defaults.height));
-  settings->set_spp(request.spp.value_or(defaults.spp));
-  settings->set_max_depth(request.max_depth.value_or(defaults.max_depth));
+  // With a preset, knobs the user did not set stay unset for the coordinator to fill from it
+  // (explicit flag > preset > scene default).
+  if (request.spp || !preset) settings->set_spp(request.spp.value_or(defaults.spp));
+  if (request.max_depth || !preset) {
+    settings->set_max_depth(request.max_depth.value_or(defaults.max_depth));
+  }
+  if (request.light_samples) settings->set_light_samples(*request.light_samples);
+  submit.set_quality(request.quality);
   settings->set_seed(request.seed);
   submit.set_tile_size(request.tile_size);
   submit.set_priority(request.priority);
@@ -209,9 +223,10 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
   grpc::Status s = stub->SubmitJob(&context, submit, &response);
   if (!s.ok()) return Remote(s, call);
   result.job_id = response.job_id();
-  result.width = settings->width();
-  result.height = settings->height();
-  result.spp = settings->spp();
+  // The coordinator's resolved settings (the preset's values filled in).
+  result.width = response.status().settings().width();
+  result.height = response.status().settings().height();
+  result.spp = response.status().settings().spp();
   return result;
 }
 

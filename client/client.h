@@ -17,8 +17,10 @@ namespace tilecast::client {
 
 struct JobRequest {
   std::filesystem::path scene;
-  std::optional<int> width, height, spp, max_depth;  // Unset: the scene's defaults.
-  int tile_size = 0;                                 // 0: the coordinator's default.
+  // Unset: the quality preset's value if `quality` is set, else the scene's default.
+  std::optional<int> width, height, spp, max_depth, light_samples;
+  std::string quality;  // Preset name (draft, preview, final) or empty.
+  int tile_size = 0;    // 0: the coordinator's default.
   int priority = 0;
   uint32_t seed = 0;
   std::string format = "exr";  // exr, png, tiff, jpeg.

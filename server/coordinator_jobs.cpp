@@ -10,6 +10,7 @@
 #include "proto/rpc_util.h"
 #include "server/convert.h"
 #include "server/coordinator_impl.h"
+#include "worker/core/quality_presets.h"
 
 namespace tilecast::server {
 
@@ -140,7 +141,14 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
         absl::StrCat("bundle: ", total_bytes, " bytes exceeds the coordinator's limit of ",
                      options_.max_bundle_bytes, " bytes per scene (--max-bundle-mb)"));
   }
-  const v1::RenderSettings& s = request.settings();
+  v1::RenderSettings s = request.settings();
+  if (!request.quality().empty()) {
+    absl::StatusOr<QualityPreset> preset = FindQualityPreset(request.quality());
+    if (!preset.ok()) return preset.status();  // "quality: unknown preset ..."
+    if (s.spp() == 0) s.set_spp(preset->spp);
+    if (!s.has_max_depth()) s.set_max_depth(preset->max_depth);
+    if (s.light_samples() == 0) s.set_light_samples(preset->light_samples);
+  }
   if (s.width() < 1) return absl::InvalidArgumentError("settings.width: must be >= 1");
   if (s.height() < 1) return absl::InvalidArgumentError("settings.height: must be >= 1");
   if (s.spp() < 1) return absl::InvalidArgumentError("settings.spp: must be >= 1");

@@ -97,6 +97,9 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
   bad.set_priority(1000);
   EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "priority");
   EXPECT_STATUS(Upload(stub, "abc", 5), INVALID_ARGUMENT, "size_bytes");
+  bad = ValidJob(scene);
+  bad.set_quality("ultra");
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "quality");
 
   // RESOURCE_EXHAUSTED: image size, scene size, queued jobs.
   bad = ValidJob(scene);
@@ -175,6 +178,41 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
     }
     EXPECT_STATUS(reader->Finish(), NOT_FOUND, "digest");
   }
+}
+
+TEST(Quality, PresetFillsWhatTheRequestLeavesUnset) {
+  Cluster cluster;  // No workers: jobs stay queued, their resolved settings are visible.
+  auto& stub = cluster.stub();
+  const std::string scene = "{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 0]}}";
+  ASSERT_TRUE(Upload(stub, scene).ok());
+
+  auto preset_only = ValidJob(scene);
+  preset_only.mutable_settings()->set_spp(0);
+  preset_only.mutable_settings()->clear_max_depth();
+  preset_only.set_quality("final");
+  std::string job_id;
+  ASSERT_TRUE(Submit(stub, preset_only, &job_id).ok());
+  auto job = cluster.GetJob(job_id);
+  ASSERT_TRUE(job.ok()) << job.status();
+  EXPECT_EQ(job->settings().spp(), 16);
+  EXPECT_EQ(job->settings().max_depth(), 8);
+  EXPECT_EQ(job->settings().light_samples(), 16);
+
+  // Explicit values win over the preset's.
+  auto explicit_spp = preset_only;
+  explicit_spp.mutable_settings()->set_spp(2);
+  explicit_spp.mutable_settings()->set_light_samples(3);
+  ASSERT_TRUE(Submit(stub, explicit_spp, &job_id).ok());
+  job = cluster.GetJob(job_id);
+  ASSERT_TRUE(job.ok()) << job.status();
+  EXPECT_EQ(job->settings().spp(), 2);
+  EXPECT_EQ(job->settings().max_depth(), 8);
+  EXPECT_EQ(job->settings().light_samples(), 3);
+
+  // Without a preset, unset knobs are still an error naming the field.
+  auto no_preset = preset_only;
+  no_preset.clear_quality();
+  EXPECT_STATUS(Submit(stub, no_preset), INVALID_ARGUMENT, "settings.spp");
 }
 
 TEST(Errors, HealthAndUnavailableWhileDraining) {

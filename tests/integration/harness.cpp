@@ -199,7 +199,7 @@ std::string Cluster::Logs() const {
 }
 
 absl::StatusOr<Image> RenderLocally(const fs::path& scene, int width, int height, int spp,
-                                    int max_depth) {
+                                    int max_depth, int light_samples) {
   absl::StatusOr<SceneDesc> desc = LoadSceneFile(scene);
   if (!desc.ok()) return desc.status();
   auto built = BuildRenderScene(*desc);
@@ -209,6 +209,7 @@ absl::StatusOr<Image> RenderLocally(const fs::path& scene, int width, int height
   settings.height = height;
   settings.spp = spp;
   settings.max_depth = max_depth;
+  settings.light_samples = light_samples;
   FrameOptions options;
   options.tile_size = 16;
   options.threads = 2;

@@ -78,7 +78,7 @@ class Cluster {
 
 // The reference: the core rendering the scene alone in this process.
 absl::StatusOr<Image> RenderLocally(const std::filesystem::path& scene, int width, int height,
-                                    int spp, int max_depth);
+                                    int spp, int max_depth, int light_samples = 0);
 // Bitwise comparison; empty string when equal, else a description of the first difference.
 std::string CompareBits(const Image& expected, const Image& actual);
 // Writes a small self-contained scene (spheres, a mesh file, point + area light) into `dir`.

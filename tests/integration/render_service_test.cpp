@@ -91,7 +91,9 @@ TEST_P(BitsEqualLocal, SampleScenes) {
     ASSERT_FALSE(id.empty());
     auto done = cluster.WaitForJob(id, absl::Seconds(60));
     ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
-    if (c.tile == 0) EXPECT_EQ(done->tiles_total(), 1);
+    if (c.tile == 0) {
+      EXPECT_EQ(done->tiles_total(), 1);
+    }
     ExpectSameAsLocal(cluster, id, scene);
     if (c.workers == 3 && c.tile == 1) {
       EXPECT_EQ(done->worker_tiles_size(), 3) << "every worker should get tiles";
@@ -103,11 +105,11 @@ INSTANTIATE_TEST_SUITE_P(TilesAndWorkers, BitsEqualLocal,
                          ::testing::Values(BitsCase{1, 1}, BitsCase{1, 16}, BitsCase{1, 64},
                                            BitsCase{1, 0}, BitsCase{3, 1}, BitsCase{3, 16},
                                            BitsCase{3, 64}, BitsCase{3, 0}),
-                         [](const auto& info) {
-                           return absl::StrCat(info.param.workers, "workers_tile",
-                                               info.param.tile == 0
-                                                   ? std::string("whole")
-                                                   : std::to_string(info.param.tile));
+                         [](const auto& test_info) {
+                           const BitsCase& c = test_info.param;
+                           return absl::StrCat(
+                               c.workers, "workers_tile",
+                               c.tile == 0 ? std::string("whole") : std::to_string(c.tile));
                          });
 
 // ---- Failures ---------------------------------------------------------------------------
@@ -381,6 +383,32 @@ TEST(Cli, SubmitWritesTheImageAndRenderMatchesTheCore) {
       0);
   EXPECT_EQ(RunCli({"workers", "--coordinator", cluster.address()}, cluster.dir() / "d.log"), 0);
   EXPECT_EQ(RunCli({"--help"}, cluster.dir() / "e.log"), 0);
+}
+
+TEST(Cli, QualityPresetSetsTheKnobsItWasNotGiven) {
+  const fs::path dir = fs::path(::testing::TempDir()) / absl::StrCat("tilecast-quality-", getpid());
+  fs::create_directories(dir);
+  const fs::path scene = WriteTestScene(dir / "scene");
+  // draft = spp 1, max_depth 2, light_samples 1 (worker/core/quality_presets.cpp); --spp
+  // overrides its spp.
+  const fs::path out = dir / "draft.exr";
+  ASSERT_EQ(RunCli({"render", scene.string(), "-o", out.string(), "--quality", "draft", "--spp",
+                    "2", "--threads", "2"},
+                   dir / "draft.log"),
+            0);
+  auto image = ReadImage(out);
+  ASSERT_TRUE(image.ok()) << image.status();
+  auto local = RenderLocally(scene, 64, 48, /*spp=*/2, /*max_depth=*/2, /*light_samples=*/1);
+  ASSERT_TRUE(local.ok());
+  EXPECT_EQ(CompareBits(*local, *image), "");
+
+  EXPECT_EQ(RunCli({"render", scene.string(), "-o", (dir / "x.exr").string(), "--quality", "ultra"},
+                   dir / "ultra.log"),
+            105);  // CLI11's validation-error exit code.
+  std::ifstream log(dir / "ultra.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("quality: unknown preset \"ultra\""), std::string::npos) << text;
+  fs::remove_all(dir);
 }
 
 }  // namespace
