@@ -6,13 +6,15 @@ set -euo pipefail
 
 build_packages=(
   build-essential cmake ninja-build pkg-config git
-  libglm-dev libembree-dev libopenimageio-dev openimageio-tools
-  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libglm-dev libembree-dev libopenimageio-dev
+  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev libssl-dev
+  libgtest-dev libgmock-dev
   libcli11-dev nlohmann-json3-dev libspdlog-dev libassimp-dev
 )
-# Tools used by benchmarks and tests only (Embree's own viewer for the side-by-side benchmark).
-tool_packages=(embree-tools python3 python3-matplotlib time clang-format)
+# Tools for the benchmarks and development: Embree's own viewer (side-by-side benchmark),
+# GNU time (peak memory), matplotlib (accuracy plots), OpenImageIO's oiiotool (inspecting
+# images), clang-format. TILECAST_WITH_TOOLS=0 skips them.
+tool_packages=(embree-tools python3 python3-matplotlib time openimageio-tools clang-format)
 
 wanted=("${build_packages[@]}")
 if [[ "${TILECAST_WITH_TOOLS:-1}" == 1 ]]; then

@@ -77,6 +77,20 @@ for model_name in cornell bunny; do
   done
 done
 
+# Peak memory of rendering the bunny scene end to end with the CLI's embedded default
+# (coordinator + worker in one process), against the same binary doing nothing but --help.
+cli=$build/client/tilecast
+cat >"$tmp/bunny.json" <<JSON
+{"camera": {"eye": [-0.017, 0.11, 0.35], "look_at": [-0.017, 0.11, 0.0], "vfov_deg": 37},
+ "image": {"width": $size, "height": $size}, "render": {"spp": 1, "max_depth": 0},
+ "ambient": 0.2, "materials": {"grey": {"diffuse": 0.8}},
+ "lights": [{"type": "directional", "direction": [-1, -1, -1], "intensity": 1}],
+ "objects": [{"type": "mesh", "file": "$bunny", "material": "grey"}]}
+JSON
+rss_kb() { /usr/bin/time -f "%M" "$@" 2>&1 >/dev/null | tail -1; }
+render_rss=$(rss_kb "$cli" render "$tmp/bunny.json" -o "$tmp/bunny.exr" --threads 2)
+help_rss=$(rss_kb "$cli" --help)
+
 {
   echo "# Core ray throughput vs Embree's viewer"
   echo
@@ -95,5 +109,9 @@ done
   echo "| model | threads | ours primary Mrays/s | per thread | viewer eyelight | ratio | ours occlusion Mrays/s | viewer occlusion | ratio | ours shadow rays in render, Mrays/s | peak RSS MiB ours / viewer |"
   echo "|---|---|---|---|---|---|---|---|---|---|---|"
   printf '%s\n' "${rows[@]}"
+  echo
+  echo "Peak memory (max RSS) of \`tilecast render\` on the bunny scene (69,451 triangles, ${size}x${size}, EXR, 2 threads,"
+  echo "embedded coordinator + worker): $((render_rss / 1024)) MiB; the same binary running only \`--help\`: $((help_rss / 1024)) MiB."
+  echo "The core benchmark alone (last column above) reports the BVH size on its summary line (bvh_bytes)."
 } >"$out"
 cat "$out"
