@@ -14,7 +14,7 @@ TEST(QualityPresets, KnownPresetsSetDocumentedKnobsOnly) {
   const struct {
     const char* name;
     int spp, max_depth, light_samples;
-  } expected[] = {{"draft", 1, 2, 1}, {"preview", 4, 4, 4}, {"final", 16, 8, 16}};
+  } expected[] = {{"draft", 1, 2, 1}, {"preview", 8, 4, 4}, {"final", 16, 8, 16}};
   ASSERT_EQ(QualityPresets().size(), std::size(expected));
   for (const auto& e : expected) {
     RenderSettings settings;

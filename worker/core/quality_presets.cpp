@@ -10,11 +10,14 @@
 namespace tilecast {
 namespace {
 
-// Measured on cornell_box, business_card and mesh_scene (bench/results/accuracy.md): each
-// preset sits on or next to the Pareto front of error against time.
+// Chosen from the measured Pareto fronts of cornell_box, business_card and mesh_scene
+// (bench/results/accuracy.md): in two quiet runs, on every scene, each preset took at most
+// 1.22x the time of the fastest measured setting with no more error (single-row timing noise is
+// up to ~30 %), and the tiers are about an order of magnitude apart in time. final keeps
+// depth 8 for glass.
 constexpr std::array<QualityPreset, 3> kPresets = {{
     {"draft", 1, 2, 1},
-    {"preview", 4, 4, 4},
+    {"preview", 8, 4, 4},
     {"final", 16, 8, 16},
 }};
 
