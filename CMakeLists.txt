@@ -15,6 +15,8 @@ include(cmake/tilecast_flags.cmake)
 find_package(glm REQUIRED)
 find_package(embree 3.13 REQUIRED)
 find_package(OpenImageIO REQUIRED)
+# Imath's half (binary16 tile pixels, worker/core/tile_codec.h); an OpenImageIO dependency.
+find_package(Imath CONFIG REQUIRED)
 include(cmake/fix_openimageio_target.cmake)
 find_package(absl REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

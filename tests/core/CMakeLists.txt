@@ -4,6 +4,7 @@ add_executable(core_tests
   image_io_test.cpp
   intersection_test.cpp
   shading_test.cpp
+  tile_codec_test.cpp
 )
 target_link_libraries(core_tests PRIVATE tilecast::core tilecast::image_io GTest::gtest_main
   tilecast::warnings tilecast::opt)

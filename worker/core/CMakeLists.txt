@@ -10,10 +10,11 @@ add_library(tilecast_core
   render_frame.cpp
   render_scene.cpp
   render_tile.cpp
+  tile_codec.cpp
 )
 add_library(tilecast::core ALIAS tilecast_core)
 # Sources include each other by repository-relative path ("worker/core/render.h").
 target_include_directories(tilecast_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/../..)
 target_link_libraries(tilecast_core
   PUBLIC glm::glm absl::status absl::statusor absl::strings Threads::Threads
-  PRIVATE embree tilecast::warnings tilecast::opt)
+  PRIVATE embree Imath::Imath tilecast::warnings tilecast::opt)
