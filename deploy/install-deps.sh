@@ -13,11 +13,12 @@ build_packages=(
 )
 # Tools for the benchmarks and development: Embree's own viewer (side-by-side benchmark),
 # GNU time (peak memory), matplotlib (accuracy plots), OpenImageIO's oiiotool (inspecting
-# images), clang-format. TILECAST_WITH_TOOLS=0 skips them.
+# images), clang-format. Building, rendering and the tests need none of them, so they are
+# installed only with TILECAST_WITH_TOOLS=1 (see bench/README.md).
 tool_packages=(embree-tools python3 python3-matplotlib time openimageio-tools clang-format)
 
 wanted=("${build_packages[@]}")
-if [[ "${TILECAST_WITH_TOOLS:-1}" == 1 ]]; then
+if [[ "${TILECAST_WITH_TOOLS:-0}" == 1 ]]; then
   wanted+=("${tool_packages[@]}")
 fi
 

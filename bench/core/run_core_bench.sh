@@ -13,7 +13,7 @@ reps=${2:-5}
 shared=${TILECAST_SHARED_SCENES:-$repo/../shared/scenes}
 bench=$build/bench/core/tilecast_bench_core
 out=$repo/bench/results/core_throughput.md
-command -v viewer >/dev/null || { echo "viewer not found: apt-get install embree-tools" >&2; exit 1; }
+command -v viewer >/dev/null || { echo "viewer not found: TILECAST_WITH_TOOLS=1 bash deploy/install-deps.sh" >&2; exit 1; }
 [[ -x $bench ]] || { echo "$bench not built" >&2; exit 1; }
 
 cornell=$shared/cornell_box/embree3_tutorial_models/cornell_box.obj
