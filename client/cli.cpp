@@ -66,6 +66,7 @@ struct Common {
 struct SubmitArgs {
   JobRequest request;
   std::string size;
+  std::string tile_precision = "float32";
   std::string out;
   bool detach = false;
   int threads = 0;
@@ -99,6 +100,14 @@ void AddJobFlags(CLI::App* cmd, SubmitArgs* a) {
         absl::StatusOr<QualityPreset> preset = FindQualityPreset(name);
         return preset.ok() ? "" : std::string(preset.status().message());
       });
+  cmd->add_option("--tile-precision", a->tile_precision,
+                  "Tile pixels on the wire: float32 (exact, 16 bytes per pixel) or float16 "
+                  "(8 bytes per pixel, relative error <= 2^-11 per channel)")
+      ->capture_default_str()
+      ->check([](const std::string& name) -> std::string {
+        absl::StatusOr<TilePrecision> p = ParseTilePrecision(name, "--tile-precision");
+        return p.ok() ? "" : std::string(p.status().message());
+      });
   cmd->add_option("--seed", a->request.seed, "Random seed mixed into every pixel");
 }
 
@@ -107,6 +116,10 @@ absl::Status PrepareJob(SubmitArgs* a) {
     return absl::InvalidArgumentError(
         absl::StrCat("--size: \"", a->size, "\" is not WxH with positive integers (e.g. 640x480)"));
   }
+  absl::StatusOr<TilePrecision> precision =
+      ParseTilePrecision(a->tile_precision, "--tile-precision");
+  if (!precision.ok()) return precision.status();
+  a->request.tile_precision = *precision;
   if (a->out.empty()) a->out = a->request.scene.stem().string() + ".png";
   absl::StatusOr<ImageFormat> format = ImageFormatFromPath(a->out);
   if (!format.ok())

@@ -216,6 +216,7 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
   static const v1::ImageFormat kFormats[] = {v1::IMAGE_FORMAT_EXR, v1::IMAGE_FORMAT_PNG,
                                              v1::IMAGE_FORMAT_TIFF, v1::IMAGE_FORMAT_JPEG};
   submit.set_format(kFormats[int(*format)]);
+  submit.set_tile_precision(rpc::ToProto(request.tile_precision));
   submit.set_label(request.label.empty() ? request.scene.filename().string() : request.label);
   grpc::ClientContext context;
   SetDeadline(&context, call.rpc_timeout);
@@ -301,10 +302,12 @@ namespace {
 std::string JobLine(const v1::JobStatus& st) {
   const Progress p = ToProgress(st);
   std::string line = absl::StrFormat(
-      "%-11s %-9s %5.1f%% %lld/%lld tiles  %dx%d spp=%d tile=%d prio=%d  %.1f Mrays/s  %s",
+      "%-11s %-9s %5.1f%% %lld/%lld tiles  %dx%d spp=%d tile=%d prio=%d%s  %.1f Mrays/s  %s",
       st.job_id(), p.state, p.tiles_total ? 100.0 * p.tiles_done / p.tiles_total : 0.0,
       p.tiles_done, p.tiles_total, st.settings().width(), st.settings().height(),
-      st.settings().spp(), st.tile_size(), st.priority(), p.rays_per_second * 1e-6, st.label());
+      st.settings().spp(), st.tile_size(), st.priority(),
+      st.tile_precision() == v1::TILE_PRECISION_FLOAT16 ? " float16" : "", p.rays_per_second * 1e-6,
+      st.label());
   if (p.queue_position >= 0) line += absl::StrCat("  queue_position=", p.queue_position);
   if (!p.error.empty()) line += absl::StrCat("  error=\"", p.error, "\"");
   return line;

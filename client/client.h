@@ -12,6 +12,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "worker/core/tile_codec.h"
 
 namespace tilecast::client {
 
@@ -25,6 +26,8 @@ struct JobRequest {
   uint32_t seed = 0;
   std::string format = "exr";  // exr, png, tiff, jpeg.
   std::string label;
+  // Encoding of tile pixels on the wire; float16 halves the bytes (docs/protocol.md).
+  TilePrecision tile_precision = TilePrecision::kFloat32;
 };
 
 struct UploadStats {

@@ -146,6 +146,26 @@ RenderStats FromProto(const v1::RayStats& s) {
   return r;
 }
 
+v1::TilePrecision ToProto(TilePrecision precision) {
+  return precision == TilePrecision::kFloat16 ? v1::TILE_PRECISION_FLOAT16
+                                              : v1::TILE_PRECISION_FLOAT32;
+}
+
+absl::StatusOr<TilePrecision> TilePrecisionFromProto(v1::TilePrecision precision,
+                                                     std::string_view field) {
+  switch (precision) {
+    case v1::TILE_PRECISION_UNSPECIFIED:
+    case v1::TILE_PRECISION_FLOAT32:
+      return TilePrecision::kFloat32;
+    case v1::TILE_PRECISION_FLOAT16:
+      return TilePrecision::kFloat16;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(std::string(field), ": ", int(precision),
+                                                     " is not a TilePrecision (0 or 1: FLOAT32, "
+                                                     "2: FLOAT16)"));
+  }
+}
+
 void SetupLogging(const std::string& component, const std::string& level) {
   auto logger = std::make_shared<spdlog::logger>(component,
                                                  std::make_shared<spdlog::sinks::stderr_sink_mt>());

@@ -18,6 +18,7 @@
 #include "tilecast/v1/types.pb.h"
 #include "worker/core/image.h"
 #include "worker/core/render.h"
+#include "worker/core/tile_codec.h"
 
 namespace tilecast::rpc {
 
@@ -65,6 +66,11 @@ TileRect FromProto(const v1::PixelRect& rect);
 v1::PixelRect ToProto(const TileRect& rect);
 void ToProto(const RenderStats& stats, v1::RayStats* out);
 RenderStats FromProto(const v1::RayStats& stats);
+v1::TilePrecision ToProto(TilePrecision precision);
+// UNSPECIFIED is FLOAT32 (proto default); a value outside the enum (proto3 enums are open) is
+// INVALID_ARGUMENT naming `field`.
+absl::StatusOr<TilePrecision> TilePrecisionFromProto(v1::TilePrecision precision,
+                                                     std::string_view field = "tile_precision");
 
 // Sets the default spdlog logger to one-line key=value records on stderr:
 //   ts=2024-05-01T12:00:00.123 level=info comp=coordinator msg="job submitted" job=job-000001

@@ -283,6 +283,7 @@ void Coordinator::Impl::AssignLocked(WorkerConn* conn, absl::Time now, Sends* se
       s->set_max_depth(job->spec.settings.max_depth);
       s->set_light_samples(job->spec.settings.light_samples);
       s->set_seed(job->spec.settings.seed);
+      spec->set_tile_precision(rpc::ToProto(job->spec.tile_precision));
     }
     auto* t = out->add_tiles();
     t->set_job_id(job->id);
@@ -313,7 +314,8 @@ void Coordinator::Impl::ResultsLocked(WorkerConn* conn, v1::TileResults& results
     }
     if (result.outcome != TileScheduler::CompleteResult::kAccepted) continue;
     const TileRect rect = rpc::FromProto(r.rect());
-    absl::Status pasted = assemblers_.at(job->number)->PasteBytes(rect, r.rgba());
+    absl::Status pasted =
+        assemblers_.at(job->number)->PasteBytes(rect, r.rgba(), job->spec.tile_precision);
     if (!pasted.ok()) {
       EndJobLocked(*job, JobState::kFailed,
                    absl::StrCat("worker ", conn->id, " sent a bad tile: ", pasted.message()),

@@ -210,6 +210,9 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
     default:
       return absl::InvalidArgumentError("format: required (EXR, PNG, TIFF or JPEG)");
   }
+  absl::StatusOr<TilePrecision> precision = rpc::TilePrecisionFromProto(request.tile_precision());
+  if (!precision.ok()) return precision.status();  // "tile_precision: 7 is not ..."
+  spec->tile_precision = *precision;
   if (request.label().size() > 256) {
     return absl::InvalidArgumentError("label: at most 256 bytes");
   }
@@ -251,10 +254,10 @@ absl::Status Coordinator::Impl::SubmitJob(const v1::SubmitJobRequest& request,
     stats_.set_jobs_submitted(stats_.jobs_submitted() + 1);
     spdlog::info(
         "event=job_submitted job={} scene={} size={}x{} spp={} depth={} tile={} "
-        "tiles={} priority={} bundle={}",
+        "tiles={} priority={} tile_precision={} bundle={}",
         job.id, job.spec.scene_path, width, height, job.spec.settings.spp,
         job.spec.settings.max_depth, job.spec.tile_size, job.tiles_total, job.spec.priority,
-        job.spec.bundle_digest.substr(0, 12));
+        TilePrecisionName(job.spec.tile_precision), job.spec.bundle_digest.substr(0, 12));
     PumpLocked(now, &sends);
     response->set_job_id(job.id);
     FillStatusLocked(job, response->mutable_status());
@@ -278,6 +281,7 @@ void Coordinator::Impl::FillStatusLocked(const JobRecord& job, v1::JobStatus* st
   st->set_tile_size(job.spec.tile_size);
   st->set_priority(job.spec.priority);
   st->set_format(ToProto(job.spec.format));
+  st->set_tile_precision(rpc::ToProto(job.spec.tile_precision));
   st->set_bundle_digest(job.spec.bundle_digest);
   st->set_scene_path(job.spec.scene_path);
   st->set_label(job.spec.label);

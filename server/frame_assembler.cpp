@@ -2,13 +2,15 @@
 
 #include <bit>
 #include <cstring>
+#include <string_view>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 
 namespace tilecast::server {
 
 static_assert(std::endian::native == std::endian::little,
-              "tile pixels travel as little-endian float32; add a byte swap for this target");
+              "tile pixels travel little-endian; add a byte swap for this target");
 
 FrameAssembler::FrameAssembler(int width, int height) : image_(width, height) {}
 
@@ -16,18 +18,33 @@ absl::Status FrameAssembler::Paste(const TileRect& rect, std::span<const float> 
   return PasteRaw(rect, reinterpret_cast<const char*>(rgba.data()), rgba.size() * sizeof(float));
 }
 
-absl::Status FrameAssembler::PasteBytes(const TileRect& rect, std::span<const char> bytes) {
-  return PasteRaw(rect, bytes.data(), bytes.size());
+absl::Status FrameAssembler::PasteBytes(const TileRect& rect, std::span<const char> bytes,
+                                        TilePrecision precision) {
+  if (precision == TilePrecision::kFloat32) return PasteRaw(rect, bytes.data(), bytes.size());
+  // Float16 is widened into a scratch tile first, so the framebuffer stays float32.
+  if (absl::Status s = CheckRect(rect); !s.ok()) return s;
+  std::vector<float> decoded(size_t(rect.pixel_count()) * 4);
+  if (absl::Status s =
+          DecodeTilePixels(std::string_view(bytes.data(), bytes.size()), precision, decoded);
+      !s.ok()) {
+    return s;
+  }
+  return Paste(rect, decoded);
 }
 
-// `src` may be unaligned (a protobuf bytes field), so rows are copied with memcpy.
-absl::Status FrameAssembler::PasteRaw(const TileRect& rect, const char* src, size_t bytes) {
+absl::Status FrameAssembler::CheckRect(const TileRect& rect) const {
   if (rect.empty() || rect.x0 < 0 || rect.y0 < 0 || rect.x1 > image_.width ||
       rect.y1 > image_.height) {
     return absl::InvalidArgumentError(absl::StrCat("rect: [", rect.x0, ",", rect.x1, ") x [",
                                                    rect.y0, ",", rect.y1, ") is outside the ",
                                                    image_.width, "x", image_.height, " image"));
   }
+  return absl::OkStatus();
+}
+
+// `src` may be unaligned (a protobuf bytes field), so rows are copied with memcpy.
+absl::Status FrameAssembler::PasteRaw(const TileRect& rect, const char* src, size_t bytes) {
+  if (absl::Status s = CheckRect(rect); !s.ok()) return s;
   const size_t expected = size_t(rect.pixel_count()) * 4 * sizeof(float);
   if (bytes != expected) {
     return absl::InvalidArgumentError(

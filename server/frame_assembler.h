@@ -8,6 +8,7 @@
 
 #include "absl/status/status.h"
 #include "worker/core/image.h"
+#include "worker/core/tile_codec.h"
 
 namespace tilecast::server {
 
@@ -18,14 +19,17 @@ class FrameAssembler {
   // Copies a tile (rect.pixel_count() * 4 floats, row-major RGBA) into place. INVALID_ARGUMENT
   // for a rect outside the image or a wrong size. Pasting the same rect again overwrites it.
   absl::Status Paste(const TileRect& rect, std::span<const float> rgba);
-  // Same, from little-endian float32 bytes as they travel on the wire.
-  absl::Status PasteBytes(const TileRect& rect, std::span<const char> bytes);
+  // Same, from the bytes as they travel on the wire, encoded with `precision` (the one place
+  // the coordinator decodes tile pixels).
+  absl::Status PasteBytes(const TileRect& rect, std::span<const char> bytes,
+                          TilePrecision precision = TilePrecision::kFloat32);
 
   int64_t pixels_written() const { return pixels_written_; }
   const Image& image() const { return image_; }
   Image TakeImage() { return std::move(image_); }
 
  private:
+  absl::Status CheckRect(const TileRect& rect) const;
   absl::Status PasteRaw(const TileRect& rect, const char* src, size_t bytes);
 
   Image image_;

@@ -18,6 +18,7 @@
 #include "absl/status/status.h"
 #include "absl/time/time.h"
 #include "worker/core/render.h"
+#include "worker/core/tile_codec.h"
 
 namespace tilecast::server {
 
@@ -45,6 +46,7 @@ struct JobSpec {
   int tile_size = 32;
   int priority = 0;
   OutputFormat format = OutputFormat::kExr;
+  TilePrecision tile_precision = TilePrecision::kFloat32;  // Of tile results and previews.
   std::string label;
 };
 

@@ -24,6 +24,7 @@
 #include "proto/rpc_util.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
 #include "worker/core/render_scene.h"
+#include "worker/core/tile_codec.h"
 #include "worker/scene/scene_loader.h"
 #include "worker/scene_cache.h"
 
@@ -74,6 +75,7 @@ class Worker::Impl {
     std::string digest;
     v1::SceneBundle bundle;
     RenderSettings settings;
+    TilePrecision tile_precision = TilePrecision::kFloat32;  // Of this job's TileResult.rgba.
     bool failed = false;
     std::shared_ptr<const RenderScene> scene;  // Set at first use; keeps it from eviction.
   };
@@ -405,6 +407,15 @@ void Worker::Impl::HandleLocked(v1::AttachResponse& message) {
       job->settings.max_depth = spec.settings().max_depth();
       job->settings.light_samples = spec.settings().light_samples();
       job->settings.seed = spec.settings().seed();
+      // The coordinator validated the precision, so an unknown value means a newer coordinator;
+      // guessing an encoding would give it tiles it decodes wrongly, so the job fails instead.
+      absl::StatusOr<TilePrecision> precision =
+          rpc::TilePrecisionFromProto(spec.tile_precision(), "JobSpec.tile_precision");
+      if (precision.ok()) {
+        job->tile_precision = *precision;
+      } else {
+        FailJobLocked(*job, precision.status());
+      }
     }
     v1::AttachRequest back;
     for (const auto& t : a.tiles()) {
@@ -566,13 +577,12 @@ void Worker::Impl::RenderLoop() {
     RenderStats stats;
     if (status.ok()) {
       if (hit) ++cache_hits_;
-      std::string* rgba = result.mutable_rgba();
-      rgba->resize(size_t(task.rect.pixel_count()) * 4 * sizeof(float));
-      std::span<float> pixels(reinterpret_cast<float*>(rgba->data()),
-                              size_t(task.rect.pixel_count()) * 4);
+      std::vector<float> pixels(size_t(task.rect.pixel_count()) * 4);
       const absl::Time start = absl::Now();
       status = RenderTile(*scene, task.job->settings, task.rect, &token, pixels, &stats);
       result.set_render_micros(absl::ToInt64Microseconds(absl::Now() - start));
+      // The one place tile pixels are encoded for the wire.
+      if (status.ok()) result.set_rgba(EncodeTilePixels(pixels, task.job->tile_precision));
     }
     lock.lock();
     running_.erase(&running);

@@ -100,6 +100,9 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
   bad = ValidJob(scene);
   bad.set_quality("ultra");
   EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "quality");
+  bad = ValidJob(scene);
+  bad.set_tile_precision(static_cast<v1::TilePrecision>(7));  // Proto3 enums are open.
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "tile_precision");
 
   // RESOURCE_EXHAUSTED: image size, scene size, queued jobs.
   bad = ValidJob(scene);

@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
 #include "tests/integration/harness.h"
+#include "worker/core/tile_codec.h"
 #include "worker/image/image_io.h"
 #include "worker/scene/scene_loader.h"
 
@@ -111,6 +112,83 @@ INSTANTIATE_TEST_SUITE_P(TilesAndWorkers, BitsEqualLocal,
                                c.workers, "workers_tile",
                                c.tile == 0 ? std::string("whole") : std::to_string(c.tile));
                          });
+
+// ---- Tile precision ------------------------------------------------------------------------
+
+// The local core render as it looks after its tiles travelled as float16.
+absl::StatusOr<Image> RenderLocallyThroughFloat16(const fs::path& scene, int width, int height,
+                                                  int spp, int max_depth, int light_samples = 0) {
+  absl::StatusOr<Image> local = RenderLocally(scene, width, height, spp, max_depth, light_samples);
+  if (!local.ok()) return local.status();
+  const std::string wire = EncodeTilePixels(local->rgba, TilePrecision::kFloat16);
+  if (absl::Status s = DecodeTilePixels(wire, TilePrecision::kFloat16, local->rgba); !s.ok()) {
+    return s;
+  }
+  return local;
+}
+
+TEST(RenderService, Float16TilesEqualTheCodecAppliedToTheLocalRenderForAnyTileSize) {
+  Cluster cluster;
+  cluster.AddWorker(1);
+  cluster.AddWorker(1);
+  ASSERT_TRUE(cluster.WaitForWorkers(2)) << cluster.Logs();
+  const fs::path scene = SourceDir() / "scenes" / "cornell_box.json";
+  std::vector<Image> images;
+  for (int tile : {16, 64}) {
+    JobRequest request = Job(scene, 64, 48, tile, /*spp=*/2, /*depth=*/3);
+    request.tile_precision = TilePrecision::kFloat16;
+    const std::string id = SubmitOrDie(cluster, request);
+    ASSERT_FALSE(id.empty());
+    auto done = cluster.WaitForJob(id, absl::Seconds(60));
+    ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
+    ASSERT_EQ(done->state(), v1::JOB_STATE_COMPLETED) << done->error() << cluster.Logs();
+    EXPECT_EQ(done->tile_precision(), v1::TILE_PRECISION_FLOAT16);
+    const fs::path out = cluster.dir() / absl::StrCat(id, ".exr");
+    ASSERT_TRUE(client::FetchImage(Call(cluster), id, out).ok());
+    auto image = ReadImage(out);
+    ASSERT_TRUE(image.ok()) << image.status();
+    images.push_back(*std::move(image));
+  }
+  auto expected = RenderLocallyThroughFloat16(scene, 64, 48, 2, 3);
+  ASSERT_TRUE(expected.ok()) << expected.status();
+  EXPECT_EQ(CompareBits(*expected, images[0]), "") << "tile 16";
+  EXPECT_EQ(CompareBits(*expected, images[1]), "") << "tile 64";
+  EXPECT_EQ(CompareBits(images[0], images[1]), "") << "float16 images depend on the tile size";
+  // Not vacuous: the float16 rounding is visible against the exact render.
+  auto exact = RenderLocally(scene, 64, 48, 2, 3);
+  ASSERT_TRUE(exact.ok());
+  EXPECT_NE(CompareBits(*exact, images[0]), "");
+}
+
+TEST(RenderService, Float16PreviewTilesHaveHalfTheBytes) {
+  Cluster cluster;
+  cluster.AddWorker(1);
+  ASSERT_TRUE(cluster.WaitForWorkers(1)) << cluster.Logs();
+  const fs::path scene = WriteTestScene(cluster.dir() / "scene");
+  JobRequest job = Job(scene, 32, 24, 8);
+  job.tile_precision = TilePrecision::kFloat16;
+  const std::string id = SubmitOrDie(cluster, job);
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  v1::WatchJobRequest request;
+  request.set_job_id(id);
+  request.set_include_tiles(true);
+  request.set_interval_ms(20);
+  auto reader = cluster.stub().WatchJob(&context, request);
+  v1::WatchJobResponse message;
+  int64_t preview_pixels = 0;
+  while (reader->Read(&message)) {
+    for (const auto& t : message.tiles()) {
+      const int64_t pixels =
+          int64_t(t.rect().x1() - t.rect().x0()) * (t.rect().y1() - t.rect().y0());
+      preview_pixels += pixels;
+      EXPECT_EQ(t.rgba().size(), size_t(pixels * 8));
+    }
+  }
+  ASSERT_TRUE(reader->Finish().ok());
+  EXPECT_EQ(message.status().state(), v1::JOB_STATE_COMPLETED);
+  EXPECT_EQ(preview_pixels, 32 * 24);
+}
 
 // ---- Failures ---------------------------------------------------------------------------
 
@@ -408,6 +486,33 @@ TEST(Cli, QualityPresetSetsTheKnobsItWasNotGiven) {
   std::ifstream log(dir / "ultra.log");
   const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("quality: unknown preset \"ultra\""), std::string::npos) << text;
+  fs::remove_all(dir);
+}
+
+TEST(Cli, TilePrecisionFlagSelectsFloat16AndRejectsUnknownNames) {
+  const fs::path dir =
+      fs::path(::testing::TempDir()) / absl::StrCat("tilecast-precision-", getpid());
+  fs::create_directories(dir);
+  const fs::path scene = WriteTestScene(dir / "scene");
+  const fs::path out = dir / "half.exr";
+  ASSERT_EQ(RunCli({"render", scene.string(), "-o", out.string(), "--tile-precision", "float16",
+                    "--threads", "2"},
+                   dir / "half.log"),
+            0);
+  auto image = ReadImage(out);
+  ASSERT_TRUE(image.ok()) << image.status();
+  auto expected = RenderLocallyThroughFloat16(scene, 64, 48, 2, 3);
+  ASSERT_TRUE(expected.ok());
+  EXPECT_EQ(CompareBits(*expected, *image), "");
+
+  EXPECT_EQ(
+      RunCli({"render", scene.string(), "-o", (dir / "x.exr").string(), "--tile-precision", "fp8"},
+             dir / "fp8.log"),
+      105);  // CLI11's validation-error exit code.
+  std::ifstream log(dir / "fp8.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("--tile-precision"), std::string::npos) << text;
+  EXPECT_NE(text.find("fp8"), std::string::npos) << text;
   fs::remove_all(dir);
 }
 
