@@ -1,8 +1,13 @@
 // The speed/accuracy trade of one scene, measured. Renders a converged reference, then varies
 // one knob at a time from a base setting (samples per pixel, maximum depth, area-light
-// samples, BVH build quality, ROBUST, COMPACT), plus the quality presets and an optional grid
-// over the three render knobs, and writes one CSV row per setting: median wall time of
-// --runs renders and the error against the reference.
+// samples, BVH build quality, ROBUST, COMPACT, the precision of tiles on the wire), plus the
+// quality presets and an optional grid over the three render knobs, and writes one CSV row per
+// setting: median wall time of --runs renders and the error against the reference.
+//
+// Tile precision rows render the base setting, then pass every 16x16 tile through
+// EncodeTilePixels/DecodeTilePixels as worker and coordinator do; their time adds the measured
+// encode + decode time (column codec_s) but not the transfer over a real network, which depends
+// on the link (the bytes per tile are printed and written to the CSV's first line).
 //
 // Metrics (per channel, averaged over pixels and RGB, linear radiance):
 //   rmse     sqrt(mean (x - y)^2), unclamped.
@@ -17,12 +22,14 @@
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "worker/core/quality_presets.h"
 #include "worker/core/render.h"
 #include "worker/core/render_scene.h"
+#include "worker/core/tile_codec.h"
 #include "worker/scene/scene_loader.h"
 
 namespace tilecast {
@@ -69,6 +76,7 @@ struct Setting {
   std::string value;
   RenderSettings render;
   AccelOptions accel;
+  std::optional<TilePrecision> tile_precision;  // Set: tiles go through the wire codec.
 };
 
 const char* QualityName(BuildQuality q) {
@@ -85,15 +93,44 @@ const char* QualityName(BuildQuality q) {
 
 struct Measured {
   double build_s = 0.0;
-  double render_s = 0.0;
+  double render_s = 0.0;  // Includes codec_s.
+  double codec_s = 0.0;   // Encode + decode of every tile; 0 without a tile precision.
   uint64_t rays = 0;
   Image image;
 };
 
+constexpr int kTileSize = 16;  // Of the sweep's renders and of the codec's tiles.
+
+// Sends `image` tile by tile through the wire codec, as worker (encode) and coordinator
+// (decode) do, and returns the seconds spent in the codec alone: cutting the tiles out of and
+// back into the image stands for work the service does not do (workers render into tile
+// buffers), so it is not timed.
+double ThroughWireCodec(Image& image, TilePrecision precision) {
+  double seconds = 0.0;
+  std::vector<float> tile, decoded;
+  for (const TileRect& rect : SplitIntoTiles(image.width, image.height, kTileSize, kTileSize)) {
+    tile.clear();
+    for (int y = rect.y0; y < rect.y1; ++y) {
+      tile.insert(tile.end(), image.pixel(rect.x0, y), image.pixel(rect.x0, y) + rect.width() * 4);
+    }
+    decoded.resize(tile.size());
+    const auto start = std::chrono::steady_clock::now();
+    const std::string wire = EncodeTilePixels(tile, precision);
+    const absl::Status status = DecodeTilePixels(wire, precision, decoded);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!status.ok()) {
+      std::cerr << "decode failed: " << status << "\n";
+      std::exit(1);
+    }
+    image.PasteTile(rect, decoded.data());
+  }
+  return seconds;
+}
+
 Measured Run(const SceneDesc& base_desc, const Setting& setting, int runs, int threads) {
   SceneDesc desc = base_desc;
   desc.accel = setting.accel;
-  std::vector<double> build_times, render_times;
+  std::vector<double> build_times, render_times, codec_times;
   Measured out;
   // One untimed warm-up (page faults, Embree's lazy init), then `runs` timed repetitions.
   for (int i = 0; i <= runs; ++i) {
@@ -107,20 +144,24 @@ Measured Run(const SceneDesc& base_desc, const Setting& setting, int runs, int t
     }
     FrameOptions options;
     options.threads = threads;
-    options.tile_size = 16;
+    options.tile_size = kTileSize;
     auto frame = RenderFrame(**scene, setting.render, options);
     if (!frame.ok()) {
       std::cerr << "render failed: " << frame.status() << "\n";
       std::exit(1);
     }
+    const double codec =
+        setting.tile_precision ? ThroughWireCodec(frame->image, *setting.tile_precision) : 0.0;
     if (i == 0) continue;
     build_times.push_back(build);
-    render_times.push_back(frame->seconds);
+    render_times.push_back(frame->seconds + codec);
+    codec_times.push_back(codec);
     out.rays = frame->stats.total_rays();
     out.image = std::move(frame->image);
   }
   out.build_s = Median(build_times);
   out.render_s = Median(render_times);
+  out.codec_s = Median(codec_times);
   return out;
 }
 
@@ -201,6 +242,10 @@ int main(int argc, char** argv) {
     add("build_quality", QualityName(q), [q](Setting& s) { s.accel.build_quality = q; });
   }
   add("robust", "1", [](Setting& s) { s.accel.robust = true; });
+  for (TilePrecision p : {TilePrecision::kFloat32, TilePrecision::kFloat16}) {
+    add("tile_precision", std::string(TilePrecisionName(p)),
+        [p](Setting& s) { s.tile_precision = p; });
+  }
   add("compact", "1", [](Setting& s) { s.accel.compact = true; });
   for (const QualityPreset& preset : QualityPresets()) {
     add("preset", std::string(preset.name),
@@ -221,25 +266,49 @@ int main(int argc, char** argv) {
     }
   }
 
+  // The codec's own error, apart from sampling noise: the base render through float16 tiles
+  // against the same render through float32 tiles (bit-exact, the render itself).
+  const Measured base_float32 = Run(desc, {"base", "", base, {}, TilePrecision::kFloat32}, 1, 1);
+  const Measured base_float16 = Run(desc, {"base", "", base, {}, TilePrecision::kFloat16}, 1, 1);
+  const Errors codec_error = Measure(base_float16.image, base_float32.image);
+  double max_relative = 0.0;
+  for (size_t i = 0; i < base_float32.image.rgba.size(); ++i) {
+    const double exact = base_float32.image.rgba[i];
+    if (exact >= std::ldexp(1.0, -14)) {  // binary16's normal range.
+      max_relative = std::max(max_relative, std::abs(base_float16.image.rgba[i] - exact) / exact);
+    }
+  }
+  const size_t tile_pixels = size_t(kTileSize) * kTileSize;
+  char codec_line[512];
+  std::snprintf(codec_line, sizeof(codec_line),
+                "tile_precision: bytes per %dx%d tile float32=%zu float16=%zu; float16 vs float32 "
+                "of the base render: rmse=%.3g relmse=%.3g max_rel=%.3g (2^-11=%.3g); time "
+                "excludes network transfer",
+                kTileSize, kTileSize, tile_pixels * TileBytesPerPixel(TilePrecision::kFloat32),
+                tile_pixels * TileBytesPerPixel(TilePrecision::kFloat16), codec_error.rmse,
+                codec_error.relmse, max_relative, std::ldexp(1.0, -11));
+  std::cerr << name << ": " << codec_line << "\n";
+
   std::ofstream csv(out_path);
   csv << "# scene=" << name << " size=" << width << "x" << height << " runs=" << runs
       << " threads=" << threads << " reference=spp" << ref_spp << "/depth" << ref_depth << "/ls"
       << ref_light_samples
       << " robust high; psnr peak=1 on [0,1]-clamped linear; relmse eps=" << kRelMseEpsilon
-      << "; reference noise floor rmse=" << floor.rmse << " relmse=" << floor.relmse << "\n";
+      << "; reference noise floor rmse=" << floor.rmse << " relmse=" << floor.relmse << "; "
+      << codec_line << "\n";
   csv << "scene,knob,value,spp,max_depth,light_samples,build_quality,robust,compact,width,height,"
-         "runs,build_s,render_s,total_s,mrays_per_s,rmse,psnr_db,relmse\n";
+         "runs,build_s,render_s,total_s,mrays_per_s,rmse,psnr_db,relmse,codec_s\n";
   for (const Setting& s : settings) {
     const Measured m = Run(desc, s, runs, threads);
     const Errors e = Measure(m.image, ref.image);
     char line[512];
     std::snprintf(line, sizeof(line),
-                  "%s,%s,%s,%d,%d,%d,%s,%d,%d,%d,%d,%d,%.6f,%.6f,%.6f,%.3f,%.6g,%.3f,%.6g\n",
+                  "%s,%s,%s,%d,%d,%d,%s,%d,%d,%d,%d,%d,%.6f,%.6f,%.6f,%.3f,%.6g,%.3f,%.6g,%.6f\n",
                   name.c_str(), s.knob.c_str(), s.value.c_str(), s.render.spp, s.render.max_depth,
                   s.render.light_samples, QualityName(s.accel.build_quality), s.accel.robust,
                   s.accel.compact, width, height, runs, m.build_s, m.render_s,
                   m.build_s + m.render_s, double(m.rays) / m.render_s * 1e-6, e.rmse, e.psnr_db,
-                  e.relmse);
+                  e.relmse, m.codec_s);
     csv << line << std::flush;
     std::cerr << line;
   }

@@ -40,7 +40,8 @@ def main():
     parser.add_argument("--out-dir", default="bench/results")
     args = parser.parse_args()
     colours = {"spp": "C0", "max_depth": "C1", "light_samples": "C2", "grid": "0.7",
-               "build_quality": "C4", "robust": "C5", "compact": "C6", "preset": "C3"}
+               "build_quality": "C4", "robust": "C5", "compact": "C6", "tile_precision": "C8",
+               "preset": "C3"}
     for path in args.csvs:
         header, rows = read(path)
         scene = rows[0]["scene"]
