@@ -101,6 +101,19 @@ absl::string_view JsonTypeName(const Json& value) {
   return "an invalid value";
 }
 
+absl::StatusOr<std::string> ReadTypeField(const Json& value, absl::string_view path) {
+  if (!value.is_object()) {
+    return InvalidAt(path, absl::StrCat("must be an object, not ", JsonTypeName(value)));
+  }
+  const std::string type_path = FieldPath(path, "type");
+  const auto type_it = value.find("type");
+  if (type_it == value.end()) return InvalidAt(type_path, "missing required field");
+  if (!type_it->is_string()) {
+    return InvalidAt(type_path, absl::StrCat("must be a string, not ", JsonTypeName(*type_it)));
+  }
+  return type_it->get<std::string>();
+}
+
 absl::StatusOr<double> ReadNumber(const Json& value, absl::string_view path) {
   if (!value.is_number()) return WrongType(value, path, "a number");
   const double number = value.get<double>();

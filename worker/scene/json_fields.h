@@ -34,6 +34,10 @@ std::string UnknownNameMessage(absl::string_view what, absl::string_view name,
 // "a string", "an array", ... for messages such as "must be a number, not a string".
 absl::string_view JsonTypeName(const Json& value);
 
+// The "type" string of a polymorphic object (light, scene object). It is read before the strict
+// key check because the type decides which other keys are allowed. `value` must be an object.
+absl::StatusOr<std::string> ReadTypeField(const Json& value, absl::string_view path);
+
 // Value readers. All numbers must be finite (1e999 parses to infinity and is rejected).
 absl::StatusOr<double> ReadNumber(const Json& value, absl::string_view path);
 // A number that also fits a float (colours, intensities, material scalars).

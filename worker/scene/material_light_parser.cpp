@@ -58,17 +58,9 @@ absl::StatusOr<MaterialDesc> ParseMaterial(const Json& value, const std::string&
 }
 
 absl::StatusOr<LightDesc> ParseLight(const Json& value, const std::string& path) {
-  // The type decides which other keys are allowed, so it is read before the strict key check.
-  if (!value.is_object()) {
-    return InvalidAt(path, absl::StrCat("must be an object, not ", JsonTypeName(value)));
-  }
-  const std::string type_path = FieldPath(path, "type");
-  const auto type_it = value.find("type");
-  if (type_it == value.end()) return InvalidAt(type_path, "missing required field");
-  if (!type_it->is_string()) {
-    return InvalidAt(type_path, absl::StrCat("must be a string, not ", JsonTypeName(*type_it)));
-  }
-  const std::string& type = type_it->get_ref<const std::string&>();
+  absl::StatusOr<std::string> type_or = ReadTypeField(value, path);
+  if (!type_or.ok()) return type_or.status();
+  const std::string& type = *type_or;
 
   LightDesc light;
   std::vector<absl::string_view> keys = {"type", "name", "color", "intensity", "casts_shadows"};
@@ -86,7 +78,7 @@ absl::StatusOr<LightDesc> ParseLight(const Json& value, const std::string& path)
     keys.insert(keys.end(), {"corner", "edge_u", "edge_v", "samples"});
   } else {
     return InvalidAt(
-        type_path,
+        FieldPath(path, "type"),
         UnknownNameMessage(absl::StrCat("unknown light type \"", type, "\""), type, kLightTypes));
   }
   SCENE_ASSIGN_OR_RETURN(const ObjectReader reader, ObjectReader::Open(value, path, keys));

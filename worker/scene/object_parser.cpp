@@ -38,17 +38,9 @@ absl::Status ObjectParser::ParseObjectList(const Json& objects, const std::strin
 
 absl::Status ObjectParser::ParseObject(const Json& value, const std::string& path,
                                        const glm::dmat4& parent_to_world, int depth) {
-  // The type decides which other keys are allowed, so it is read before the strict key check.
-  if (!value.is_object()) {
-    return InvalidAt(path, absl::StrCat("must be an object, not ", JsonTypeName(value)));
-  }
-  const std::string type_path = FieldPath(path, "type");
-  const auto type_it = value.find("type");
-  if (type_it == value.end()) return InvalidAt(type_path, "missing required field");
-  if (!type_it->is_string()) {
-    return InvalidAt(type_path, absl::StrCat("must be a string, not ", JsonTypeName(*type_it)));
-  }
-  const std::string& type = type_it->get_ref<const std::string&>();
+  absl::StatusOr<std::string> type_or = ReadTypeField(value, path);
+  if (!type_or.ok()) return type_or.status();
+  const std::string& type = *type_or;
 
   if (type == "sphere") {
     SCENE_ASSIGN_OR_RETURN(
@@ -80,8 +72,9 @@ absl::Status ObjectParser::ParseObject(const Json& value, const std::string& pat
     SCENE_ASSIGN_OR_RETURN(const Json* children, group.Require("children"));
     return ParseObjectList(*children, group.PathOf("children"), group_to_world, depth + 1);
   }
-  return InvalidAt(type_path, UnknownNameMessage(absl::StrCat("unknown object type \"", type, "\""),
-                                                 type, kObjectTypes));
+  return InvalidAt(
+      FieldPath(path, "type"),
+      UnknownNameMessage(absl::StrCat("unknown object type \"", type, "\""), type, kObjectTypes));
 }
 
 absl::StatusOr<glm::dmat4> ObjectParser::ObjectToWorld(const ObjectReader& object,
