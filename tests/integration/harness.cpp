@@ -173,6 +173,15 @@ absl::StatusOr<v1::ListWorkersResponse> Cluster::ListWorkers() {
   return response;
 }
 
+bool Cluster::WaitForFirstTile(const std::string& job_id, absl::Duration timeout) {
+  return WaitFor(
+      [&] {
+        absl::StatusOr<v1::JobStatus> status = GetJob(job_id);
+        return status.ok() && status->tiles_done() > 0;
+      },
+      timeout);
+}
+
 absl::StatusOr<v1::JobStatus> Cluster::WaitForJob(const std::string& job_id,
                                                   absl::Duration timeout) {
   absl::StatusOr<v1::JobStatus> last = absl::DeadlineExceededError("no status");

@@ -62,6 +62,8 @@ class Cluster {
   v1::RenderService::Stub& stub() { return *stub_; }
   absl::StatusOr<v1::JobStatus> GetJob(const std::string& job_id);
   absl::StatusOr<v1::ListWorkersResponse> ListWorkers();
+  // Polls until the job has at least one finished tile.
+  bool WaitForFirstTile(const std::string& job_id, absl::Duration timeout = absl::Seconds(30));
   // Polls until the job is in a terminal state.
   absl::StatusOr<v1::JobStatus> WaitForJob(const std::string& job_id,
                                            absl::Duration timeout = absl::Seconds(60));

@@ -229,12 +229,7 @@ TEST(RenderService, WorkerStartedMidJobReceivesTiles) {
   ASSERT_TRUE(cluster.WaitForWorkers(1));
   const fs::path scene = SourceDir() / "scenes" / "cornell_box.json";
   const std::string id = SubmitOrDie(cluster, Job(scene, 128, 96, 8, 16));
-  ASSERT_TRUE(WaitFor(
-      [&] {
-        auto s = cluster.GetJob(id);
-        return s.ok() && s->tiles_done() > 0;
-      },
-      absl::Seconds(30)));
+  ASSERT_TRUE(cluster.WaitForFirstTile(id));
   cluster.AddWorker(1);
   auto done = cluster.WaitForJob(id, absl::Seconds(90));
   ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
@@ -281,12 +276,7 @@ TEST(RenderService, CancelStopsWorkOnWorkers) {
   ASSERT_TRUE(cluster.WaitForWorkers(2));
   const fs::path scene = SourceDir() / "scenes" / "cornell_box.json";
   const std::string id = SubmitOrDie(cluster, Job(scene, 320, 240, 16, 64));
-  ASSERT_TRUE(WaitFor(
-      [&] {
-        auto s = cluster.GetJob(id);
-        return s.ok() && s->tiles_done() > 0;
-      },
-      absl::Seconds(30)));
+  ASSERT_TRUE(cluster.WaitForFirstTile(id));
   auto cancelled = client::Cancel(Call(cluster), id);
   ASSERT_TRUE(cancelled.ok()) << cancelled.status();
   EXPECT_EQ(cancelled->state, "CANCELLED");
@@ -371,12 +361,7 @@ TEST(RenderService, WorkerDrainsOnSigterm) {
   ASSERT_TRUE(cluster.WaitForWorkers(2));
   const fs::path scene = SourceDir() / "scenes" / "cornell_box.json";
   const std::string id = SubmitOrDie(cluster, Job(scene, 128, 96, 8, 16));
-  ASSERT_TRUE(WaitFor(
-      [&] {
-        auto s = cluster.GetJob(id);
-        return s.ok() && s->tiles_done() > 0;
-      },
-      absl::Seconds(30)));
+  ASSERT_TRUE(cluster.WaitForFirstTile(id));
   cluster.worker(0).Signal(SIGTERM);
   EXPECT_EQ(cluster.worker(0).Wait(absl::Seconds(30)), 0) << cluster.Logs();
   auto done = cluster.WaitForJob(id, absl::Seconds(90));
