@@ -291,9 +291,10 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> RenderScene::Build(const Scen
       instanced_index[inst.mesh] = int(scene->instanced_meshes_.size());
       Mesh mesh;
       mesh.vertex_count = data.positions.size();
+      // Copy into room for the padding element, so the push_back does not reallocate.
       mesh.positions.reserve(mesh.vertex_count + 1);
-      mesh.positions = data.positions;
-      mesh.positions.push_back(glm::vec3(0.0f));
+      mesh.positions.assign(data.positions.begin(), data.positions.end());
+      mesh.positions.push_back(glm::vec3(0.0f));  // Padding for Embree's 16-byte loads.
       mesh.normals = data.normals;
       mesh.triangles = data.triangles;
       mesh.triangle_materials = data.triangle_materials;
