@@ -6,16 +6,18 @@ set -euo pipefail
 
 build_packages=(
   build-essential cmake ninja-build pkg-config git
-  libglm-dev libembree-dev libopenimageio-dev libimath-dev
+  # openimageio-tools: Debian's OpenImageIO CMake package refers to its command-line tools
+  # (/usr/bin/iconvert, ...), and find_package(OpenImageIO) fails without them.
+  libglm-dev libembree-dev libopenimageio-dev openimageio-tools libimath-dev
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev libssl-dev
   libgtest-dev libgmock-dev
   libcli11-dev nlohmann-json3-dev libspdlog-dev libassimp-dev
 )
 # Tools for the benchmarks and development: Embree's own viewer (side-by-side benchmark),
-# GNU time (peak memory), matplotlib (accuracy plots), OpenImageIO's oiiotool (inspecting
-# images), clang-format. Building, rendering and the tests need none of them, so they are
-# installed only with TILECAST_WITH_TOOLS=1 (see bench/README.md).
-tool_packages=(embree-tools python3 python3-matplotlib time openimageio-tools clang-format)
+# GNU time (peak memory), matplotlib (accuracy plots), clang-format. Building, rendering and
+# the tests need none of them, so they are installed only with TILECAST_WITH_TOOLS=1 (see
+# bench/README.md).
+tool_packages=(embree-tools python3 python3-matplotlib time clang-format)
 
 wanted=("${build_packages[@]}")
 if [[ "${TILECAST_WITH_TOOLS:-0}" == 1 ]]; then
