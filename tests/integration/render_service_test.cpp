@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
@@ -86,6 +87,10 @@ TEST_P(BitsEqualLocal, SampleScenes) {
   ASSERT_TRUE(cluster.WaitForWorkers(c.workers)) << cluster.Logs();
   std::vector<fs::path> scenes = SampleScenes();
   scenes.push_back(WriteTestScene(cluster.dir() / "own"));
+  // Workers whose results were accepted, over all scenes. Counted over the whole run, not per
+  // job: a 64x48 job can finish in under 100 ms, before a worker that is still fetching the
+  // scene and building its BVH delivers anything (seen once on a loaded machine).
+  std::set<std::string> credited_workers;
   for (const fs::path& scene : scenes) {
     const int tile = c.tile == 0 ? 64 : c.tile;
     const std::string id = SubmitOrDie(cluster, Job(scene, 64, 48, tile));
@@ -96,9 +101,12 @@ TEST_P(BitsEqualLocal, SampleScenes) {
       EXPECT_EQ(done->tiles_total(), 1);
     }
     ExpectSameAsLocal(cluster, id, scene);
-    if (c.workers == 3 && c.tile == 1) {
-      EXPECT_EQ(done->worker_tiles_size(), 3) << "every worker should get tiles";
+    for (const v1::WorkerTileCount& w : done->worker_tiles()) {
+      if (w.tiles() > 0) credited_workers.insert(w.worker_id());
     }
+  }
+  if (c.workers == 3 && c.tile == 1) {
+    EXPECT_EQ(credited_workers.size(), 3u) << "every worker should get tiles";
   }
 }
 
@@ -125,6 +133,17 @@ absl::StatusOr<Image> RenderLocallyThroughFloat16(const fs::path& scene, int wid
     return s;
   }
   return local;
+}
+
+// Opens a WatchJob stream with preview tiles, 20 ms apart, bounded by a 60 s deadline.
+std::unique_ptr<grpc::ClientReader<v1::WatchJobResponse>> WatchWithTiles(
+    Cluster& cluster, const std::string& job_id, grpc::ClientContext* context) {
+  context->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  v1::WatchJobRequest request;
+  request.set_job_id(job_id);
+  request.set_include_tiles(true);
+  request.set_interval_ms(20);
+  return cluster.stub().WatchJob(context, request);
 }
 
 TEST(RenderService, Float16TilesEqualTheCodecAppliedToTheLocalRenderForAnyTileSize) {
@@ -169,12 +188,7 @@ TEST(RenderService, Float16PreviewTilesHaveHalfTheBytes) {
   job.tile_precision = TilePrecision::kFloat16;
   const std::string id = SubmitOrDie(cluster, job);
   grpc::ClientContext context;
-  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
-  v1::WatchJobRequest request;
-  request.set_job_id(id);
-  request.set_include_tiles(true);
-  request.set_interval_ms(20);
-  auto reader = cluster.stub().WatchJob(&context, request);
+  auto reader = WatchWithTiles(cluster, id, &context);
   v1::WatchJobResponse message;
   int64_t preview_pixels = 0;
   while (reader->Read(&message)) {
@@ -375,12 +389,7 @@ TEST(RenderService, WatchStreamsProgressAndPreviewTiles) {
   const fs::path scene = WriteTestScene(cluster.dir() / "scene");
   const std::string id = SubmitOrDie(cluster, Job(scene, 64, 48, 8));
   grpc::ClientContext context;
-  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
-  v1::WatchJobRequest request;
-  request.set_job_id(id);
-  request.set_include_tiles(true);
-  request.set_interval_ms(20);
-  auto reader = cluster.stub().WatchJob(&context, request);
+  auto reader = WatchWithTiles(cluster, id, &context);
   v1::WatchJobResponse message;
   ASSERT_TRUE(reader->Read(&message));
   EXPECT_EQ(message.status().state(), v1::JOB_STATE_QUEUED);  // No worker yet.
