@@ -1,5 +1,5 @@
 # The tilecast CLI: client operations (tilecast_client_lib) and the binary.
-add_library(tilecast_client_lib STATIC client.cpp cli.cpp)
+add_library(tilecast_client_lib STATIC client.cpp cli.cpp embedded.cpp)
 target_include_directories(tilecast_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(tilecast_client_lib
   PUBLIC absl::status absl::statusor absl::time tilecast::core

@@ -11,11 +11,10 @@
 #include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
 #include "client/client.h"
+#include "client/embedded.h"
 #include "proto/rpc_util.h"
-#include "server/coordinator.h"
 #include "worker/core/quality_presets.h"
 #include "worker/image/image_io.h"
-#include "worker/worker.h"
 
 namespace tilecast::client {
 namespace {
@@ -162,24 +161,9 @@ int SubmitFlow(const CallOptions& call, SubmitArgs& a, bool summary_on_stdout) {
 int RunRender(SubmitArgs& a, const std::string& log_level) {
   rpc::SetupLogging("tilecast", a.verbose ? "info" : log_level);
   if (absl::Status s = PrepareJob(&a); !s.ok()) return Fail(s);
-  server::CoordinatorOptions co;
-  co.listen = "127.0.0.1:0";
-  auto coordinator = server::Coordinator::Start(co);
-  if (!coordinator.ok()) return Fail(coordinator.status());
-  worker::WorkerOptions wo;
-  wo.coordinator = absl::StrCat("127.0.0.1:", (*coordinator)->port());
-  wo.threads = a.threads;
-  wo.name = "embedded";
-  auto worker = worker::Worker::Start(wo);
-  if (!worker.ok()) return Fail(worker.status());
-  CallOptions call;
-  call.coordinator = wo.coordinator;
-  const int rc = SubmitFlow(call, a, /*summary_on_stdout=*/true);
-  (*worker)->Drain();  // Idle by now: detaches cleanly at once.
-  (void)(*worker)->Wait();
-  worker->reset();
-  (*coordinator)->Shutdown();
-  return rc;
+  auto service = EmbeddedService::Start(a.threads);
+  if (!service.ok()) return Fail(service.status());
+  return SubmitFlow((*service)->call(), a, /*summary_on_stdout=*/true);
 }
 
 }  // namespace

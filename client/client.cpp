@@ -19,7 +19,8 @@ namespace {
 namespace fs = std::filesystem;
 
 std::unique_ptr<v1::RenderService::Stub> Stub(const CallOptions& call) {
-  return v1::RenderService::NewStub(rpc::MakeChannel(call.coordinator));
+  return v1::RenderService::NewStub(call.channel != nullptr ? call.channel
+                                                            : rpc::MakeChannel(call.coordinator));
 }
 
 void SetDeadline(grpc::ClientContext* context, absl::Duration timeout) {

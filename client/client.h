@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -13,6 +14,10 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "worker/core/tile_codec.h"
+
+namespace grpc {
+class Channel;  // Only handed through; this header needs no gRPC include.
+}  // namespace grpc
 
 namespace tilecast::client {
 
@@ -56,7 +61,10 @@ struct Progress {
 };
 
 struct CallOptions {
-  std::string coordinator;                         // HOST:PORT.
+  std::string coordinator;  // HOST:PORT.
+  // Optional open channel, used instead of dialling `coordinator` (the embedded default's
+  // in-process channel).
+  std::shared_ptr<grpc::Channel> channel;
   absl::Duration rpc_timeout = absl::Seconds(30);  // Unary calls and each upload.
   absl::Duration wait_timeout = absl::Hours(24);   // Watching a job.
 };

@@ -37,8 +37,7 @@ void ConfigureServer(grpc::ServerBuilder& builder, const KeepaliveOptions& keepa
                              int(absl::ToInt64Milliseconds(keepalive.time) / 2));
 }
 
-std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
-                                           const KeepaliveOptions& keepalive) {
+grpc::ChannelArguments ChannelArgumentsFor(const KeepaliveOptions& keepalive) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(kMaxMessageBytes);
   args.SetMaxSendMessageSize(kMaxMessageBytes);
@@ -50,7 +49,13 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 200);
   args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 200);
-  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+  return args;
+}
+
+std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
+                                           const KeepaliveOptions& keepalive) {
+  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(),
+                                   ChannelArgumentsFor(keepalive));
 }
 
 std::chrono::system_clock::time_point DeadlineAfter(absl::Duration timeout) {

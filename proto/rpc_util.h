@@ -36,6 +36,8 @@ struct KeepaliveOptions {
   absl::Duration timeout = absl::Seconds(10);  // Drop the connection if the ping is not acked.
 };
 void ConfigureServer(grpc::ServerBuilder& builder, const KeepaliveOptions& keepalive);
+// Message sizes, keepalive and reconnect backoff of every client channel.
+grpc::ChannelArguments ChannelArgumentsFor(const KeepaliveOptions& keepalive);
 std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
                                            const KeepaliveOptions& keepalive = {});
 // Deadline helper: now + timeout.

@@ -488,6 +488,9 @@ absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Start(CoordinatorOptio
 Coordinator::Coordinator(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Coordinator::~Coordinator() = default;
 int Coordinator::port() const { return impl_->port(); }
+std::shared_ptr<grpc::Channel> Coordinator::InProcessChannel() {
+  return impl_->InProcessChannel();
+}
 void Coordinator::StartDrain() { impl_->StartDrain(); }
 bool Coordinator::WaitIdle(absl::Duration timeout) { return impl_->WaitIdle(timeout); }
 void Coordinator::Shutdown() { impl_->Shutdown(); }

@@ -18,6 +18,10 @@
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
 
+namespace grpc {
+class Channel;  // Only handed through; this header needs no gRPC include.
+}  // namespace grpc
+
 namespace tilecast::server {
 
 struct CoordinatorOptions {
@@ -49,6 +53,9 @@ class Coordinator {
   Coordinator& operator=(const Coordinator&) = delete;
 
   int port() const;
+  // A channel to this coordinator that stays inside the process (no socket, no kernel): the
+  // embedded default connects its worker and client through it.
+  std::shared_ptr<grpc::Channel> InProcessChannel();
   // Stops accepting jobs (UNAVAILABLE) and reports NOT_SERVING on health checks.
   void StartDrain();
   // Waits until no job is QUEUED or RUNNING; false on timeout.

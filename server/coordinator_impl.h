@@ -164,6 +164,9 @@ class Coordinator::Impl {
   void StartDrain();
   bool WaitIdle(absl::Duration timeout);
   int port() const { return port_; }
+  std::shared_ptr<grpc::Channel> InProcessChannel() {
+    return server_->InProcessChannel(rpc::ChannelArgumentsFor({}));
+  }
 
   // Client-facing operations, each returning the status the RPC finishes with.
   absl::Status FindMissingBlobs(const v1::FindMissingBlobsRequest& request,

@@ -176,8 +176,11 @@ absl::Status Worker::Impl::Start() {
     }
     health_server_->GetHealthCheckService()->SetServingStatus(true);
   }
-  stub_ = v1::WorkerService::NewStub(rpc::MakeChannel(
-      options_.coordinator, {options_.keepalive_time, options_.keepalive_timeout}));
+  stub_ = v1::WorkerService::NewStub(
+      options_.channel != nullptr
+          ? options_.channel
+          : rpc::MakeChannel(options_.coordinator,
+                             {options_.keepalive_time, options_.keepalive_timeout}));
   for (int i = 0; i < options_.threads; ++i) render_threads_.emplace_back([this] { RenderLoop(); });
   session_thread_ = std::thread([this] { SessionLoop(); });
   spdlog::info("event=worker_started health_port={} {}", health_port_, options_.ToString());

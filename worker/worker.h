@@ -17,6 +17,10 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 
+namespace grpc {
+class Channel;  // Only handed through; this header needs no gRPC include.
+}  // namespace grpc
+
 namespace tilecast::worker {
 
 struct WorkerOptions {
@@ -33,6 +37,9 @@ struct WorkerOptions {
   absl::Duration keepalive_time = absl::Seconds(20);
   absl::Duration keepalive_timeout = absl::Seconds(10);
   std::string health_listen;  // Optional HOST:PORT for grpc.health.v1 + reflection.
+  // Optional open channel to the coordinator, used instead of dialling `coordinator` (which
+  // then only names it in logs): the embedded default passes its in-process channel.
+  std::shared_ptr<grpc::Channel> channel;
   std::string ToString() const;
 };
 

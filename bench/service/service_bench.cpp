@@ -1,6 +1,7 @@
 // Service overhead benchmark (a program, not a test): the same render through
 //   (1) the core alone (RenderFrame + WriteImage, one process, T threads),
-//   (2) the embedded default (in-process coordinator + one worker with T threads, loopback gRPC),
+//   (2) the embedded default (client::EmbeddedService, as `tilecast render`: in-process
+//       coordinator + one worker with T threads over gRPC in-process channels),
 //   (3) a coordinator process with 2 worker processes (T/2 threads each),
 // plus a tile-size sweep on (2) and the coordinator's dispatch rate with trivial 1-pixel tiles.
 // Prints markdown (and writes it to --out).
@@ -25,13 +26,12 @@
 #include "absl/strings/str_split.h"
 #include "absl/time/clock.h"
 #include "client/client.h"
+#include "client/embedded.h"
 #include "proto/rpc_util.h"
-#include "server/coordinator.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "worker/core/render.h"
 #include "worker/image/image_io.h"
 #include "worker/scene/scene_loader.h"
-#include "worker/worker.h"
 
 namespace {
 
@@ -101,9 +101,7 @@ struct JobTimes {
   uint64_t rays = 0;
 };
 
-absl::StatusOr<JobTimes> RunJob(const std::string& address, const client::JobRequest& request) {
-  client::CallOptions call;
-  call.coordinator = address;
+absl::StatusOr<JobTimes> RunJob(client::CallOptions call, const client::JobRequest& request) {
   call.rpc_timeout = absl::Seconds(60);
   call.wait_timeout = absl::Seconds(600);
   auto job = client::Submit(call, request);
@@ -112,7 +110,8 @@ absl::StatusOr<JobTimes> RunJob(const std::string& address, const client::JobReq
   // from the render it measures. Times come from the server-side timestamps.
   auto last = client::Watch(call, job->job_id, nullptr);
   if (!last.ok()) return last.status();
-  auto stub = v1::RenderService::NewStub(rpc::MakeChannel(address));
+  auto stub = v1::RenderService::NewStub(
+      call.channel != nullptr ? call.channel : rpc::MakeChannel(call.coordinator));
   grpc::ClientContext context;
   context.set_deadline(rpc::DeadlineAfter(absl::Seconds(10)));
   v1::GetJobRequest r;
@@ -234,17 +233,13 @@ int main(int argc, char** argv) {
   request.max_depth = depth;
   request.format = "exr";
 
-  server::CoordinatorOptions co;
-  co.listen = "127.0.0.1:0";
-  co.data_dir = tmp / "embedded";
-  auto embedded = server::Coordinator::Start(co);
-  if (!embedded.ok()) return 1;
-  worker::WorkerOptions wo;
-  wo.coordinator = absl::StrCat("127.0.0.1:", (*embedded)->port());
-  wo.threads = threads;
-  auto embedded_worker = worker::Worker::Start(wo);
-  if (!embedded_worker.ok()) return 1;
-  const std::string embedded_address = wo.coordinator;
+  // The embedded default exactly as `tilecast render` runs it.
+  auto embedded = client::EmbeddedService::Start(threads, tmp / "embedded");
+  if (!embedded.ok()) {
+    std::cerr << embedded.status() << "\n";
+    return 1;
+  }
+  const client::CallOptions embedded_call = (*embedded)->call();
 
   const fs::path port_file = tmp / "port";
   auto coordinator = std::make_unique<Child>(
@@ -252,7 +247,9 @@ int main(int argc, char** argv) {
       std::vector<std::string>{"--listen", "127.0.0.1:0", "--port-file", port_file.string(),
                                "--data-dir", (tmp / "dist").string(), "--log-level", "warn"},
       tmp / "coordinator.log");
-  const std::string dist_address = "127.0.0.1:" + WaitPortFile(port_file);
+  client::CallOptions dist_call;
+  dist_call.coordinator = "127.0.0.1:" + WaitPortFile(port_file);
+  const std::string& dist_address = dist_call.coordinator;
   const std::string per_worker = std::to_string(std::max(1, threads / 2));
   std::vector<std::unique_ptr<Child>> workers;
   for (int i = 0; i < 2; ++i) {
@@ -263,10 +260,10 @@ int main(int argc, char** argv) {
                                  (tmp / absl::StrCat("cache", i)).string()},
         tmp / absl::StrCat("w", i, ".log")));
   }
-  auto run_job = [&](const std::string& address, int tile, double* running) {
+  auto run_job = [&](const client::CallOptions& call, int tile, double* running) {
     client::JobRequest r = request;
     r.tile_size = tile;
-    auto t = RunJob(address, r);
+    auto t = RunJob(call, r);
     if (!t.ok()) {
       std::cerr << t.status() << "\n";
       std::exit(1);
@@ -276,8 +273,8 @@ int main(int argc, char** argv) {
   };
   // Warm-up: uploads, scene builds on every worker, first-touch of memory.
   run_core(default_tile);
-  run_job(embedded_address, default_tile, nullptr);
-  for (int i = 0; i < 2; ++i) run_job(dist_address, default_tile, nullptr);
+  run_job(embedded_call, default_tile, nullptr);
+  for (int i = 0; i < 2; ++i) run_job(dist_call, default_tile, nullptr);
 
   Stats core_render, core_total, emb_total, dist_total, emb_ratio, dist_ratio;
   Stats cpu[3];
@@ -292,8 +289,8 @@ int main(int argc, char** argv) {
       const int which = (k + r) % 3;
       const double c0 = which == 2 ? dist_cpu() : SelfCpuSeconds();
       if (which == 0) times[0] = run_core(default_tile);
-      if (which == 1) times[1] = run_job(embedded_address, default_tile, nullptr);
-      if (which == 2) times[2] = run_job(dist_address, default_tile, nullptr);
+      if (which == 1) times[1] = run_job(embedded_call, default_tile, nullptr);
+      if (which == 2) times[2] = run_job(dist_call, default_tile, nullptr);
       cpu[which].v.push_back((which == 2 ? dist_cpu() : SelfCpuSeconds()) - c0);
       if (which == 0) core_render.v.push_back(core_render_last);
     }
@@ -317,7 +314,7 @@ int main(int argc, char** argv) {
     for (size_t k = 0; k < sweep_tiles.size(); ++k) {
       const size_t i = (k + size_t(r)) % sweep_tiles.size();
       const double c = run_core(sweep_tiles[i]);
-      const double e = run_job(embedded_address, sweep_tiles[i], nullptr);
+      const double e = run_job(embedded_call, sweep_tiles[i], nullptr);
       sweep[i].v.push_back(e);
       sweep_ratio[i].v.push_back(e / c);
       std::cerr << absl::StrFormat("sweep tile %d: core %.3f embedded %.3f\n", sweep_tiles[i], c,
@@ -340,15 +337,14 @@ int main(int argc, char** argv) {
   trivial.tile_size = 1;
   trivial.format = "exr";
   for (int i = 0; i < 3; ++i) {
-    auto d = RunJob(dist_address, trivial);
-    auto e = RunJob(embedded_address, trivial);
+    auto d = RunJob(dist_call, trivial);
+    auto e = RunJob(embedded_call, trivial);
     if (!d.ok() || !e.ok()) return 1;
     dispatch_tiles = d->tiles;
     dispatch_distributed = std::max(dispatch_distributed, double(d->tiles) / d->running);
     dispatch_embedded = std::max(dispatch_embedded, double(e->tiles) / e->running);
   }
-  (*embedded_worker)->Drain();
-  (void)(*embedded_worker)->Wait();
+  embedded->reset();
   workers.clear();
   coordinator.reset();
 

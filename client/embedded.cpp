@@ -1,0 +1,49 @@
+#include "client/embedded.h"
+
+#include "server/coordinator.h"
+#include "worker/worker.h"
+
+namespace tilecast::client {
+
+struct EmbeddedService::Parts {
+  std::unique_ptr<server::Coordinator> coordinator;
+  std::unique_ptr<worker::Worker> worker;
+};
+
+absl::StatusOr<std::unique_ptr<EmbeddedService>> EmbeddedService::Start(
+    int threads, const std::filesystem::path& data_dir) {
+  auto parts = std::make_unique<Parts>();
+  server::CoordinatorOptions co;
+  co.listen = "127.0.0.1:0";  // Also reachable by other local clients (tilecast status ...).
+  co.data_dir = data_dir;
+  auto coordinator = server::Coordinator::Start(co);
+  if (!coordinator.ok()) return coordinator.status();
+  parts->coordinator = *std::move(coordinator);
+
+  // In-process channels: no loopback socket, no kernel round trip per message (measured in
+  // bench/results/service_overhead.md).
+  worker::WorkerOptions wo;
+  wo.coordinator = "in-process";
+  wo.channel = parts->coordinator->InProcessChannel();
+  wo.threads = threads;
+  wo.name = "embedded";
+  auto worker = worker::Worker::Start(wo);
+  if (!worker.ok()) return worker.status();
+  parts->worker = *std::move(worker);
+
+  std::unique_ptr<EmbeddedService> service(new EmbeddedService(std::move(parts)));
+  service->call_.coordinator = "in-process";
+  service->call_.channel = service->parts_->coordinator->InProcessChannel();
+  return service;
+}
+
+EmbeddedService::EmbeddedService(std::unique_ptr<Parts> parts) : parts_(std::move(parts)) {}
+
+EmbeddedService::~EmbeddedService() {
+  parts_->worker->Drain();  // Idle once the job ended: detaches cleanly at once.
+  (void)parts_->worker->Wait();
+  parts_->worker.reset();
+  parts_->coordinator->Shutdown();
+}
+
+}  // namespace tilecast::client

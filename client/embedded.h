@@ -1,0 +1,34 @@
+// The embedded default: a coordinator and one local worker inside this process, connected by
+// gRPC in-process channels. The same services and messages as a render farm, without sockets.
+// `tilecast render` and the service benchmark both run through it.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+
+#include "absl/status/statusor.h"
+#include "client/client.h"
+
+namespace tilecast::client {
+
+class EmbeddedService {
+ public:
+  // `threads`: render threads of the local worker (0: all cores). `data_dir`: the
+  // coordinator's uploads and images (empty: a fresh temp dir).
+  static absl::StatusOr<std::unique_ptr<EmbeddedService>> Start(
+      int threads, const std::filesystem::path& data_dir = {});
+  ~EmbeddedService();  // Drains the worker (idle by then), shuts the coordinator down.
+  EmbeddedService(const EmbeddedService&) = delete;
+  EmbeddedService& operator=(const EmbeddedService&) = delete;
+
+  // How a client reaches the embedded coordinator (through its in-process channel).
+  const CallOptions& call() const { return call_; }
+
+ private:
+  struct Parts;
+  explicit EmbeddedService(std::unique_ptr<Parts> parts);
+  std::unique_ptr<Parts> parts_;
+  CallOptions call_;
+};
+
+}  // namespace tilecast::client
