@@ -1,5 +1,6 @@
 // The `tilecast` command line: submit/watch/fetch against a coordinator, or `render`, which
-// runs a coordinator and a worker in this process (same code path, loopback) and renders.
+// runs a coordinator and a worker in this process (same code path, in-process gRPC channels)
+// and renders.
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
@@ -190,7 +191,7 @@ int RunCli(int argc, char** argv) {
   SubmitArgs render_args;
   CLI::App* render = app.add_subcommand("render",
                                         "Render SCENE on this machine through an "
-                                        "in-process coordinator and worker (loopback gRPC)");
+                                        "in-process coordinator and worker (gRPC in-process channels)");
   AddJobFlags(render, &render_args);
   render->add_option("--threads", render_args.threads, "Render threads (0: all cores)")
       ->check(CLI::NonNegativeNumber);
