@@ -131,14 +131,16 @@ absl::StatusOr<Image> ReadImage(const std::filesystem::path& path) {
   }
   const bool srgb = spec.format != OIIO::TypeDesc::FLOAT && spec.format != OIIO::TypeDesc::HALF;
   Image image(spec.width, spec.height);
+  // Grey files (1 channel, or grey + alpha) replicate their one colour channel.
+  const int alpha_channel = channels == 2 ? 1 : (channels >= 4 ? 3 : -1);
   for (size_t i = 0; i < size_t(spec.width) * size_t(spec.height); ++i) {
-    for (int c = 0; c < 4; ++c) {
-      float value = c < channels ? data[i * size_t(channels) + size_t(c)] : (c == 3 ? 1.0f : 0.0f);
-      if (c == 1 && channels == 1) value = data[i];  // Grey: replicate.
-      if (c == 2 && channels == 1) value = data[i];
-      if (srgb && c < 3) value = DecodeSrgb(value);
-      image.rgba[i * 4 + size_t(c)] = value;
+    const float* pixel_in = &data[i * size_t(channels)];
+    float* out = &image.rgba[i * 4];
+    for (int c = 0; c < 3; ++c) {
+      const float value = pixel_in[channels < 3 ? 0 : c];
+      out[c] = srgb ? DecodeSrgb(value) : value;
     }
+    out[3] = alpha_channel >= 0 ? pixel_in[alpha_channel] : 1.0f;
   }
   return image;
 }
