@@ -117,9 +117,10 @@ Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth,
   const glm::vec3 to_eye = -ray.dir;
 
   Rgb color = material.emission + scene_.ambient() * material.ambient;
-  SurfacePoint facing = surface;
-  facing.geometric_normal = facing_geometric;
   if (!IsBlack(material.diffuse) || !IsBlack(material.specular)) {
+    // Direct lighting works with the normal on the viewer's side (shadow-ray offsets too).
+    SurfacePoint facing = surface;
+    facing.geometric_normal = facing_geometric;
     color += DirectLight(facing, material, normal, to_eye, random);
   }
   if (depth >= max_depth_) return color;
