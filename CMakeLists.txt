@@ -28,12 +28,11 @@ find_package(Threads REQUIRED)
 option(TILECAST_BUILD_TESTS "Build the test suite" ON)
 option(TILECAST_BUILD_BENCH "Build the benchmarks" ON)
 
-add_subdirectory(worker/core)
-add_subdirectory(worker/image)
-foreach(component worker/scene proto server worker client)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
-    add_subdirectory(${component})
-  endif()
+# Libraries first, in dependency order: value types, the renderer core and image I/O (no gRPC),
+# then the wire contract and its edge libraries, then the three programs.
+foreach(component common/types worker/core worker/image worker/scene proto common/rpc common/wire
+                  server worker client)
+  add_subdirectory(${component})
 endforeach()
 
 if(TILECAST_BUILD_TESTS)

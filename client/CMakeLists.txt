@@ -2,8 +2,8 @@
 add_library(tilecast_client_lib STATIC client.cpp cli.cpp embedded.cpp)
 target_include_directories(tilecast_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(tilecast_client_lib
-  PUBLIC absl::status absl::statusor absl::time tilecast::core
-  PRIVATE tilecast::rpc tilecast::scene tilecast::image_io tilecast::coordinator_lib
+  PUBLIC absl::status absl::statusor absl::time tilecast::types
+  PRIVATE tilecast::rpc tilecast::wire tilecast::scene tilecast::image_io tilecast::coordinator_lib
           tilecast::worker_lib CLI11::CLI11 spdlog::spdlog tilecast::warnings tilecast::opt)
 add_library(tilecast::client_lib ALIAS tilecast_client_lib)
 

@@ -13,8 +13,8 @@
 #include "absl/time/clock.h"
 #include "client/client.h"
 #include "client/embedded.h"
-#include "proto/rpc_util.h"
-#include "worker/core/quality_presets.h"
+#include "common/rpc/logging.h"
+#include "common/types/quality_presets.h"
 #include "worker/image/image_io.h"
 
 namespace tilecast::client {
@@ -189,9 +189,10 @@ int RunCli(int argc, char** argv) {
   };
 
   SubmitArgs render_args;
-  CLI::App* render = app.add_subcommand("render",
-                                        "Render SCENE on this machine through an "
-                                        "in-process coordinator and worker (gRPC in-process channels)");
+  CLI::App* render =
+      app.add_subcommand("render",
+                         "Render SCENE on this machine through an "
+                         "in-process coordinator and worker (gRPC in-process channels)");
   AddJobFlags(render, &render_args);
   render->add_option("--threads", render_args.threads, "Render threads (0: all cores)")
       ->check(CLI::NonNegativeNumber);

@@ -7,9 +7,11 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "proto/rpc_util.h"
+#include "common/rpc/channel.h"
+#include "common/rpc/digest.h"
+#include "common/types/quality_presets.h"
+#include "common/wire/wire.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
-#include "worker/core/quality_presets.h"
 #include "worker/image/image_io.h"
 #include "worker/scene/scene_loader.h"
 
@@ -29,9 +31,8 @@ void SetDeadline(grpc::ClientContext* context, absl::Duration timeout) {
 
 // Errors from the coordinator keep their code; the message says where it came from.
 absl::Status Remote(const grpc::Status& status, const CallOptions& call) {
-  absl::Status s = rpc::FromGrpcStatus(status);
-  if (s.code() == absl::StatusCode::kUnavailable &&
-      status.error_message().find("draining") == std::string::npos) {
+  absl::Status s = wire::FromGrpcStatus(status);
+  if (s.code() == absl::StatusCode::kUnavailable && wire::ErrorReason(s) != wire::kReasonDraining) {
     return absl::UnavailableError(
         absl::StrCat("coordinator ", call.coordinator, " unreachable: ", status.error_message()));
   }
@@ -39,20 +40,8 @@ absl::Status Remote(const grpc::Status& status, const CallOptions& call) {
 }
 
 const char* StateName(v1::JobState s) {
-  switch (s) {
-    case v1::JOB_STATE_QUEUED:
-      return "QUEUED";
-    case v1::JOB_STATE_RUNNING:
-      return "RUNNING";
-    case v1::JOB_STATE_COMPLETED:
-      return "COMPLETED";
-    case v1::JOB_STATE_FAILED:
-      return "FAILED";
-    case v1::JOB_STATE_CANCELLED:
-      return "CANCELLED";
-    default:
-      return "UNSPECIFIED";
-  }
+  absl::StatusOr<JobState> state = wire::FromProto(s);
+  return state.ok() ? JobStateName(*state) : "UNSPECIFIED";
 }
 
 double Seconds(const google::protobuf::Timestamp& a, const google::protobuf::Timestamp& b) {
@@ -214,10 +203,8 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
   settings->set_seed(request.seed);
   submit.set_tile_size(request.tile_size);
   submit.set_priority(request.priority);
-  static const v1::ImageFormat kFormats[] = {v1::IMAGE_FORMAT_EXR, v1::IMAGE_FORMAT_PNG,
-                                             v1::IMAGE_FORMAT_TIFF, v1::IMAGE_FORMAT_JPEG};
-  submit.set_format(kFormats[int(*format)]);
-  submit.set_tile_precision(rpc::ToProto(request.tile_precision));
+  submit.set_format(wire::ToProto(*format));
+  submit.set_tile_precision(wire::ToProto(request.tile_precision));
   submit.set_label(request.label.empty() ? request.scene.filename().string() : request.label);
   grpc::ClientContext context;
   SetDeadline(&context, call.rpc_timeout);
@@ -280,10 +267,18 @@ absl::Status FetchImage(const CallOptions& call, const std::string& job_id, cons
     return s.ok() ? absl::DataLossError(absl::StrCat("writing \"", out.string(), "\" failed"))
                   : Remote(s, call);
   }
+  // The bytes are the job's encoding; a file named for another one would mislead every reader.
+  absl::StatusOr<ImageFormat> stored = wire::FromProto(format);
+  absl::StatusOr<ImageFormat> wanted = ImageFormatFromPath(out);
+  if (stored.ok() && wanted.ok() && *stored != *wanted) {
+    fs::remove(temp, ec);
+    return absl::InvalidArgumentError(absl::StrCat("-o \"", out.string(), "\": the job's image is ",
+                                                   ImageFormatExtension(*stored),
+                                                   "; name the file with that extension"));
+  }
   fs::rename(temp, out, ec);
   if (ec)
     return absl::PermissionDeniedError(absl::StrCat("-o \"", out.string(), "\": ", ec.message()));
-  (void)format;
   return absl::OkStatus();
 }
 

@@ -13,7 +13,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
-#include "worker/core/tile_codec.h"
+#include "common/types/tile_codec.h"
 
 namespace grpc {
 class Channel;  // Only handed through; this header needs no gRPC include.

@@ -2,12 +2,12 @@
 # grpc.health.v1 (servers implement it with grpc::EnableDefaultHealthCheckService).
 find_package(Protobuf REQUIRED GLOBAL)
 find_package(gRPC CONFIG REQUIRED GLOBAL)
-find_package(OpenSSL REQUIRED GLOBAL)
 
 set(tilecast_protos
   tilecast/v1/types.proto
   tilecast/v1/render_service.proto
   tilecast/v1/worker_service.proto
+  tilecast/v1/errors.proto
   grpc/health/v1/health.proto)
 
 add_library(tilecast_proto STATIC)
@@ -26,11 +26,3 @@ target_link_libraries(tilecast_proto PUBLIC protobuf::libprotobuf gRPC::grpc++
 # Generated code is not ours to warn about.
 set_target_properties(tilecast_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_library(tilecast::proto ALIAS tilecast_proto)
-
-# Service-edge helpers shared by coordinator, worker and CLI (status mapping, keepalive, digests).
-add_library(tilecast_rpc STATIC rpc_util.cpp)
-target_include_directories(tilecast_rpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(tilecast_rpc
-  PUBLIC tilecast::proto tilecast::core absl::status absl::statusor absl::time spdlog::spdlog
-  PRIVATE OpenSSL::Crypto tilecast::warnings tilecast::opt)
-add_library(tilecast::rpc ALIAS tilecast_rpc)

@@ -6,14 +6,14 @@ add_library(tilecast_coordinator_logic STATIC
 target_include_directories(tilecast_coordinator_logic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(tilecast_coordinator_logic
   PUBLIC absl::status absl::time absl::flat_hash_map absl::inlined_vector absl::strings
-         glm::glm tilecast::core
+         tilecast::types
   PRIVATE tilecast::warnings tilecast::opt)
 add_library(tilecast::coordinator_logic ALIAS tilecast_coordinator_logic)
 
 add_library(tilecast_coordinator_lib STATIC coordinator.cpp coordinator_jobs.cpp coordinator_services.cpp)
 target_link_libraries(tilecast_coordinator_lib
   PUBLIC tilecast::coordinator_logic absl::statusor absl::time
-  PRIVATE tilecast::rpc tilecast::image_io gRPC::grpc++_reflection spdlog::spdlog
+  PRIVATE tilecast::rpc tilecast::wire tilecast::image_io gRPC::grpc++_reflection spdlog::spdlog
           tilecast::warnings tilecast::opt)
 add_library(tilecast::coordinator_lib ALIAS tilecast_coordinator_lib)
 

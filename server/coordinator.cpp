@@ -13,8 +13,9 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "proto/rpc_util.h"
-#include "server/convert.h"
+#include "common/rpc/channel.h"
+#include "common/rpc/digest.h"
+#include "common/wire/wire.h"
 #include "server/coordinator_impl.h"
 #include "worker/image/image_io.h"
 
@@ -245,7 +246,8 @@ void Coordinator::Impl::RegisterLocked(WorkerConn* conn, const v1::RegisterWorke
                        now);
   v1::AttachResponse ack;
   ack.mutable_registered()->set_worker_id(conn->id);
-  SetDuration(options_.heartbeat_timeout, ack.mutable_registered()->mutable_heartbeat_timeout());
+  *ack.mutable_registered()->mutable_heartbeat_timeout() =
+      wire::ToProto(options_.heartbeat_timeout);
   SendLocked(conn, std::move(ack), sends);
   spdlog::info("event=worker_registered worker={} name={} peer={} threads={}", conn->id, conn->name,
                conn->peer, conn->threads);
@@ -276,20 +278,14 @@ void Coordinator::Impl::AssignLocked(WorkerConn* conn, absl::Time now, Sends* se
         bf->set_digest(f.digest);
         bf->set_size_bytes(f.size_bytes);
       }
-      auto* s = spec->mutable_settings();
-      s->set_width(job->spec.settings.width);
-      s->set_height(job->spec.settings.height);
-      s->set_spp(job->spec.settings.spp);
-      s->set_max_depth(job->spec.settings.max_depth);
-      s->set_light_samples(job->spec.settings.light_samples);
-      s->set_seed(job->spec.settings.seed);
-      spec->set_tile_precision(rpc::ToProto(job->spec.tile_precision));
+      *spec->mutable_settings() = wire::ToProto(job->spec.settings);
+      spec->set_tile_precision(wire::ToProto(job->spec.tile_precision));
     }
     auto* t = out->add_tiles();
     t->set_job_id(job->id);
     t->set_tile_index(a.ref.tile);
-    *t->mutable_rect() = rpc::ToProto(a.rect);
-    SetTime(a.deadline, t->mutable_lease_deadline());
+    *t->mutable_rect() = wire::ToProto(a.rect);
+    *t->mutable_lease_deadline() = wire::ToProto(a.deadline);
   }
   stats_.set_tiles_dispatched(stats_.tiles_dispatched() + int64_t(assigned.size()));
   SendLocked(conn, std::move(msg), sends);
@@ -313,7 +309,7 @@ void Coordinator::Impl::ResultsLocked(WorkerConn* conn, v1::TileResults& results
       continue;
     }
     if (result.outcome != TileScheduler::CompleteResult::kAccepted) continue;
-    const TileRect rect = rpc::FromProto(r.rect());
+    const TileRect rect = wire::FromProto(r.rect());
     absl::Status pasted =
         assemblers_.at(job->number)->PasteBytes(rect, r.rgba(), job->spec.tile_precision);
     if (!pasted.ok()) {
@@ -323,7 +319,7 @@ void Coordinator::Impl::ResultsLocked(WorkerConn* conn, v1::TileResults& results
       continue;
     }
     ++job->tiles_done;
-    job->rays += rpc::FromProto(r.rays());
+    job->rays += wire::FromProto(r.rays());
     ++job->worker_tiles[conn->id];
     ++conn->tiles_credited;
     auto [wb, we] = watchers_.equal_range(job->number);
@@ -445,12 +441,12 @@ void Coordinator::Impl::FinisherLoop() {
     if (job == nullptr || job->state != JobState::kRunning || ait == assemblers_.end()) continue;
     Image image = ait->second->TakeImage();
     assemblers_.erase(ait);
-    const OutputFormat format = job->spec.format;
+    const ImageFormat format = job->spec.format;
     const fs::path path =
-        options_.data_dir / "images" / absl::StrCat(job->id, ImageFormatExtension(ToCore(format)));
+        options_.data_dir / "images" / absl::StrCat(job->id, ImageFormatExtension(format));
     lock.unlock();
     // Encoding a large image takes a while; no RPC waits on it and mu_ is free meanwhile.
-    absl::Status written = WriteImage(image, path, ToCore(format));
+    absl::Status written = WriteImage(image, path, format);
     std::error_code ec;
     const int64_t size = written.ok() ? int64_t(fs::file_size(path, ec)) : 0;
     lock.lock();
@@ -488,9 +484,7 @@ absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Start(CoordinatorOptio
 Coordinator::Coordinator(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Coordinator::~Coordinator() = default;
 int Coordinator::port() const { return impl_->port(); }
-std::shared_ptr<grpc::Channel> Coordinator::InProcessChannel() {
-  return impl_->InProcessChannel();
-}
+std::shared_ptr<grpc::Channel> Coordinator::InProcessChannel() { return impl_->InProcessChannel(); }
 void Coordinator::StartDrain() { impl_->StartDrain(); }
 bool Coordinator::WaitIdle(absl::Duration timeout) { return impl_->WaitIdle(timeout); }
 void Coordinator::Shutdown() { impl_->Shutdown(); }

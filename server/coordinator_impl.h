@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/rpc/channel.h"
 #include "server/coordinator.h"
 #include "server/frame_assembler.h"
 #include "server/job_table.h"

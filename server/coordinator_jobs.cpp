@@ -7,10 +7,11 @@
 #include <system_error>
 
 #include "absl/strings/str_cat.h"
-#include "proto/rpc_util.h"
-#include "server/convert.h"
+#include "common/rpc/digest.h"
+#include "common/types/quality_presets.h"
+#include "common/wire/wire.h"
+#include "server/bundle_path.h"
 #include "server/coordinator_impl.h"
-#include "worker/core/quality_presets.h"
 
 namespace tilecast::server {
 
@@ -37,7 +38,11 @@ absl::Status Coordinator::Impl::FindMissingBlobs(const v1::FindMissingBlobsReque
 }
 
 absl::Status Coordinator::Impl::CheckUpload(const std::string& digest, int64_t size_bytes) {
-  if (draining_) return absl::UnavailableError("coordinator is draining; not accepting uploads");
+  if (draining_) {
+    return wire::WithReason(
+        absl::UnavailableError("coordinator is draining; not accepting uploads"),
+        wire::kReasonDraining);
+  }
   if (!rpc::IsHexDigest(digest)) {
     return absl::InvalidArgumentError(
         "digest: required in the first message, lowercase hex "
@@ -165,12 +170,7 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
                      pixels, " pixels exceeds the coordinator's limit of ",
                      options_.max_image_pixels, " (--max-image-pixels)"));
   }
-  spec->settings.width = s.width();
-  spec->settings.height = s.height();
-  spec->settings.spp = s.spp();
-  spec->settings.max_depth = s.max_depth();
-  spec->settings.light_samples = s.light_samples();
-  spec->settings.seed = s.seed();
+  spec->settings = wire::FromProto(s);
   if (absl::Status core = ValidateRenderSettings(spec->settings); !core.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("settings.", core.message()));
   }
@@ -194,23 +194,10 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
     return absl::InvalidArgumentError("priority: must be in [-100, 100]");
   }
   spec->priority = request.priority();
-  switch (request.format()) {
-    case v1::IMAGE_FORMAT_EXR:
-      spec->format = OutputFormat::kExr;
-      break;
-    case v1::IMAGE_FORMAT_PNG:
-      spec->format = OutputFormat::kPng;
-      break;
-    case v1::IMAGE_FORMAT_TIFF:
-      spec->format = OutputFormat::kTiff;
-      break;
-    case v1::IMAGE_FORMAT_JPEG:
-      spec->format = OutputFormat::kJpeg;
-      break;
-    default:
-      return absl::InvalidArgumentError("format: required (EXR, PNG, TIFF or JPEG)");
-  }
-  absl::StatusOr<TilePrecision> precision = rpc::TilePrecisionFromProto(request.tile_precision());
+  absl::StatusOr<ImageFormat> format = wire::FromProto(request.format());
+  if (!format.ok()) return format.status();  // "format: required (EXR, PNG, TIFF or JPEG) ..."
+  spec->format = *format;
+  absl::StatusOr<TilePrecision> precision = wire::FromProto(request.tile_precision());
   if (!precision.ok()) return precision.status();  // "tile_precision: 7 is not ..."
   spec->tile_precision = *precision;
   if (request.label().size() > 256) {
@@ -225,7 +212,9 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
 absl::Status Coordinator::Impl::SubmitJob(const v1::SubmitJobRequest& request,
                                           v1::SubmitJobResponse* response) {
   if (draining_) {
-    return absl::UnavailableError("coordinator is draining; submit to another coordinator");
+    return wire::WithReason(
+        absl::UnavailableError("coordinator is draining; submit to another coordinator"),
+        wire::kReasonDraining);
   }
   JobSpec spec;
   if (absl::Status s = ValidateSubmit(request, &spec); !s.ok()) return s;
@@ -269,19 +258,13 @@ absl::Status Coordinator::Impl::SubmitJob(const v1::SubmitJobRequest& request,
 void Coordinator::Impl::FillStatusLocked(const JobRecord& job, v1::JobStatus* st) {
   const absl::Time now = options_.clock();
   st->set_job_id(job.id);
-  st->set_state(ToProto(job.state));
+  st->set_state(wire::ToProto(job.state));
   st->set_error(job.error);
-  auto* s = st->mutable_settings();
-  s->set_width(job.spec.settings.width);
-  s->set_height(job.spec.settings.height);
-  s->set_spp(job.spec.settings.spp);
-  s->set_max_depth(job.spec.settings.max_depth);
-  s->set_light_samples(job.spec.settings.light_samples);
-  s->set_seed(job.spec.settings.seed);
+  *st->mutable_settings() = wire::ToProto(job.spec.settings);
   st->set_tile_size(job.spec.tile_size);
   st->set_priority(job.spec.priority);
-  st->set_format(ToProto(job.spec.format));
-  st->set_tile_precision(rpc::ToProto(job.spec.tile_precision));
+  st->set_format(wire::ToProto(job.spec.format));
+  st->set_tile_precision(wire::ToProto(job.spec.tile_precision));
   st->set_bundle_digest(job.spec.bundle_digest);
   st->set_scene_path(job.spec.scene_path);
   st->set_label(job.spec.label);
@@ -293,19 +276,19 @@ void Coordinator::Impl::FillStatusLocked(const JobRecord& job, v1::JobStatus* st
     wt->set_worker_id(worker);
     wt->set_tiles(tiles);
   }
-  rpc::ToProto(job.rays, st->mutable_rays());
-  SetTime(job.create_time, st->mutable_create_time());
+  *st->mutable_rays() = wire::ToProto(job.rays);
+  *st->mutable_create_time() = wire::ToProto(job.create_time);
   if (job.start_time != absl::InfinitePast()) {
-    SetTime(job.start_time, st->mutable_start_time());
+    *st->mutable_start_time() = wire::ToProto(job.start_time);
     const absl::Time until = job.end_time != absl::InfinitePast() ? job.end_time : now;
     const double secs = absl::ToDoubleSeconds(until - job.start_time);
     if (secs > 0) st->set_rays_per_second(double(job.rays.total_rays()) / secs);
     if (job.state == JobState::kRunning && job.tiles_done > 0 && secs > 0) {
       const double remaining = double(job.tiles_total - job.tiles_done) / job.tiles_done * secs;
-      SetDuration(absl::Seconds(remaining), st->mutable_eta());
+      *st->mutable_eta() = wire::ToProto(absl::Seconds(remaining));
     }
   }
-  if (job.end_time != absl::InfinitePast()) SetTime(job.end_time, st->mutable_end_time());
+  if (job.end_time != absl::InfinitePast()) *st->mutable_end_time() = wire::ToProto(job.end_time);
   st->set_queue_position(-1);
   if (job.state == JobState::kQueued) {
     const auto queued = scheduler_.QueuedJobs();
@@ -331,7 +314,7 @@ absl::Status Coordinator::Impl::ListJobs(const v1::ListJobsRequest& request,
   std::set<int> states(request.states().begin(), request.states().end());
   std::lock_guard<std::mutex> lock(mu_);
   for (const JobRecord* job : jobs_.NewestFirst()) {
-    if (!states.empty() && !states.contains(ToProto(job->state))) continue;
+    if (!states.empty() && !states.contains(wire::ToProto(job->state))) continue;
     FillStatusLocked(*job, response->add_jobs());
   }
   return absl::OkStatus();
@@ -386,7 +369,7 @@ absl::StatusOr<fs::path> Coordinator::Impl::ImagePath(const std::string& job_id,
                                                       JobStateName(job->state),
                                                       "; the image exists once it is COMPLETED"));
   }
-  *format = ToProto(job->spec.format);
+  *format = wire::ToProto(job->spec.format);
   return fs::path(job->image_path);
 }
 
@@ -403,8 +386,8 @@ absl::Status Coordinator::Impl::ListWorkers(v1::ListWorkersResponse* response) {
     w->set_window(scheduler_.Window(n));
     w->set_tiles_credited(conn->tiles_credited);
     *w->mutable_counters() = conn->counters;
-    SetTime(conn->connect_time, w->mutable_connect_time());
-    SetTime(conn->last_seen, w->mutable_last_seen_time());
+    *w->mutable_connect_time() = wire::ToProto(conn->connect_time);
+    *w->mutable_last_seen_time() = wire::ToProto(conn->last_seen);
   }
   *response->mutable_stats() = stats_;
   response->mutable_stats()->set_duplicates_dispatched(scheduler_.duplicates_dispatched());

@@ -6,7 +6,8 @@
 #include <system_error>
 
 #include "absl/strings/str_cat.h"
-#include "proto/rpc_util.h"
+#include "common/rpc/channel.h"
+#include "common/wire/wire.h"
 #include "server/coordinator_impl.h"
 
 namespace tilecast::server {
@@ -17,7 +18,7 @@ namespace fs = std::filesystem;
 grpc::ServerUnaryReactor* FinishUnary(grpc::CallbackServerContext* context,
                                       const absl::Status& status) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  reactor->Finish(rpc::ToGrpcStatus(status));
+  reactor->Finish(wire::ToGrpcStatus(status));
   return reactor;
 }
 
@@ -29,7 +30,7 @@ class FileStreamer final : public grpc::ServerWriteReactor<Response> {
   FileStreamer(const absl::StatusOr<fs::path>& path, std::function<void(Response*)> first)
       : first_(std::move(first)) {
     if (!path.ok()) {
-      this->Finish(rpc::ToGrpcStatus(path.status()));
+      this->Finish(wire::ToGrpcStatus(path.status()));
       return;
     }
     in_.open(*path, std::ios::binary);
@@ -102,7 +103,7 @@ class UploadReader final : public grpc::ServerReadReactor<v1::UploadBlobRequest>
         spdlog::info("event=file_uploaded digest={} bytes={} stored={}", digest_.substr(0, 12),
                      size_, stored);
       }
-      Finish(rpc::ToGrpcStatus(s));
+      Finish(wire::ToGrpcStatus(s));
       return;
     }
     if (!started_) {
@@ -125,7 +126,7 @@ class UploadReader final : public grpc::ServerReadReactor<v1::UploadBlobRequest>
   }
   void Fail(const absl::Status& status) {
     if (out_.is_open()) out_.close();
-    Finish(rpc::ToGrpcStatus(status));
+    Finish(wire::ToGrpcStatus(status));
   }
   void OnDone() override {
     if (!temp_.empty()) {
@@ -246,7 +247,7 @@ void Watcher::AddTile(const TileRect& rect, const std::string& rgba) {
     preview_.erase(preview_.begin());  // A slow client loses the oldest preview tiles.
   }
   v1::TilePixels& t = preview_.emplace_back();
-  *t.mutable_rect() = rpc::ToProto(rect);
+  *t.mutable_rect() = wire::ToProto(rect);
   t.set_rgba(rgba);
   preview_bytes_ += rgba.size();
 }
@@ -330,7 +331,7 @@ grpc::ServerWriteReactor<v1::WatchJobResponse>* RenderServiceImpl::WatchJob(
     watcher->Fail(grpc::Status(grpc::StatusCode::NOT_FOUND,
                                absl::StrCat("job_id: no job \"", request->job_id(), "\"")));
   } else if (absl::Status s = impl_->AddWatcher(watcher); !s.ok()) {
-    watcher->Fail(rpc::ToGrpcStatus(s));
+    watcher->Fail(wire::ToGrpcStatus(s));
   }
   return watcher;
 }

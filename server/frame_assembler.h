@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "absl/status/status.h"
-#include "worker/core/image.h"
-#include "worker/core/tile_codec.h"
+#include "common/types/image.h"
+#include "common/types/tile_codec.h"
 
 namespace tilecast::server {
 

@@ -5,27 +5,6 @@
 
 namespace tilecast::server {
 
-const char* JobStateName(JobState state) {
-  switch (state) {
-    case JobState::kQueued:
-      return "QUEUED";
-    case JobState::kRunning:
-      return "RUNNING";
-    case JobState::kCompleted:
-      return "COMPLETED";
-    case JobState::kFailed:
-      return "FAILED";
-    case JobState::kCancelled:
-      return "CANCELLED";
-  }
-  return "UNKNOWN";
-}
-
-bool IsTerminal(JobState state) {
-  return state == JobState::kCompleted || state == JobState::kFailed ||
-         state == JobState::kCancelled;
-}
-
 absl::Status CheckTransition(JobState from, JobState to) {
   bool ok = false;
   switch (from) {

@@ -17,15 +17,13 @@
 
 #include "absl/status/status.h"
 #include "absl/time/time.h"
-#include "worker/core/render.h"
-#include "worker/core/tile_codec.h"
+#include "common/types/image_format.h"
+#include "common/types/job_state.h"
+#include "common/types/render_settings.h"
+#include "common/types/tile_codec.h"
 
 namespace tilecast::server {
 
-enum class JobState { kQueued, kRunning, kCompleted, kFailed, kCancelled };
-
-const char* JobStateName(JobState state);  // "QUEUED", ...
-bool IsTerminal(JobState state);
 // OK when `from -> to` is an edge of the life cycle, FAILED_PRECONDITION naming both otherwise.
 absl::Status CheckTransition(JobState from, JobState to);
 
@@ -35,8 +33,6 @@ struct BundleFileRef {
   int64_t size_bytes = 0;
 };
 
-enum class OutputFormat { kExr, kPng, kTiff, kJpeg };
-
 // What the client asked for, validated and resolved.
 struct JobSpec {
   std::string bundle_digest;
@@ -45,7 +41,7 @@ struct JobSpec {
   RenderSettings settings;
   int tile_size = 32;
   int priority = 0;
-  OutputFormat format = OutputFormat::kExr;
+  ImageFormat format = ImageFormat::kExr;
   TilePrecision tile_precision = TilePrecision::kFloat32;  // Of tile results and previews.
   std::string label;
 };

@@ -8,7 +8,7 @@
 #include <fstream>
 #include <iostream>
 
-#include "proto/rpc_util.h"
+#include "common/rpc/logging.h"
 #include "server/coordinator.h"
 
 int main(int argc, char** argv) {

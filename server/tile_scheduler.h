@@ -22,7 +22,7 @@
 #include "absl/container/flat_hash_map.h"
 #include "absl/container/inlined_vector.h"
 #include "absl/time/time.h"
-#include "worker/core/image.h"
+#include "common/types/image.h"
 
 namespace tilecast::server {
 

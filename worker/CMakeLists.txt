@@ -4,7 +4,7 @@ add_library(tilecast_worker_lib STATIC worker.cpp scene_cache.cpp)
 target_include_directories(tilecast_worker_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(tilecast_worker_lib
   PUBLIC absl::status absl::statusor absl::time tilecast::core
-  PRIVATE tilecast::rpc tilecast::scene gRPC::grpc++_reflection spdlog::spdlog
+  PRIVATE tilecast::rpc tilecast::wire tilecast::scene gRPC::grpc++_reflection spdlog::spdlog
           tilecast::warnings tilecast::opt)
 add_library(tilecast::worker_lib ALIAS tilecast_worker_lib)
 

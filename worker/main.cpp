@@ -8,7 +8,7 @@
 #include <iostream>
 #include <thread>
 
-#include "proto/rpc_util.h"
+#include "common/rpc/logging.h"
 #include "worker/worker.h"
 
 int main(int argc, char** argv) {

@@ -21,10 +21,12 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "proto/rpc_util.h"
+#include "common/rpc/channel.h"
+#include "common/rpc/digest.h"
+#include "common/types/tile_codec.h"
+#include "common/wire/wire.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
 #include "worker/core/render_scene.h"
-#include "worker/core/tile_codec.h"
 #include "worker/scene/scene_loader.h"
 #include "worker/scene_cache.h"
 
@@ -370,7 +372,7 @@ bool Worker::Impl::RunSession(absl::Status* end) {
     std::lock_guard<std::mutex> lock(mu_);
     session_context_ = nullptr;
   }
-  *end = rpc::FromGrpcStatus(status);
+  *end = wire::FromGrpcStatus(status);
   if (registered) {
     spdlog::log(status.ok() ? spdlog::level::info : spdlog::level::warn,
                 "event=session_ended code={} error=\"{}\"", int(status.error_code()),
@@ -404,16 +406,11 @@ void Worker::Impl::HandleLocked(v1::AttachResponse& message) {
       job->id = spec.job_id();
       job->digest = spec.bundle_digest();
       job->bundle = std::move(*spec.mutable_bundle());
-      job->settings.width = spec.settings().width();
-      job->settings.height = spec.settings().height();
-      job->settings.spp = spec.settings().spp();
-      job->settings.max_depth = spec.settings().max_depth();
-      job->settings.light_samples = spec.settings().light_samples();
-      job->settings.seed = spec.settings().seed();
+      job->settings = wire::FromProto(spec.settings());
       // The coordinator validated the precision, so an unknown value means a newer coordinator;
       // guessing an encoding would give it tiles it decodes wrongly, so the job fails instead.
       absl::StatusOr<TilePrecision> precision =
-          rpc::TilePrecisionFromProto(spec.tile_precision(), "JobSpec.tile_precision");
+          wire::FromProto(spec.tile_precision(), "JobSpec.tile_precision");
       if (precision.ok()) {
         job->tile_precision = *precision;
       } else {
@@ -429,7 +426,7 @@ void Worker::Impl::HandleLocked(v1::AttachResponse& message) {
         ref->set_tile_index(t.tile_index());
         continue;
       }
-      queue_.push_back(Task{it->second, t.tile_index(), rpc::FromProto(t.rect()), session_});
+      queue_.push_back(Task{it->second, t.tile_index(), wire::FromProto(t.rect()), session_});
     }
     if (back.has_return_tiles()) {
       control_out_.push_back(std::move(back));
@@ -600,8 +597,8 @@ void Worker::Impl::RenderLoop() {
       if (task.session == session_ && session_active_) {
         result.set_job_id(task.job->id);
         result.set_tile_index(task.tile);
-        *result.mutable_rect() = rpc::ToProto(task.rect);
-        rpc::ToProto(stats, result.mutable_rays());
+        *result.mutable_rect() = wire::ToProto(task.rect);
+        *result.mutable_rays() = wire::ToProto(stats);
         if (results_out_.empty()) first_result_time_ = absl::Now();
         results_bytes_ += result.rgba().size();
         results_out_.push_back(std::move(result));
@@ -644,7 +641,7 @@ absl::Status Worker::Impl::FetchFile(const v1::BundleFile& file, const fs::path&
   if (!status.ok() || !out || digest != file.digest()) {
     fs::remove(temp, ec);
     if (!status.ok()) {
-      return absl::Status(rpc::FromGrpcStatus(status).code(),
+      return absl::Status(wire::FromGrpcStatus(status).code(),
                           absl::StrCat("fetching \"", file.path(),
                                        "\" from the coordinator: ", status.error_message()));
     }

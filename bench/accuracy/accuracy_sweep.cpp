@@ -26,10 +26,10 @@
 #include <string>
 #include <vector>
 
-#include "worker/core/quality_presets.h"
+#include "common/types/quality_presets.h"
+#include "common/types/tile_codec.h"
 #include "worker/core/render.h"
 #include "worker/core/render_scene.h"
-#include "worker/core/tile_codec.h"
 #include "worker/scene/scene_loader.h"
 
 namespace tilecast {

@@ -27,7 +27,9 @@
 #include "absl/time/clock.h"
 #include "client/client.h"
 #include "client/embedded.h"
-#include "proto/rpc_util.h"
+#include "common/rpc/channel.h"
+#include "common/rpc/logging.h"
+#include "common/wire/wire.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "worker/core/render.h"
 #include "worker/image/image_io.h"
@@ -118,7 +120,7 @@ absl::StatusOr<JobTimes> RunJob(client::CallOptions call, const client::JobReque
   r.set_job_id(job->job_id);
   v1::GetJobResponse response;
   grpc::Status s = stub->GetJob(&context, r, &response);
-  if (!s.ok()) return rpc::FromGrpcStatus(s);
+  if (!s.ok()) return wire::FromGrpcStatus(s);
   const auto& st = response.status();
   if (st.state() == v1::JOB_STATE_COMPLETED) {
     JobTimes t;

@@ -1,6 +1,6 @@
 // Tile pixels on the wire: float32 is exact, float16 stays within binary16's rounding error,
 // never produces Inf, and gives the same bits every time.
-#include "worker/core/tile_codec.h"
+#include "common/types/tile_codec.h"
 
 #include <gtest/gtest.h>
 

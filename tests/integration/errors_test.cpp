@@ -7,9 +7,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
+#include "common/rpc/channel.h"
+#include "common/rpc/digest.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/generic/generic_stub.h"
-#include "proto/rpc_util.h"
 #include "tests/integration/harness.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
 

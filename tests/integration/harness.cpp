@@ -14,7 +14,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
-#include "proto/rpc_util.h"
+#include "common/rpc/channel.h"
+#include "common/wire/wire.h"
 #include "worker/core/render.h"
 #include "worker/scene/scene_loader.h"
 
@@ -160,7 +161,7 @@ absl::StatusOr<v1::JobStatus> Cluster::GetJob(const std::string& job_id) {
   request.set_job_id(job_id);
   v1::GetJobResponse response;
   grpc::Status s = stub_->GetJob(&context, request, &response);
-  if (!s.ok()) return rpc::FromGrpcStatus(s);
+  if (!s.ok()) return wire::FromGrpcStatus(s);
   return response.status();
 }
 
@@ -169,7 +170,7 @@ absl::StatusOr<v1::ListWorkersResponse> Cluster::ListWorkers() {
   context.set_deadline(rpc::DeadlineAfter(absl::Seconds(5)));
   v1::ListWorkersResponse response;
   grpc::Status s = stub_->ListWorkers(&context, v1::ListWorkersRequest(), &response);
-  if (!s.ok()) return rpc::FromGrpcStatus(s);
+  if (!s.ok()) return wire::FromGrpcStatus(s);
   return response;
 }
 

@@ -14,8 +14,8 @@
 
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "common/types/image.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
-#include "worker/core/image.h"
 
 namespace tilecast::testing {
 

@@ -9,8 +9,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
+#include "common/types/tile_codec.h"
 #include "tests/integration/harness.h"
-#include "worker/core/tile_codec.h"
 #include "worker/image/image_io.h"
 #include "worker/scene/scene_loader.h"
 

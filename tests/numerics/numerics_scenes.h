@@ -16,9 +16,9 @@
 #include <string>
 #include <vector>
 
+#include "common/types/image.h"
 #include "tests/core/test_scenes.h"
 #include "worker/core/float_util.h"
-#include "worker/core/image.h"
 #include "worker/core/render.h"
 #include "worker/core/render_scene.h"
 #include "worker/core/scene_desc.h"

@@ -1,6 +1,6 @@
 // Quality presets: known names set exactly the documented knobs; unknown names are rejected
 // naming the field and the valid presets.
-#include "worker/core/quality_presets.h"
+#include "common/types/quality_presets.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

@@ -4,17 +4,14 @@
 add_library(tilecast_core
   camera.cpp
   embree_accelerator.cpp
-  image.cpp
-  quality_presets.cpp
   ray_caster.cpp
   render_frame.cpp
   render_scene.cpp
   render_tile.cpp
-  tile_codec.cpp
 )
 add_library(tilecast::core ALIAS tilecast_core)
 # Sources include each other by repository-relative path ("worker/core/render.h").
 target_include_directories(tilecast_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/../..)
 target_link_libraries(tilecast_core
-  PUBLIC glm::glm absl::status absl::statusor absl::strings Threads::Threads
-  PRIVATE embree Imath::Imath tilecast::warnings tilecast::opt)
+  PUBLIC tilecast::types glm::glm absl::status absl::statusor absl::strings Threads::Threads
+  PRIVATE embree tilecast::warnings tilecast::opt)

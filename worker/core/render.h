@@ -2,7 +2,6 @@
 // renderer, the workers and the benchmarks all render through RenderTile.
 #pragma once
 
-#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -10,53 +9,13 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "worker/core/image.h"
+#include "common/types/image.h"
+#include "common/types/render_settings.h"
 #include "worker/core/scene_desc.h"
 
 namespace tilecast {
 
 class RenderScene;  // Defined in render_scene.h.
-
-// Per-job settings. Every value is validated by ValidateRenderSettings.
-struct RenderSettings {
-  int width = 640;  // Image size in pixels.
-  int height = 480;
-  int spp = 4;            // Camera samples per pixel, stratified; 1 samples the pixel centre.
-  int max_depth = 5;      // Maximum number of reflection/refraction bounces (0: primary rays only).
-  int light_samples = 0;  // Area-light samples per shading point; 0 uses each light's own.
-  uint32_t seed = 0;      // Mixed into every per-pixel random sequence.
-};
-
-absl::Status ValidateRenderSettings(const RenderSettings& settings);
-
-// Ray counts of one render. Adding them up over tiles gives the frame's counts.
-struct RenderStats {
-  uint64_t primary_rays = 0;
-  uint64_t shadow_rays = 0;
-  uint64_t secondary_rays = 0;  // Reflection and refraction rays.
-  // Camera samples whose radiance was NaN or above 1e30 (float overflow from extreme light
-  // intensities) and was clamped so that every pixel stays finite. Normally 0.
-  uint64_t clamped_samples = 0;
-
-  uint64_t total_rays() const { return primary_rays + shadow_rays + secondary_rays; }
-  RenderStats& operator+=(const RenderStats& other) {
-    primary_rays += other.primary_rays;
-    shadow_rays += other.shadow_rays;
-    secondary_rays += other.secondary_rays;
-    clamped_samples += other.clamped_samples;
-    return *this;
-  }
-};
-
-// Set by another thread to stop a render; RenderTile polls it between rows.
-class CancelToken {
- public:
-  void Cancel() { cancelled_.store(true, std::memory_order_relaxed); }
-  bool cancelled() const { return cancelled_.load(std::memory_order_relaxed); }
-
- private:
-  std::atomic<bool> cancelled_{false};
-};
 
 // Builds the Embree scene (the shared BVH) for a scene description. The result is immutable and
 // may be traced by any number of threads at once.

@@ -10,31 +10,6 @@
 
 namespace tilecast {
 
-absl::Status ValidateRenderSettings(const RenderSettings& settings) {
-  constexpr int kMaxImageSide = 65536;
-  if (settings.width < 1 || settings.width > kMaxImageSide) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("width: must be in [1, ", kMaxImageSide, "], got ", settings.width));
-  }
-  if (settings.height < 1 || settings.height > kMaxImageSide) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("height: must be in [1, ", kMaxImageSide, "], got ", settings.height));
-  }
-  if (settings.spp < 1 || settings.spp > 65536) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("spp: must be in [1, 65536], got ", settings.spp));
-  }
-  if (settings.max_depth < 0 || settings.max_depth > 64) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("max_depth: must be in [0, 64], got ", settings.max_depth));
-  }
-  if (settings.light_samples < 0 || settings.light_samples > 4096) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("light_samples: must be in [0, 4096], got ", settings.light_samples));
-  }
-  return absl::OkStatus();
-}
-
 absl::StatusOr<std::shared_ptr<const RenderScene>> BuildRenderScene(const SceneDesc& desc) {
   return RenderScene::Build(desc);
 }

@@ -2,5 +2,5 @@
 add_library(tilecast_image_io image_io.cpp)
 add_library(tilecast::image_io ALIAS tilecast_image_io)
 target_link_libraries(tilecast_image_io
-  PUBLIC tilecast::core absl::status absl::statusor
+  PUBLIC tilecast::types absl::status absl::statusor
   PRIVATE OpenImageIO::OpenImageIO tilecast::warnings tilecast::opt)

@@ -1,4 +1,4 @@
-#include "worker/core/tile_codec.h"
+#include "common/types/tile_codec.h"
 
 #include <Imath/half.h>
 

@@ -1,4 +1,4 @@
-#include "worker/core/image.h"
+#include "common/types/image.h"
 
 #include <algorithm>
 #include <cstring>

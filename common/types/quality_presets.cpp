@@ -1,4 +1,4 @@
-#include "worker/core/quality_presets.h"
+#include "common/types/quality_presets.h"
 
 #include <array>
 #include <string>

@@ -8,7 +8,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "worker/core/render.h"
+#include "common/types/render_settings.h"
 
 namespace tilecast {
 

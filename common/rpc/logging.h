@@ -1,0 +1,12 @@
+// One log format for every tilecast process.
+#pragma once
+
+#include <string>
+
+namespace tilecast::rpc {
+
+// Sets the default spdlog logger to one-line key=value records on stderr:
+//   ts=2024-05-01T12:00:00.123 level=info comp=coordinator msg="job submitted" job=job-000001
+void SetupLogging(const std::string& component, const std::string& level);
+
+}  // namespace tilecast::rpc

@@ -1,0 +1,15 @@
+# tilecast::types: plain values shared by the renderer core, the services and the CLI (pixel
+# rectangles and images, render settings and statistics, image formats, job states, quality
+# presets, the tile pixel codec). No Embree, no gRPC, no Protobuf.
+add_library(tilecast_types STATIC
+  image.cpp
+  image_format.cpp
+  job_state.cpp
+  quality_presets.cpp
+  render_settings.cpp
+  tile_codec.cpp)
+add_library(tilecast::types ALIAS tilecast_types)
+target_include_directories(tilecast_types PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tilecast_types
+  PUBLIC absl::status absl::statusor absl::strings
+  PRIVATE Imath::Imath tilecast::warnings tilecast::opt)

@@ -1,0 +1,152 @@
+// The wire library: every conversion keeps every field, unknown enum values are errors that
+// name the field, and error reasons survive the trip through a grpc::Status.
+#include "common/wire/wire.h"
+
+#include <gtest/gtest.h>
+
+#include "tilecast/v1/errors.pb.h"
+
+namespace tilecast::wire {
+namespace {
+
+TEST(Wire, RenderSettingsKeepEveryField) {
+  RenderSettings settings;
+  settings.width = 321;
+  settings.height = 123;
+  settings.spp = 17;
+  settings.max_depth = 0;  // Explicit presence: 0 must still be sent.
+  settings.light_samples = 9;
+  settings.seed = 0xdeadbeefu;
+  const v1::RenderSettings proto = ToProto(settings);
+  EXPECT_TRUE(proto.has_max_depth());
+  EXPECT_EQ(proto.width(), 321);
+  EXPECT_EQ(proto.height(), 123);
+  EXPECT_EQ(proto.spp(), 17);
+  EXPECT_EQ(proto.light_samples(), 9);
+  EXPECT_EQ(proto.seed(), 0xdeadbeefu);
+  const RenderSettings back = FromProto(proto);
+  EXPECT_EQ(back.width, 321);
+  EXPECT_EQ(back.height, 123);
+  EXPECT_EQ(back.spp, 17);
+  EXPECT_EQ(back.max_depth, 0);
+  EXPECT_EQ(back.light_samples, 9);
+  EXPECT_EQ(back.seed, 0xdeadbeefu);
+}
+
+TEST(Wire, RayStatsKeepEveryCounter) {
+  RenderStats stats;
+  stats.primary_rays = 1;
+  stats.shadow_rays = 22;
+  stats.secondary_rays = 333;
+  const v1::RayStats proto = ToProto(stats);
+  EXPECT_EQ(proto.primary_rays(), 1u);
+  EXPECT_EQ(proto.shadow_rays(), 22u);
+  EXPECT_EQ(proto.secondary_rays(), 333u);
+  const RenderStats back = FromProto(proto);
+  EXPECT_EQ(back.primary_rays, 1u);
+  EXPECT_EQ(back.shadow_rays, 22u);
+  EXPECT_EQ(back.secondary_rays, 333u);
+}
+
+TEST(Wire, RectsKeepTheirCorners) {
+  const TileRect rect{1, 2, 30, 40};
+  const v1::PixelRect proto = ToProto(rect);
+  EXPECT_EQ(proto.x0(), 1);
+  EXPECT_EQ(proto.y0(), 2);
+  EXPECT_EQ(proto.x1(), 30);
+  EXPECT_EQ(proto.y1(), 40);
+  EXPECT_EQ(FromProto(proto), rect);
+}
+
+TEST(Wire, EveryEnumValueRoundTripsAndUnknownValuesNameTheField) {
+  for (ImageFormat f :
+       {ImageFormat::kExr, ImageFormat::kPng, ImageFormat::kTiff, ImageFormat::kJpeg}) {
+    absl::StatusOr<ImageFormat> back = FromProto(ToProto(f));
+    ASSERT_TRUE(back.ok());
+    EXPECT_EQ(*back, f);
+  }
+  EXPECT_EQ(ToProto(ImageFormat::kPng), v1::IMAGE_FORMAT_PNG);
+  EXPECT_EQ(ToProto(ImageFormat::kJpeg), v1::IMAGE_FORMAT_JPEG);
+  absl::StatusOr<ImageFormat> unspecified = FromProto(v1::IMAGE_FORMAT_UNSPECIFIED);
+  EXPECT_EQ(unspecified.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(unspecified.status().message().substr(0, 8), "format: ");
+
+  for (JobState s : {JobState::kQueued, JobState::kRunning, JobState::kCompleted, JobState::kFailed,
+                     JobState::kCancelled}) {
+    absl::StatusOr<JobState> back = FromProto(ToProto(s));
+    ASSERT_TRUE(back.ok());
+    EXPECT_EQ(*back, s);
+  }
+  EXPECT_EQ(ToProto(JobState::kFailed), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(ToProto(JobState::kCancelled), v1::JOB_STATE_CANCELLED);
+  absl::StatusOr<JobState> unknown = FromProto(static_cast<v1::JobState>(42), "job.state");
+  EXPECT_EQ(unknown.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(unknown.status().message(), "job.state: 42 is not a JobState");
+
+  for (TilePrecision p : {TilePrecision::kFloat32, TilePrecision::kFloat16}) {
+    absl::StatusOr<TilePrecision> back = FromProto(ToProto(p));
+    ASSERT_TRUE(back.ok());
+    EXPECT_EQ(*back, p);
+  }
+  EXPECT_EQ(ToProto(TilePrecision::kFloat16), v1::TILE_PRECISION_FLOAT16);
+  absl::StatusOr<TilePrecision> defaulted = FromProto(v1::TILE_PRECISION_UNSPECIFIED);
+  ASSERT_TRUE(defaulted.ok());
+  EXPECT_EQ(*defaulted, TilePrecision::kFloat32);
+  absl::StatusOr<TilePrecision> bad = FromProto(static_cast<v1::TilePrecision>(7), "spec.tp");
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(bad.status().message().substr(0, 11), "spec.tp: 7 ");
+}
+
+TEST(Wire, TimesAndDurationsKeepNanoseconds) {
+  const absl::Time t = absl::FromUnixNanos(1'700'000'000'123'456'789);
+  const google::protobuf::Timestamp ts = ToProto(t);
+  EXPECT_EQ(ts.seconds(), 1'700'000'000);
+  EXPECT_EQ(ts.nanos(), 123'456'789);
+  EXPECT_EQ(FromProto(ts), t);
+  const absl::Duration d = absl::Seconds(6) + absl::Nanoseconds(5);
+  const google::protobuf::Duration dp = ToProto(d);
+  EXPECT_EQ(dp.seconds(), 6);
+  EXPECT_EQ(dp.nanos(), 5);
+  EXPECT_EQ(FromProto(dp), d);
+}
+
+TEST(Wire, StatusCodeAndMessageCrossTheEdgeUnchanged) {
+  const absl::Status inside = absl::ResourceExhaustedError("tile_size: too big");
+  const grpc::Status edge = ToGrpcStatus(inside);
+  EXPECT_EQ(edge.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(edge.error_message(), "tile_size: too big");
+  EXPECT_TRUE(edge.error_details().empty());  // No reason, no details.
+  const absl::Status back = FromGrpcStatus(edge);
+  EXPECT_EQ(back, inside);
+  EXPECT_EQ(ErrorReason(back), "");
+  EXPECT_TRUE(ToGrpcStatus(absl::OkStatus()).ok());
+}
+
+TEST(Wire, ReasonTravelsAsStandardErrorInfoDetails) {
+  const absl::Status inside =
+      WithReason(absl::UnavailableError("coordinator is shutting down"), kReasonDraining);
+  EXPECT_EQ(ErrorReason(inside), "DRAINING");
+  const grpc::Status edge = ToGrpcStatus(inside);
+  EXPECT_EQ(edge.error_code(), grpc::StatusCode::UNAVAILABLE);
+  // The details decode as a google.rpc.Status-shaped message holding a google.rpc.ErrorInfo.
+  v1::RpcStatus details;
+  ASSERT_TRUE(details.ParseFromString(edge.error_details()));
+  EXPECT_EQ(details.code(), int(grpc::StatusCode::UNAVAILABLE));
+  EXPECT_EQ(details.message(), "coordinator is shutting down");
+  ASSERT_EQ(details.details_size(), 1);
+  EXPECT_EQ(details.details(0).type_url(), "type.googleapis.com/google.rpc.ErrorInfo");
+  v1::ErrorInfo info;
+  ASSERT_TRUE(info.ParseFromString(details.details(0).value()));
+  EXPECT_EQ(info.reason(), "DRAINING");
+  EXPECT_EQ(info.domain(), "tilecast");
+  // And back: the client decides on the reason, not on the text.
+  const absl::Status back = FromGrpcStatus(edge);
+  EXPECT_EQ(back.code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(ErrorReason(back), "DRAINING");
+  EXPECT_EQ(ErrorReason(FromGrpcStatus(
+                grpc::Status(grpc::StatusCode::UNAVAILABLE, "the word draining in the text"))),
+            "");
+}
+
+}  // namespace
+}  // namespace tilecast::wire
