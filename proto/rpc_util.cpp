@@ -141,6 +141,7 @@ void ToProto(const RenderStats& stats, v1::RayStats* out) {
   out->set_primary_rays(stats.primary_rays);
   out->set_shadow_rays(stats.shadow_rays);
   out->set_secondary_rays(stats.secondary_rays);
+  out->set_clamped_samples(stats.clamped_samples);
 }
 
 RenderStats FromProto(const v1::RayStats& s) {
@@ -148,6 +149,7 @@ RenderStats FromProto(const v1::RayStats& s) {
   r.primary_rays = s.primary_rays();
   r.shadow_rays = s.shadow_rays();
   r.secondary_rays = s.secondary_rays();
+  r.clamped_samples = s.clamped_samples();
   return r;
 }
 
