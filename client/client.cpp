@@ -368,10 +368,12 @@ absl::StatusOr<std::string> ListWorkers(const CallOptions& call) {
   out += absl::StrFormat(
       "coordinator: workers=%d jobs_submitted=%lld files_uploaded=%lld bytes_uploaded=%lld "
       "files_stored=%lld files_served=%lld tiles_dispatched=%lld duplicates=%lld "
-      "duplicate_results=%lld tiles_requeued=%lld workers_lost=%lld draining=%v\n",
+      "duplicate_results=%lld tiles_requeued=%lld tiles_returned=%lld workers_lost=%lld "
+      "draining=%s\n",
       response.workers_size(), st.jobs_submitted(), st.files_uploaded(), st.bytes_uploaded(),
       st.files_stored(), st.files_served(), st.tiles_dispatched(), st.duplicates_dispatched(),
-      st.duplicate_results(), st.tiles_requeued(), st.workers_lost(), st.draining());
+      st.duplicate_results(), st.tiles_requeued(), st.tiles_returned(), st.workers_lost(),
+      st.draining() ? "yes" : "no");
   return out;
 }
 

@@ -37,11 +37,11 @@ TileScheduler::Options SchedulerOptions(const CoordinatorOptions& o) {
 std::string CoordinatorOptions::ToString() const {
   return absl::StrFormat(
       "listen=%s data_dir=%s default_tile=%d max_image_pixels=%d max_bundle_bytes=%d "
-      "max_queued_jobs=%d heartbeat_timeout=%s tile_lease=%s duplicates=%v keepalive=%s/%s",
+      "max_queued_jobs=%d heartbeat_timeout=%s tile_lease=%s duplicates=%s keepalive=%s/%s",
       listen, data_dir.string(), default_tile_size, max_image_pixels, max_bundle_bytes,
       max_unfinished_jobs, absl::FormatDuration(heartbeat_timeout),
-      absl::FormatDuration(tile_lease), duplicates, absl::FormatDuration(keepalive_time),
-      absl::FormatDuration(keepalive_timeout));
+      absl::FormatDuration(tile_lease), duplicates ? "on" : "off",
+      absl::FormatDuration(keepalive_time), absl::FormatDuration(keepalive_timeout));
 }
 
 Coordinator::Impl::Impl(CoordinatorOptions options)
@@ -185,8 +185,10 @@ void Coordinator::Impl::OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& mes
           break;
         case v1::AttachRequest::kReturnTiles:
           for (const auto& t : message.return_tiles().tiles()) {
-            if (JobRecord* job = jobs_.Find(t.job_id())) {
-              scheduler_.Return(conn->number, TileRef{job->number, t.tile_index()});
+            JobRecord* job = jobs_.Find(t.job_id());
+            if (job != nullptr &&
+                scheduler_.Return(conn->number, TileRef{job->number, t.tile_index()})) {
+              stats_.set_tiles_returned(stats_.tiles_returned() + 1);
             }
           }
           PumpLocked(now, &sends);
@@ -488,9 +490,7 @@ absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Start(CoordinatorOptio
 Coordinator::Coordinator(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Coordinator::~Coordinator() = default;
 int Coordinator::port() const { return impl_->port(); }
-std::shared_ptr<grpc::Channel> Coordinator::InProcessChannel() {
-  return impl_->InProcessChannel();
-}
+std::shared_ptr<grpc::Channel> Coordinator::InProcessChannel() { return impl_->InProcessChannel(); }
 void Coordinator::StartDrain() { impl_->StartDrain(); }
 bool Coordinator::WaitIdle(absl::Duration timeout) { return impl_->WaitIdle(timeout); }
 void Coordinator::Shutdown() { impl_->Shutdown(); }

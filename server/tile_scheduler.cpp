@@ -222,10 +222,11 @@ TileScheduler::CompleteResult TileScheduler::Complete(WorkerNumber worker, TileR
   return result;
 }
 
-void TileScheduler::Return(WorkerNumber worker, TileRef ref) {
+bool TileScheduler::Return(WorkerNumber worker, TileRef ref) {
   auto wit = workers_.find(worker);
-  if (wit == workers_.end() || !wit->second.leases.erase(ref)) return;
+  if (wit == workers_.end() || !wit->second.leases.erase(ref)) return false;
   Requeue(ref, worker);
+  return true;
 }
 
 void TileScheduler::Requeue(TileRef ref, WorkerNumber holder) {

@@ -85,8 +85,9 @@ class TileScheduler {
   // New tiles for the worker, up to its free window.
   std::vector<Assignment> Assign(WorkerNumber worker, absl::Time now);
   CompleteResult Complete(WorkerNumber worker, TileRef ref, absl::Time now);
-  // The worker gives a tile back unrendered.
-  void Return(WorkerNumber worker, TileRef ref);
+  // The worker gives a tile back unrendered; false if it did not hold that tile (already done,
+  // cancelled or reassigned), in which case nothing changes.
+  bool Return(WorkerNumber worker, TileRef ref);
   ExpireResult Expire(absl::Time now);
 
   bool HasWorker(WorkerNumber worker) const { return workers_.contains(worker); }

@@ -221,7 +221,10 @@ TEST(TileScheduler, ReturnedTilesAndDrainingWorkers) {
   auto a = s.Assign(1, kT0);
   ASSERT_EQ(a.size(), 2u);
   s.SetDraining(1);
-  s.Return(1, a[1].ref);
+  EXPECT_TRUE(s.Return(1, a[1].ref));
+  // A tile the worker no longer holds is not returned twice (the coordinator counts returns).
+  EXPECT_FALSE(s.Return(1, a[1].ref));
+  EXPECT_FALSE(s.Return(2, a[0].ref));  // Never held by worker 2.
   EXPECT_TRUE(s.Assign(1, kT0).empty());
   s.AddWorker(2, 1, 2, kT0);
   auto b = s.Assign(2, kT0);
