@@ -5,6 +5,7 @@
 
 #include <future>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -65,13 +66,35 @@ grpc::Status Submit(v1::RenderService::Stub& stub, const v1::SubmitJobRequest& r
   return s;
 }
 
-#define EXPECT_STATUS(expr, code, needle)                                          \
-  do {                                                                             \
-    const grpc::Status s_ = (expr);                                                \
-    EXPECT_EQ(s_.error_code(), grpc::StatusCode::code) << s_.error_message();      \
-    EXPECT_NE(s_.error_message().find(needle), std::string::npos)                  \
-        << "message \"" << s_.error_message() << "\" should mention " << (needle); \
+// The whole message is compared: it must name the field first, then say what is wrong with it.
+#define EXPECT_STATUS(expr, code, message)                                    \
+  do {                                                                        \
+    const grpc::Status s_ = (expr);                                           \
+    EXPECT_EQ(s_.error_code(), grpc::StatusCode::code) << s_.error_message(); \
+    EXPECT_EQ(s_.error_message(), (message));                                 \
   } while (0)
+
+// Uploads `data` under the digest of `claimed` (a client bug or corruption on the way).
+grpc::Status UploadClaiming(v1::RenderService::Stub& stub, const std::string& data,
+                            const std::string& claimed) {
+  Call call;
+  v1::UploadBlobResponse response;
+  auto writer = stub.UploadBlob(&call.context, &response);
+  v1::UploadBlobRequest chunk;
+  chunk.set_digest(Digest(claimed));
+  chunk.set_size_bytes(int64_t(data.size()));
+  chunk.set_data(data);
+  writer->Write(chunk);
+  writer->WritesDone();
+  return writer->Finish();
+}
+
+void AddFile(v1::SubmitJobRequest* r, const std::string& path, const std::string& text) {
+  auto* f = r->mutable_bundle()->add_files();
+  f->set_path(path);
+  f->set_digest(Digest(text));
+  f->set_size_bytes(int64_t(text.size()));
+}
 
 TEST(Errors, EveryStatusCodeNamesTheField) {
   Cluster cluster(
@@ -83,49 +106,62 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
   // INVALID_ARGUMENT.
   auto bad = ValidJob(scene);
   bad.mutable_settings()->set_width(0);
-  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "settings.width");
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "settings.width: must be >= 1");
   bad = ValidJob(scene);
   bad.set_format(v1::IMAGE_FORMAT_UNSPECIFIED);
-  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "format");
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "format: required (EXR, PNG, TIFF or JPEG)");
   bad = ValidJob(scene);
   bad.mutable_bundle()->mutable_files(0)->set_path("../escape.json");
-  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "bundle.files[0].path");
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT,
+                "bundle.files[0].path: \"../escape.json\" must be relative, '/'-separated, "
+                "without '..'");
   bad = ValidJob(scene);
   bad.set_tile_size(-3);
-  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "tile_size");
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "tile_size: must be >= 0");
   bad = ValidJob(scene);
   bad.set_priority(1000);
-  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "priority");
-  EXPECT_STATUS(Upload(stub, "abc", 5), INVALID_ARGUMENT, "size_bytes");
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "priority: must be in [-100, 100]");
+  EXPECT_STATUS(Upload(stub, "abc", 5), INVALID_ARGUMENT,
+                "size_bytes: declared 5 bytes, received 3");
   bad = ValidJob(scene);
   bad.set_quality("ultra");
-  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "quality");
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT,
+                "quality: unknown preset \"ultra\"; valid presets are draft, preview, final");
   bad = ValidJob(scene);
   bad.set_tile_precision(static_cast<v1::TilePrecision>(7));  // Proto3 enums are open.
-  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "tile_precision");
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT,
+                "tile_precision: 7 is not a TilePrecision (0 or 1: FLOAT32, 2: FLOAT16)");
 
   // RESOURCE_EXHAUSTED: image size, scene size, queued jobs.
   bad = ValidJob(scene);
   bad.mutable_settings()->set_width(1000);
   bad.mutable_settings()->set_height(1000);
-  EXPECT_STATUS(Submit(stub, bad), RESOURCE_EXHAUSTED, "settings.width x settings.height");
-  EXPECT_STATUS(Upload(stub, "big", 2 << 20), RESOURCE_EXHAUSTED, "size_bytes");
+  EXPECT_STATUS(Submit(stub, bad), RESOURCE_EXHAUSTED,
+                "settings.width x settings.height: 1000x1000 = 1000000 pixels exceeds the "
+                "coordinator's limit of 100000 (--max-image-pixels)");
+  EXPECT_STATUS(Upload(stub, "big", 2 << 20), RESOURCE_EXHAUSTED,
+                "size_bytes: 2097152 bytes exceeds the coordinator's limit of 1048576 bytes per "
+                "scene (--max-bundle-mb)");
   bad = ValidJob(scene);
   bad.mutable_bundle()->mutable_files(0)->set_size_bytes(3 << 20);
-  EXPECT_STATUS(Submit(stub, bad), RESOURCE_EXHAUSTED, "bundle");
+  EXPECT_STATUS(Submit(stub, bad), RESOURCE_EXHAUSTED,
+                "bundle: 3145728 bytes exceeds the coordinator's limit of 1048576 bytes per scene "
+                "(--max-bundle-mb)");
 
   // FAILED_PRECONDITION: a file that was never uploaded.
   bad = ValidJob(scene);
-  auto* extra = bad.mutable_bundle()->add_files();
-  extra->set_path("meshes/never.obj");
-  extra->set_digest(Digest("never uploaded"));
-  extra->set_size_bytes(14);
-  EXPECT_STATUS(Submit(stub, bad), FAILED_PRECONDITION, "bundle.files[1]");
+  AddFile(&bad, "meshes/never.obj", "never uploaded");
+  EXPECT_STATUS(Submit(stub, bad), FAILED_PRECONDITION,
+                absl::StrCat("bundle.files[1] (\"meshes/never.obj\"): digest ",
+                             Digest("never uploaded").substr(0, 12),
+                             "... was not uploaded; call UploadBlob first"));
 
   // One job may be queued (no workers): the second is over the limit.
   std::string job_id;
   ASSERT_TRUE(Submit(stub, ValidJob(scene), &job_id).ok());
-  EXPECT_STATUS(Submit(stub, ValidJob(scene)), RESOURCE_EXHAUSTED, "jobs");
+  EXPECT_STATUS(Submit(stub, ValidJob(scene)), RESOURCE_EXHAUSTED,
+                "jobs: 1 queued or running jobs is the coordinator's limit (--max-queued-jobs); "
+                "retry later");
   auto queued = cluster.GetJob(job_id);
   ASSERT_TRUE(queued.ok());
   EXPECT_EQ(queued->state(), v1::JOB_STATE_QUEUED);
@@ -140,7 +176,9 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
     v1::FetchImageResponse chunk;
     while (reader->Read(&chunk)) {
     }
-    EXPECT_STATUS(reader->Finish(), FAILED_PRECONDITION, "job_id");
+    EXPECT_STATUS(
+        reader->Finish(), FAILED_PRECONDITION,
+        absl::StrCat("job_id: ", job_id, " is QUEUED; the image exists once it is COMPLETED"));
   }
   {
     Call call;
@@ -149,7 +187,9 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
     v1::CancelJobResponse response;
     ASSERT_TRUE(stub.CancelJob(&call.context, r, &response).ok());
     Call again;
-    EXPECT_STATUS(stub.CancelJob(&again.context, r, &response), FAILED_PRECONDITION, "CANCELLED");
+    EXPECT_STATUS(
+        stub.CancelJob(&again.context, r, &response), FAILED_PRECONDITION,
+        absl::StrCat("job_id: ", job_id, " job is CANCELLED (finished); cannot become CANCELLED"));
   }
 
   // NOT_FOUND: unknown job (get, watch, cancel) and unknown file on the worker side.
@@ -158,7 +198,8 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
     v1::GetJobRequest r;
     r.set_job_id("job-999999");
     v1::GetJobResponse response;
-    EXPECT_STATUS(stub.GetJob(&call.context, r, &response), NOT_FOUND, "job_id");
+    EXPECT_STATUS(stub.GetJob(&call.context, r, &response), NOT_FOUND,
+                  "job_id: no job \"job-999999\"");
   }
   {
     Call call;
@@ -168,7 +209,15 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
     v1::WatchJobResponse m;
     while (reader->Read(&m)) {
     }
-    EXPECT_STATUS(reader->Finish(), NOT_FOUND, "job_id");
+    EXPECT_STATUS(reader->Finish(), NOT_FOUND, "job_id: no job \"job-999999\"");
+  }
+  {
+    Call call;
+    v1::CancelJobRequest r;
+    r.set_job_id("job-999999");
+    v1::CancelJobResponse response;
+    EXPECT_STATUS(stub.CancelJob(&call.context, r, &response), NOT_FOUND,
+                  "job_id: no job \"job-999999\"");
   }
   {
     auto worker_stub = v1::WorkerService::NewStub(rpc::MakeChannel(cluster.address()));
@@ -179,8 +228,93 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
     v1::FetchBlobResponse m;
     while (reader->Read(&m)) {
     }
-    EXPECT_STATUS(reader->Finish(), NOT_FOUND, "digest");
+    EXPECT_STATUS(reader->Finish(), NOT_FOUND,
+                  absl::StrCat("digest: no stored file ", Digest("nothing")));
   }
+}
+
+// Data that does not hash to its claimed digest is rejected and not stored: a job naming that
+// digest is refused as if nothing had been uploaded, and nothing is served to workers.
+TEST(Errors, UploadWhoseDataDoesNotMatchItsDigestIsRejectedAndNotStored) {
+  Cluster cluster;
+  auto& stub = cluster.stub();
+  const std::string scene = "{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 0]}}";
+  const std::string corrupted = "{\"camera\": {\"eye\": [0, 0, 6], \"look_at\": [0, 0, 0]}}";
+  ASSERT_EQ(corrupted.size(), scene.size());  // Only the hash can tell them apart.
+  EXPECT_STATUS(
+      UploadClaiming(stub, corrupted, scene), INVALID_ARGUMENT,
+      absl::StrCat("digest: the data hashes to ", Digest(corrupted), ", not ", Digest(scene)));
+  EXPECT_EQ(cluster.Stats().files_stored(), 0);
+  EXPECT_EQ(cluster.Stats().files_uploaded(), 0);
+  EXPECT_STATUS(
+      Submit(stub, ValidJob(scene)), FAILED_PRECONDITION,
+      absl::StrCat("bundle.files[0] (\"scene.json\"): digest ", Digest(scene).substr(0, 12),
+                   "... was not uploaded; call UploadBlob first"));
+  {
+    auto worker_stub = v1::WorkerService::NewStub(rpc::MakeChannel(cluster.address()));
+    for (const std::string& digest : {Digest(scene), Digest(corrupted)}) {
+      Call call;
+      v1::FetchBlobRequest r;
+      r.set_digest(digest);
+      auto reader = worker_stub->FetchBlob(&call.context, r);
+      v1::FetchBlobResponse m;
+      while (reader->Read(&m)) {
+      }
+      EXPECT_STATUS(reader->Finish(), NOT_FOUND, absl::StrCat("digest: no stored file ", digest));
+    }
+  }
+  // The honest upload of the same digest then works.
+  ASSERT_TRUE(Upload(stub, scene).ok());
+  EXPECT_EQ(cluster.Stats().files_stored(), 1);
+  EXPECT_TRUE(Submit(stub, ValidJob(scene)).ok());
+}
+
+// Tiles must fit one message, and a job may not have more tiles than the coordinator tracks.
+TEST(Errors, TileSizeLimits) {
+  Cluster cluster;  // Default limits: 2^22 pixels per tile, 2^22 tiles per job.
+  auto& stub = cluster.stub();
+  const std::string scene = "{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 0]}}";
+  ASSERT_TRUE(Upload(stub, scene).ok());
+  auto job = ValidJob(scene);
+  job.mutable_settings()->set_width(2049);
+  job.mutable_settings()->set_height(2048);
+  job.set_tile_size(4096);  // One tile of the whole image: 2049 * 2048 = 2^22 + 2048 pixels.
+  EXPECT_STATUS(Submit(stub, job), RESOURCE_EXHAUSTED,
+                "tile_size: tiles of 4196352 pixels exceed the limit of 4194304 pixels per tile "
+                "message");
+  job.set_tile_size(2048);  // Exactly 2^22 pixels per tile: accepted.
+  std::string job_id;
+  EXPECT_TRUE(Submit(stub, job, &job_id).ok());
+  job.set_tile_size(1);  // 2^22 + 2048 one-pixel tiles.
+  EXPECT_STATUS(Submit(stub, job), RESOURCE_EXHAUSTED,
+                "tile_size: 4196352 tiles exceed the limit of 4194304 per job");
+}
+
+// A scene the coordinator accepts (it only stores files) but a worker cannot load: the job
+// fails, with the worker's message naming the file and the cause.
+TEST(Errors, JobThatAWorkerCannotLoadFailsNamingTheCause) {
+  Cluster cluster;
+  auto& stub = cluster.stub();
+  const std::string scene =
+      "{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 0]},"
+      " \"lights\": [{\"type\": \"point\", \"position\": [0, 3, 3], \"intensity\": 10}],"
+      " \"objects\": [{\"type\": \"mesh\", \"file\": \"meshes/broken.obj\"}]}";
+  const std::string broken_mesh = "this is not an OBJ file\n";
+  ASSERT_TRUE(Upload(stub, scene).ok());
+  ASSERT_TRUE(Upload(stub, broken_mesh).ok());
+  auto request = ValidJob(scene);
+  AddFile(&request, "meshes/broken.obj", broken_mesh);
+  std::string job_id;
+  ASSERT_TRUE(Submit(stub, request, &job_id).ok());
+  cluster.AddWorker(1);
+  auto done = cluster.WaitForJob(job_id, absl::Seconds(30));
+  ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
+  EXPECT_EQ(done->state(), v1::JOB_STATE_FAILED) << cluster.Logs();
+  // The prefix is ours (worker, field, file); the rest is assimp's own reason.
+  const std::string prefix = "worker w-1: mesh \"meshes/broken.obj\": cannot be read: ";
+  EXPECT_TRUE(absl::StartsWith(done->error(), prefix)) << done->error();
+  EXPECT_GT(done->error().size(), prefix.size()) << "no cause after the file name";
+  EXPECT_EQ(done->tiles_done(), 0);
 }
 
 TEST(Quality, PresetFillsWhatTheRequestLeavesUnset) {
@@ -238,8 +372,10 @@ TEST(Errors, HealthAndUnavailableWhileDraining) {
   cluster.coordinator().Signal(SIGTERM);
   // The queued job keeps the coordinator draining (up to --drain-timeout).
   ASSERT_TRUE(WaitFor([&] { return serving() == 2; }, absl::Seconds(5)));
-  EXPECT_STATUS(Submit(stub, ValidJob(scene)), UNAVAILABLE, "draining");
-  EXPECT_STATUS(Upload(stub, "more"), UNAVAILABLE, "draining");
+  EXPECT_STATUS(Submit(stub, ValidJob(scene)), UNAVAILABLE,
+                "coordinator is draining; submit to another coordinator");
+  EXPECT_STATUS(Upload(stub, "more"), UNAVAILABLE,
+                "coordinator is draining; not accepting uploads");
   // Existing jobs are still served: a worker finishes the queued job and the coordinator exits.
   client::CallOptions watch_call;
   watch_call.coordinator = cluster.address();

@@ -199,6 +199,46 @@ absl::StatusOr<v1::JobStatus> Cluster::WaitForJob(const std::string& job_id,
   return last;
 }
 
+v1::CoordinatorStats Cluster::Stats() {
+  absl::StatusOr<v1::ListWorkersResponse> response = ListWorkers();
+  return response.ok() ? response->stats() : v1::CoordinatorStats();
+}
+
+v1::WorkerCounters Cluster::WorkerTotals() {
+  v1::WorkerCounters total;
+  absl::StatusOr<v1::ListWorkersResponse> response = ListWorkers();
+  if (!response.ok()) return total;
+  for (const v1::WorkerStatus& w : response->workers()) {
+    const v1::WorkerCounters& c = w.counters();
+    total.set_tiles_rendered(total.tiles_rendered() + c.tiles_rendered());
+    total.set_tiles_cancelled(total.tiles_cancelled() + c.tiles_cancelled());
+    total.set_scene_builds(total.scene_builds() + c.scene_builds());
+    total.set_scene_cache_hits(total.scene_cache_hits() + c.scene_cache_hits());
+    total.set_files_fetched(total.files_fetched() + c.files_fetched());
+    total.set_bytes_fetched(total.bytes_fetched() + c.bytes_fetched());
+  }
+  return total;
+}
+
+std::optional<v1::WorkerStatus> Cluster::FindWorker(const std::string& name) {
+  absl::StatusOr<v1::ListWorkersResponse> response = ListWorkers();
+  if (!response.ok()) return std::nullopt;
+  for (const v1::WorkerStatus& w : response->workers()) {
+    if (w.name() == name) return w;
+  }
+  return std::nullopt;
+}
+
+int Cluster::RunCli(const std::vector<std::string>& args, std::string* output) {
+  std::vector<std::string> with_address = args;
+  with_address.insert(with_address.end(), {"--coordinator", address_});
+  const fs::path log = dir_ / absl::StrCat("cli-", cli_runs_++, ".log");
+  Process cli(ClientBinary(), with_address, log);
+  const int code = cli.Wait(absl::Seconds(120)).value_or(-1);
+  if (output != nullptr) *output = cli.log_text();
+  return code;
+}
+
 std::string Cluster::Logs() const {
   std::string out = "--- coordinator\n" + coordinator_->log_text();
   for (size_t i = 0; i < workers_.size(); ++i) {
@@ -208,7 +248,8 @@ std::string Cluster::Logs() const {
 }
 
 absl::StatusOr<Image> RenderLocally(const fs::path& scene, int width, int height, int spp,
-                                    int max_depth, int light_samples) {
+                                    int max_depth, int light_samples, uint32_t seed,
+                                    RenderStats* stats) {
   absl::StatusOr<SceneDesc> desc = LoadSceneFile(scene);
   if (!desc.ok()) return desc.status();
   auto built = BuildRenderScene(*desc);
@@ -219,11 +260,13 @@ absl::StatusOr<Image> RenderLocally(const fs::path& scene, int width, int height
   settings.spp = spp;
   settings.max_depth = max_depth;
   settings.light_samples = light_samples;
+  settings.seed = seed;
   FrameOptions options;
   options.tile_size = 16;
   options.threads = 2;
   auto frame = RenderFrame(**built, settings, options);
   if (!frame.ok()) return frame.status();
+  if (stats != nullptr) *stats = frame->stats;
   return std::move(frame->image);
 }
 

@@ -16,6 +16,7 @@
 #include "absl/time/time.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "worker/core/image.h"
+#include "worker/core/render.h"
 
 namespace tilecast::testing {
 
@@ -67,8 +68,17 @@ class Cluster {
   // Polls until the job is in a terminal state.
   absl::StatusOr<v1::JobStatus> WaitForJob(const std::string& job_id,
                                            absl::Duration timeout = absl::Seconds(60));
+  // The coordinator's counters (ListWorkers().stats()); a failed call yields all zeros.
+  v1::CoordinatorStats Stats();
+  // Sum of the counters that every listed worker last reported in a heartbeat.
+  v1::WorkerCounters WorkerTotals();
+  // The listed worker whose --name is `name`, if it is listed.
+  std::optional<v1::WorkerStatus> FindWorker(const std::string& name);
   const std::filesystem::path& dir() const { return dir_; }
   std::string Logs() const;  // All process logs, for failure messages.
+  // Runs the tilecast CLI with `args` (plus --coordinator for this cluster); returns its exit
+  // code and puts what it printed (stdout and stderr) into `output`.
+  int RunCli(const std::vector<std::string>& args, std::string* output = nullptr);
 
  private:
   std::filesystem::path dir_;
@@ -76,11 +86,14 @@ class Cluster {
   std::vector<std::unique_ptr<Process>> workers_;
   std::string address_;
   std::unique_ptr<v1::RenderService::Stub> stub_;
+  int cli_runs_ = 0;
 };
 
-// The reference: the core rendering the scene alone in this process.
+// The reference: the core rendering the scene alone in this process. `stats`, when given,
+// receives the core's ray counts for the whole frame.
 absl::StatusOr<Image> RenderLocally(const std::filesystem::path& scene, int width, int height,
-                                    int spp, int max_depth, int light_samples = 0);
+                                    int spp, int max_depth, int light_samples = 0,
+                                    uint32_t seed = 0, RenderStats* stats = nullptr);
 // Bitwise comparison; empty string when equal, else a description of the first difference.
 std::string CompareBits(const Image& expected, const Image& actual);
 // Writes a small self-contained scene (spheres, a mesh file, point + area light) into `dir`.

@@ -41,7 +41,8 @@ JobRequest Job(const fs::path& scene, int w, int h, int tile, int spp = 0, int d
   return r;
 }
 
-// Fetches the job's EXR and compares it with the local render of the same settings.
+// Fetches the job's EXR and compares it with the local render of the settings the job reports
+// (seed and light samples included).
 void ExpectSameAsLocal(Cluster& cluster, const std::string& job_id, const fs::path& scene) {
   auto st = cluster.GetJob(job_id);
   ASSERT_TRUE(st.ok()) << st.status();
@@ -50,8 +51,9 @@ void ExpectSameAsLocal(Cluster& cluster, const std::string& job_id, const fs::pa
   ASSERT_TRUE(client::FetchImage(Call(cluster), job_id, out).ok());
   auto image = ReadImage(out);
   ASSERT_TRUE(image.ok()) << image.status();
-  auto local = RenderLocally(scene, st->settings().width(), st->settings().height(),
-                             st->settings().spp(), st->settings().max_depth());
+  const v1::RenderSettings& s = st->settings();
+  auto local = RenderLocally(scene, s.width(), s.height(), s.spp(), s.max_depth(),
+                             s.light_samples(), s.seed());
   ASSERT_TRUE(local.ok()) << local.status();
   EXPECT_EQ(CompareBits(*local, *image), "") << job_id << " " << scene;
 }
@@ -71,55 +73,159 @@ std::vector<fs::path> SampleScenes() {
   return scenes;
 }
 
+int64_t CeilDiv(int64_t a, int64_t b) { return (a + b - 1) / b; }
+
 // ---- Bits equal the local render for every tile size and 1 or 3 workers -----------------
+
+// 67x45 is prime-ish on purpose: every tile size below leaves ragged right and bottom tiles.
+constexpr int kWidth = 67;
+constexpr int kHeight = 45;
+// The coordinator's --default-tile in these tests: not the built-in 32, and ragged here too.
+constexpr int kDefaultTile = 20;
+// Non-default sampling knobs, so that a service dropping them is caught. The test scene's area
+// light takes 4 samples; 9 (a 3x3 grid) differs from it (3 would round up to the same 2x2).
+constexpr uint32_t kSeed = 7;
+constexpr int kLightSamples = 9;
+
+enum class TileChoice { kOne, kSixteen, kWholeImage, kCoordinatorDefault };
 
 struct BitsCase {
   int workers;
-  int tile;  // 0: the whole image.
+  TileChoice tile;
 };
+
+std::string TileChoiceName(TileChoice t) {
+  switch (t) {
+    case TileChoice::kOne:
+      return "1";
+    case TileChoice::kSixteen:
+      return "16";
+    case TileChoice::kWholeImage:
+      return "whole";
+    case TileChoice::kCoordinatorDefault:
+      return "default";
+  }
+  return "?";
+}
 
 class BitsEqualLocal : public ::testing::TestWithParam<BitsCase> {};
 
 TEST_P(BitsEqualLocal, SampleScenes) {
   const BitsCase c = GetParam();
-  Cluster cluster;
+  Cluster cluster({"--default-tile", std::to_string(kDefaultTile)});
   for (int i = 0; i < c.workers; ++i) cluster.AddWorker(1);
   ASSERT_TRUE(cluster.WaitForWorkers(c.workers)) << cluster.Logs();
   std::vector<fs::path> scenes = SampleScenes();
   scenes.push_back(WriteTestScene(cluster.dir() / "own"));
+  int requested_tile = 0;  // 0: the request leaves the tile size to the coordinator.
+  int expected_tile = kDefaultTile;
+  switch (c.tile) {
+    case TileChoice::kOne:
+      requested_tile = expected_tile = 1;
+      break;
+    case TileChoice::kSixteen:
+      requested_tile = expected_tile = 16;
+      break;
+    case TileChoice::kWholeImage:
+      requested_tile = expected_tile = 80;  // >= max(width, height): one tile.
+      break;
+    case TileChoice::kCoordinatorDefault:
+      break;
+  }
+  const int64_t expected_tiles = CeilDiv(kWidth, expected_tile) * CeilDiv(kHeight, expected_tile);
   // Workers whose results were accepted, over all scenes. Counted over the whole run, not per
-  // job: a 64x48 job can finish in under 100 ms, before a worker that is still fetching the
+  // job: a small job can finish in under 100 ms, before a worker that is still fetching the
   // scene and building its BVH delivers anything (seen once on a loaded machine).
   std::set<std::string> credited_workers;
   for (const fs::path& scene : scenes) {
-    const int tile = c.tile == 0 ? 64 : c.tile;
-    const std::string id = SubmitOrDie(cluster, Job(scene, 64, 48, tile));
+    JobRequest request = Job(scene, kWidth, kHeight, requested_tile);
+    request.seed = kSeed;
+    request.light_samples = kLightSamples;
+    const std::string id = SubmitOrDie(cluster, request);
     ASSERT_FALSE(id.empty());
     auto done = cluster.WaitForJob(id, absl::Seconds(60));
     ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
-    if (c.tile == 0) {
-      EXPECT_EQ(done->tiles_total(), 1);
-    }
+    EXPECT_EQ(done->tile_size(), expected_tile) << scene;
+    EXPECT_EQ(done->tiles_total(), expected_tiles) << scene;
+    EXPECT_EQ(done->settings().seed(), kSeed) << scene;
+    EXPECT_EQ(done->settings().light_samples(), kLightSamples) << scene;
     ExpectSameAsLocal(cluster, id, scene);
+    int64_t credited = 0;
     for (const v1::WorkerTileCount& w : done->worker_tiles()) {
+      credited += w.tiles();
       if (w.tiles() > 0) credited_workers.insert(w.worker_id());
     }
+    EXPECT_EQ(credited, done->tiles_total()) << "every tile is credited to exactly one worker";
   }
-  if (c.workers == 3 && c.tile == 1) {
+  // One tile per job cannot spread over three workers; every other case has tiles to share.
+  if (c.workers == 3 && c.tile != TileChoice::kWholeImage) {
     EXPECT_EQ(credited_workers.size(), 3u) << "every worker should get tiles";
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(TilesAndWorkers, BitsEqualLocal,
-                         ::testing::Values(BitsCase{1, 1}, BitsCase{1, 16}, BitsCase{1, 64},
-                                           BitsCase{1, 0}, BitsCase{3, 1}, BitsCase{3, 16},
-                                           BitsCase{3, 64}, BitsCase{3, 0}),
-                         [](const auto& test_info) {
-                           const BitsCase& c = test_info.param;
-                           return absl::StrCat(
-                               c.workers, "workers_tile",
-                               c.tile == 0 ? std::string("whole") : std::to_string(c.tile));
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    TilesAndWorkers, BitsEqualLocal,
+    ::testing::Values(BitsCase{1, TileChoice::kOne}, BitsCase{1, TileChoice::kSixteen},
+                      BitsCase{1, TileChoice::kWholeImage},
+                      BitsCase{1, TileChoice::kCoordinatorDefault}, BitsCase{3, TileChoice::kOne},
+                      BitsCase{3, TileChoice::kSixteen}, BitsCase{3, TileChoice::kWholeImage},
+                      BitsCase{3, TileChoice::kCoordinatorDefault}),
+    [](const auto& test_info) {
+      const BitsCase& c = test_info.param;
+      return absl::StrCat(c.workers, "workers_tile", TileChoiceName(c.tile));
+    });
+
+// The comparisons above would be vacuous if the seed and light samples changed nothing.
+TEST(RenderService, SeedAndLightSamplesChangeTheLocalRender) {
+  const fs::path dir = MakeTempDir("knobs");
+  const fs::path scene = WriteTestScene(dir);
+  auto chosen = RenderLocally(scene, kWidth, kHeight, 2, 3, kLightSamples, kSeed);
+  auto other_seed = RenderLocally(scene, kWidth, kHeight, 2, 3, kLightSamples, kSeed + 1);
+  auto own_samples = RenderLocally(scene, kWidth, kHeight, 2, 3, 0, kSeed);
+  ASSERT_TRUE(chosen.ok() && other_seed.ok() && own_samples.ok());
+  EXPECT_NE(CompareBits(*chosen, *other_seed), "") << "the seed changes nothing";
+  EXPECT_NE(CompareBits(*chosen, *own_samples), "") << "light_samples changes nothing";
+  fs::remove_all(dir);
+}
+
+// Job ray counts are the sum of the accepted tiles' counts: they equal the core's counts for
+// the whole frame, field by field, including samples clamped for overflowing radiance.
+TEST(RenderService, JobRayCountsEqualTheCoreRender) {
+  Cluster cluster;
+  cluster.AddWorker(1);
+  cluster.AddWorker(1);
+  ASSERT_TRUE(cluster.WaitForWorkers(2)) << cluster.Logs();
+  const fs::path dir = cluster.dir() / "scene";
+  WriteTestScene(dir);
+  // The test scene plus a lamp whose intensity / d^2 overflows float: some samples clamp.
+  std::string text;
+  {
+    std::ifstream in(dir / "scene.json");
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const std::string lights = "\"lights\": [";
+  ASSERT_NE(text.find(lights), std::string::npos);
+  text.insert(text.find(lights) + lights.size(),
+              R"({"type": "point", "position": [0, 2, 1], "intensity": 3e38}, )");
+  const fs::path scene = dir / "overflow.json";
+  std::ofstream(scene) << text;
+  JobRequest request = Job(scene, kWidth, kHeight, 16, /*spp=*/2, /*depth=*/3);
+  request.seed = kSeed;
+  const std::string id = SubmitOrDie(cluster, request);
+  auto done = cluster.WaitForJob(id);
+  ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
+  ASSERT_EQ(done->state(), v1::JOB_STATE_COMPLETED) << done->error() << cluster.Logs();
+  RenderStats local;
+  ASSERT_TRUE(RenderLocally(scene, kWidth, kHeight, 2, 3, 0, kSeed, &local).ok());
+  EXPECT_GT(local.shadow_rays, 0u);
+  EXPECT_GT(local.secondary_rays, 0u);
+  EXPECT_GT(local.clamped_samples, 0u);
+  EXPECT_EQ(done->rays().primary_rays(), local.primary_rays);
+  EXPECT_EQ(done->rays().shadow_rays(), local.shadow_rays);
+  EXPECT_EQ(done->rays().secondary_rays(), local.secondary_rays);
+  EXPECT_EQ(done->rays().clamped_samples(), local.clamped_samples);
+  ExpectSameAsLocal(cluster, id, scene);
+}
 
 // ---- Tile precision ------------------------------------------------------------------------
 
@@ -206,8 +312,9 @@ TEST(RenderService, Float16PreviewTilesHaveHalfTheBytes) {
 
 // ---- Failures ---------------------------------------------------------------------------
 
+// Without speculative duplicates only requeueing can finish the tiles the lost workers held.
 TEST(RenderService, SigkillAndSigstopMidJobStillCompleteWithSameBits) {
-  Cluster cluster({"--heartbeat-timeout", "1"});
+  Cluster cluster({"--heartbeat-timeout", "1", "--no-duplicates"});
   for (int i = 0; i < 3; ++i) cluster.AddWorker(1);
   ASSERT_TRUE(cluster.WaitForWorkers(3)) << cluster.Logs();
   const fs::path scene = SourceDir() / "scenes" / "cornell_box.json";
@@ -234,6 +341,9 @@ TEST(RenderService, SigkillAndSigstopMidJobStillCompleteWithSameBits) {
       },
       absl::Seconds(5)))
       << cluster.ListWorkers()->DebugString();
+  const v1::CoordinatorStats stats = cluster.Stats();
+  EXPECT_GT(stats.tiles_requeued(), 0) << stats.DebugString();
+  EXPECT_EQ(stats.duplicates_dispatched(), 0) << stats.DebugString();
   cluster.worker(1).Signal(SIGCONT);
 }
 
@@ -257,9 +367,10 @@ TEST(RenderService, WorkerStartedMidJobReceivesTiles) {
 TEST(RenderService, TwoJobsBothCompleteHigherPriorityFirst) {
   Cluster cluster;
   const fs::path scene = SourceDir() / "scenes" / "cornell_box.json";
+  // Same size, the low-priority job submitted first: only the priority can put the other ahead.
   JobRequest low = Job(scene, 128, 96, 8, 8);
   low.priority = 0;
-  JobRequest high = Job(scene, 64, 48, 8, 8);
+  JobRequest high = low;
   high.priority = 10;
   const std::string low_id = SubmitOrDie(cluster, low);
   const std::string high_id = SubmitOrDie(cluster, high);
@@ -270,52 +381,75 @@ TEST(RenderService, TwoJobsBothCompleteHigherPriorityFirst) {
   EXPECT_EQ(low_st->state(), v1::JOB_STATE_QUEUED);
   EXPECT_EQ(high_st->queue_position(), 0);
   EXPECT_EQ(low_st->queue_position(), 1);
-  cluster.AddWorker(2);
-  auto low_done = cluster.WaitForJob(low_id, absl::Seconds(90));
+  // One worker, one thread: tiles are rendered strictly in dispatch order.
+  cluster.AddWorker(1);
   auto high_done = cluster.WaitForJob(high_id, absl::Seconds(90));
-  ASSERT_TRUE(low_done.ok() && high_done.ok()) << cluster.Logs();
-  EXPECT_EQ(low_done->state(), v1::JOB_STATE_COMPLETED);
+  // Read at once: the low-priority job has had at most a window of tiles so far.
+  auto low_when_high_done = cluster.GetJob(low_id);
+  ASSERT_TRUE(high_done.ok() && low_when_high_done.ok()) << cluster.Logs();
   EXPECT_EQ(high_done->state(), v1::JOB_STATE_COMPLETED);
-  const auto end = [](const v1::JobStatus& s) {
-    return absl::FromUnixSeconds(s.end_time().seconds()) + absl::Nanoseconds(s.end_time().nanos());
+  EXPECT_LT(low_when_high_done->tiles_done(), low_when_high_done->tiles_total() / 4)
+      << "the low-priority job got tiles before the high-priority one was done";
+  auto low_done = cluster.WaitForJob(low_id, absl::Seconds(90));
+  ASSERT_TRUE(low_done.ok()) << cluster.Logs();
+  EXPECT_EQ(low_done->state(), v1::JOB_STATE_COMPLETED);
+  const auto time = [](const google::protobuf::Timestamp& t) {
+    return absl::FromUnixSeconds(t.seconds()) + absl::Nanoseconds(t.nanos());
   };
-  EXPECT_LT(end(*high_done), end(*low_done));
+  EXPECT_LE(time(high_done->start_time()), time(low_done->start_time()));
+  EXPECT_LT(time(high_done->end_time()), time(low_done->end_time()));
   ExpectSameAsLocal(cluster, high_id, scene);
+  ExpectSameAsLocal(cluster, low_id, scene);
 }
 
 TEST(RenderService, CancelStopsWorkOnWorkers) {
-  Cluster cluster;
+  // Fast heartbeats bring the workers' counters in quickly; no duplicates, so every dispatched
+  // tile went to exactly one worker and must end there as rendered or cancelled.
+  Cluster cluster({"--heartbeat-timeout", "1", "--no-duplicates"});
   cluster.AddWorker(1);
   cluster.AddWorker(1);
   ASSERT_TRUE(cluster.WaitForWorkers(2));
   const fs::path scene = SourceDir() / "scenes" / "cornell_box.json";
+  // 300 slow tiles: tens of seconds of work for two one-thread workers.
   const std::string id = SubmitOrDie(cluster, Job(scene, 320, 240, 16, 64));
   ASSERT_TRUE(cluster.WaitForFirstTile(id));
   auto cancelled = client::Cancel(Call(cluster), id);
   ASSERT_TRUE(cancelled.ok()) << cancelled.status();
   EXPECT_EQ(cancelled->state, "CANCELLED");
-  auto rendered = [&] {
-    int64_t n = 0;
-    auto w = cluster.ListWorkers();
-    for (const auto& worker : w->workers()) n += worker.counters().tiles_rendered();
-    return n;
-  };
-  // Nothing is in flight any more, and after a heartbeat or two the counters stop moving.
+  // Every tile ever dispatched is accounted for by the workers: rendered or dropped. A worker
+  // that ignored the cancel would still be rendering its queue, and drop nothing.
+  v1::WorkerCounters totals;
+  v1::CoordinatorStats stats;
   ASSERT_TRUE(WaitFor(
       [&] {
-        auto w = cluster.ListWorkers();
-        int in_flight = 0;
-        for (const auto& worker : w->workers()) in_flight += worker.tiles_in_flight();
-        return in_flight == 0;
+        stats = cluster.Stats();
+        totals = cluster.WorkerTotals();
+        return totals.tiles_cancelled() > 0 &&
+               totals.tiles_rendered() + totals.tiles_cancelled() == stats.tiles_dispatched();
       },
-      absl::Seconds(5)));
-  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
-  const int64_t before = rendered();
-  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
-  EXPECT_EQ(rendered(), before);
+      absl::Seconds(10)))
+      << "rendered " << totals.tiles_rendered() << " + cancelled " << totals.tiles_cancelled()
+      << " != dispatched " << stats.tiles_dispatched() << "\n"
+      << cluster.Logs();
   auto st = cluster.GetJob(id);
-  EXPECT_LT(before, st->tiles_total());
+  ASSERT_TRUE(st.ok());
   EXPECT_EQ(st->state(), v1::JOB_STATE_CANCELLED);
+  EXPECT_LT(totals.tiles_rendered(), st->tiles_total() / 4) << "the workers kept rendering";
+  // Nothing of the cancelled job is left anywhere: a small job afterwards adds exactly its own
+  // tiles to the rendered count.
+  const std::string next = SubmitOrDie(cluster, Job(scene, 32, 32, 16, 1));
+  auto next_done = cluster.WaitForJob(next);
+  ASSERT_TRUE(next_done.ok()) << next_done.status();
+  EXPECT_EQ(next_done->state(), v1::JOB_STATE_COMPLETED);
+  v1::WorkerCounters after;
+  EXPECT_TRUE(WaitFor(
+      [&] {
+        after = cluster.WorkerTotals();
+        return after.tiles_rendered() >= totals.tiles_rendered() + next_done->tiles_total();
+      },
+      absl::Seconds(10)));
+  EXPECT_EQ(after.tiles_rendered(), totals.tiles_rendered() + next_done->tiles_total());
+  EXPECT_EQ(after.tiles_cancelled(), totals.tiles_cancelled());
 }
 
 TEST(RenderService, RepeatedJobUploadsNothingAndBuildsNoBvh) {
@@ -327,61 +461,76 @@ TEST(RenderService, RepeatedJobUploadsNothingAndBuildsNoBvh) {
   auto first = client::Submit(Call(cluster), Job(scene, 64, 48, 8));
   ASSERT_TRUE(first.ok()) << first.status();
   EXPECT_GT(first->upload.files_uploaded, 1);  // The scene and its mesh.
-  ASSERT_TRUE(cluster.WaitForJob(first->job_id).ok());
-  auto totals = [&](int64_t* builds, int64_t* fetched, int64_t* rendered) {
-    *builds = *fetched = *rendered = 0;
-    auto w = cluster.ListWorkers();
-    for (const auto& worker : w->workers()) {
-      *builds += worker.counters().scene_builds();
-      *fetched += worker.counters().files_fetched();
-      *rendered += worker.counters().tiles_rendered();
-    }
-    return *w;
-  };
-  int64_t builds = 0, fetched = 0, rendered = 0;
+  auto first_done = cluster.WaitForJob(first->job_id);
+  ASSERT_TRUE(first_done.ok()) << first_done.status();
   // Heartbeats carry the counters; wait until both workers reported their first job's tiles.
+  v1::WorkerCounters cold;
   ASSERT_TRUE(WaitFor(
       [&] {
-        totals(&builds, &fetched, &rendered);
-        return rendered >= 48 && builds == 2;
+        cold = cluster.WorkerTotals();
+        return cold.tiles_rendered() >= first_done->tiles_total() && cold.scene_builds() == 2;
       },
-      absl::Seconds(10)));
-  const auto before = totals(&builds, &fetched, &rendered).stats();
+      absl::Seconds(10)))
+      << cold.DebugString();
+  const v1::CoordinatorStats cold_stats = cluster.Stats();
+  // The cold run moved the files: uploaded once, each worker fetched the scene and its mesh.
+  EXPECT_EQ(cold_stats.files_uploaded(), first->upload.files_uploaded);
+  EXPECT_GE(cold.files_fetched(), 2 * first->upload.files);
+  EXPECT_GT(cold.bytes_fetched(), 0);
+  EXPECT_EQ(cold_stats.files_served(), cold.files_fetched());
 
   auto second = client::Submit(Call(cluster), Job(scene, 64, 48, 16, 2));
   ASSERT_TRUE(second.ok()) << second.status();
   EXPECT_EQ(second->upload.files_uploaded, 0);
-  ASSERT_TRUE(cluster.WaitForJob(second->job_id).ok());
-  int64_t builds2 = 0, fetched2 = 0, rendered2 = 0;
+  auto second_done = cluster.WaitForJob(second->job_id);
+  ASSERT_TRUE(second_done.ok()) << second_done.status();
+  v1::WorkerCounters warm;
   ASSERT_TRUE(WaitFor(
       [&] {
-        totals(&builds2, &fetched2, &rendered2);
-        return rendered2 >= rendered + 12;
+        warm = cluster.WorkerTotals();
+        return warm.tiles_rendered() >= cold.tiles_rendered() + second_done->tiles_total();
       },
       absl::Seconds(10)));
-  const auto after = totals(&builds2, &fetched2, &rendered2).stats();
-  EXPECT_EQ(after.files_uploaded(), before.files_uploaded());
-  EXPECT_EQ(after.bytes_uploaded(), before.bytes_uploaded());
-  EXPECT_EQ(after.files_served(), before.files_served());
-  EXPECT_EQ(builds2, builds) << "the second job rebuilt a BVH";
-  EXPECT_EQ(fetched2, fetched) << "the second job transferred files";
+  const v1::CoordinatorStats warm_stats = cluster.Stats();
+  EXPECT_EQ(warm_stats.files_uploaded(), cold_stats.files_uploaded());
+  EXPECT_EQ(warm_stats.bytes_uploaded(), cold_stats.bytes_uploaded());
+  EXPECT_EQ(warm_stats.files_served(), cold_stats.files_served());
+  EXPECT_EQ(warm.files_fetched(), cold.files_fetched()) << "the second job transferred files";
+  EXPECT_EQ(warm.bytes_fetched(), cold.bytes_fetched());
+  EXPECT_EQ(warm.scene_builds(), cold.scene_builds()) << "the second job rebuilt a BVH";
+  // Every tile of the second job was rendered on a scene already in a worker's cache.
+  EXPECT_GE(warm.scene_cache_hits() - cold.scene_cache_hits(), second_done->tiles_total());
   ExpectSameAsLocal(cluster, second->job_id, scene);
 }
 
+// A draining worker hands its queued tiles back at once; the other worker renders them long
+// before the heartbeat timeout or the tile lease could have requeued them.
 TEST(RenderService, WorkerDrainsOnSigterm) {
-  Cluster cluster;
-  cluster.AddWorker(1);
-  cluster.AddWorker(1);
+  Cluster cluster({"--heartbeat-timeout", "60", "--tile-lease", "60"});
+  cluster.AddWorker(1, {"--name", "drainer"});
+  cluster.AddWorker(1, {"--name", "stayer"});
   ASSERT_TRUE(cluster.WaitForWorkers(2));
   const fs::path scene = SourceDir() / "scenes" / "cornell_box.json";
-  const std::string id = SubmitOrDie(cluster, Job(scene, 128, 96, 8, 16));
-  ASSERT_TRUE(cluster.WaitForFirstTile(id));
+  // Many fast tiles: the scheduler gives each worker a window of several tiles ahead.
+  const std::string id = SubmitOrDie(cluster, Job(scene, 256, 192, 4, 4));
+  // One render thread holding three tiles or more has tiles waiting in its queue.
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        auto w = cluster.FindWorker("drainer");
+        return w && w->tiles_in_flight() >= 3;
+      },
+      absl::Seconds(30)))
+      << cluster.Logs();
+  const absl::Time sigterm = absl::Now();
   cluster.worker(0).Signal(SIGTERM);
   EXPECT_EQ(cluster.worker(0).Wait(absl::Seconds(30)), 0) << cluster.Logs();
-  auto done = cluster.WaitForJob(id, absl::Seconds(90));
-  ASSERT_TRUE(done.ok()) << done.status();
+  auto done = cluster.WaitForJob(id, absl::Seconds(30));
+  ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
+  EXPECT_LT(absl::Now() - sigterm, absl::Seconds(30));
   ExpectSameAsLocal(cluster, id, scene);
-  EXPECT_EQ(cluster.ListWorkers()->stats().workers_lost(), 0);
+  const v1::CoordinatorStats stats = cluster.Stats();
+  EXPECT_GT(stats.tiles_returned(), 0) << stats.DebugString();
+  EXPECT_EQ(stats.workers_lost(), 0) << stats.DebugString();
 }
 
 TEST(RenderService, WatchStreamsProgressAndPreviewTiles) {
@@ -453,8 +602,65 @@ TEST(Cli, SubmitWritesTheImageAndRenderMatchesTheCore) {
   EXPECT_NE(
       RunCli({"status", "job-424242", "--coordinator", cluster.address()}, cluster.dir() / "c.log"),
       0);
-  EXPECT_EQ(RunCli({"workers", "--coordinator", cluster.address()}, cluster.dir() / "d.log"), 0);
   EXPECT_EQ(RunCli({"--help"}, cluster.dir() / "e.log"), 0);
+}
+
+// `tilecast workers`: one line per worker and the coordinator's stats line of
+// docs/operations.md, with the counts of what this cluster did.
+TEST(Cli, WorkersPrintsEachWorkerAndTheCoordinatorStats) {
+  Cluster cluster;
+  cluster.AddWorker(2, {"--name", "cli-worker"});
+  ASSERT_TRUE(cluster.WaitForWorkers(1));
+  const fs::path scene = WriteTestScene(cluster.dir() / "scene");
+  const fs::path out = cluster.dir() / "out.exr";
+  std::string printed;
+  ASSERT_EQ(
+      cluster.RunCli({"submit", scene.string(), "-o", out.string(), "--tile", "16"}, &printed), 0)
+      << printed;
+  // 64x48 in 16-pixel tiles: 12 tiles, all rendered by the one worker (heartbeat permitting).
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        auto w = cluster.FindWorker("cli-worker");
+        return w && w->counters().tiles_rendered() == 12;
+      },
+      absl::Seconds(10)));
+  ASSERT_EQ(cluster.RunCli({"workers"}, &printed), 0) << printed;
+  EXPECT_NE(printed.find("w-1    ACTIVE   threads=2 in_flight=0"), std::string::npos) << printed;
+  EXPECT_NE(printed.find(" rendered=12 scene_builds=1 "), std::string::npos) << printed;
+  EXPECT_NE(printed.find(" name=cli-worker "), std::string::npos) << printed;
+  EXPECT_NE(printed.find("coordinator: workers=1 jobs_submitted=1 files_uploaded=2 "),
+            std::string::npos)
+      << printed;
+  EXPECT_NE(printed.find(" files_served=2 tiles_dispatched=12 duplicates=0 duplicate_results=0 "
+                         "tiles_requeued=0 tiles_returned=0 workers_lost=0 draining=no\n"),
+            std::string::npos)
+      << printed;
+}
+
+// The coordinator logs its whole configuration once at start (operators read it to check
+// flags and environment took effect).
+TEST(Cli, CoordinatorStartedLogLineCarriesItsConfig) {
+  Cluster cluster({"--default-tile", "24", "--max-queued-jobs", "5", "--no-duplicates",
+                   "--heartbeat-timeout", "3"});
+  std::string line;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const std::string log = cluster.coordinator().log_text();
+        const size_t at = log.find("event=coordinator_started");
+        if (at == std::string::npos) return false;
+        line = log.substr(at, log.find('\n', at) - at);
+        return true;
+      },
+      absl::Seconds(5)))
+      << cluster.Logs();
+  const std::string port = cluster.address().substr(cluster.address().rfind(':') + 1);
+  EXPECT_NE(line.find(absl::StrCat("port=", port, " listen=127.0.0.1:0 data_dir=")),
+            std::string::npos)
+      << line;
+  EXPECT_NE(line.find(" default_tile=24 "), std::string::npos) << line;
+  EXPECT_NE(line.find(" max_queued_jobs=5 heartbeat_timeout=3s tile_lease=2m "), std::string::npos)
+      << line;
+  EXPECT_NE(line.find(" duplicates=off keepalive="), std::string::npos) << line;
 }
 
 TEST(Cli, QualityPresetSetsTheKnobsItWasNotGiven) {
