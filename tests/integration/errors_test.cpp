@@ -349,7 +349,7 @@ TEST(Quality, PresetFillsWhatTheRequestLeavesUnset) {
   // Without a preset, unset knobs are still an error naming the field.
   auto no_preset = preset_only;
   no_preset.clear_quality();
-  EXPECT_STATUS(Submit(stub, no_preset), INVALID_ARGUMENT, "settings.spp");
+  EXPECT_STATUS(Submit(stub, no_preset), INVALID_ARGUMENT, "settings.spp: must be >= 1");
 }
 
 TEST(Errors, HealthAndUnavailableWhileDraining) {

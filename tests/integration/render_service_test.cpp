@@ -511,13 +511,16 @@ TEST(RenderService, WorkerDrainsOnSigterm) {
   cluster.AddWorker(1, {"--name", "stayer"});
   ASSERT_TRUE(cluster.WaitForWorkers(2));
   const fs::path scene = SourceDir() / "scenes" / "cornell_box.json";
-  // Many fast tiles: the scheduler gives each worker a window of several tiles ahead.
-  const std::string id = SubmitOrDie(cluster, Job(scene, 256, 192, 4, 4));
-  // One render thread holding three tiles or more has tiles waiting in its queue.
+  // Tiles of a few milliseconds: once the scheduler has measured the drainer's rate it keeps
+  // about 50 ms of tiles queued there (threads + rate * 50 ms). Much faster tiles would not do:
+  // the worker would finish each batch before the next assignment arrives, queue empty.
+  const std::string id = SubmitOrDie(cluster, Job(scene, 128, 96, 8, 64));
+  // Holding three tiles or more, having delivered some (so the window is the measured one), a
+  // one-thread worker has tiles waiting in its queue.
   ASSERT_TRUE(WaitFor(
       [&] {
         auto w = cluster.FindWorker("drainer");
-        return w && w->tiles_in_flight() >= 3;
+        return w && w->tiles_credited() >= 5 && w->tiles_in_flight() >= 3;
       },
       absl::Seconds(30)))
       << cluster.Logs();
