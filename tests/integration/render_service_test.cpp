@@ -368,7 +368,9 @@ TEST(RenderService, TwoJobsBothCompleteHigherPriorityFirst) {
   Cluster cluster;
   const fs::path scene = SourceDir() / "scenes" / "cornell_box.json";
   // Same size, the low-priority job submitted first: only the priority can put the other ahead.
-  JobRequest low = Job(scene, 128, 96, 8, 8);
+  // 768 tiles each: far more than the worker's window (up to ~80 of these sub-millisecond
+  // tiles) plus what it renders while the test polls, so the check below has a clear margin.
+  JobRequest low = Job(scene, 256, 192, 8, 8);
   low.priority = 0;
   JobRequest high = low;
   high.priority = 10;
