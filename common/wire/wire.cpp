@@ -74,6 +74,7 @@ RenderStats FromProto(const v1::RayStats& s) {
   r.primary_rays = s.primary_rays();
   r.shadow_rays = s.shadow_rays();
   r.secondary_rays = s.secondary_rays();
+  r.clamped_samples = s.clamped_samples();
   return r;
 }
 
@@ -82,6 +83,7 @@ v1::RayStats ToProto(const RenderStats& stats) {
   out.set_primary_rays(stats.primary_rays);
   out.set_shadow_rays(stats.shadow_rays);
   out.set_secondary_rays(stats.secondary_rays);
+  out.set_clamped_samples(stats.clamped_samples);
   return out;
 }
 
@@ -155,9 +157,13 @@ absl::StatusOr<ImageFormat> FromProto(v1::ImageFormat format, std::string_view f
       return ImageFormat::kTiff;
     case v1::IMAGE_FORMAT_JPEG:
       return ImageFormat::kJpeg;
+    case v1::IMAGE_FORMAT_UNSPECIFIED:
+      return absl::InvalidArgumentError(
+          absl::StrCat(std::string(field), ": required (EXR, PNG, TIFF or JPEG)"));
     default:
-      return absl::InvalidArgumentError(absl::StrCat(
-          std::string(field), ": required (EXR, PNG, TIFF or JPEG), got ", int(format)));
+      return absl::InvalidArgumentError(
+          absl::StrCat(std::string(field), ": ", int(format),
+                       " is not an ImageFormat (EXR, PNG, TIFF or JPEG)"));
   }
 }
 

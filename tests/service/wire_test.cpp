@@ -38,14 +38,17 @@ TEST(Wire, RayStatsKeepEveryCounter) {
   stats.primary_rays = 1;
   stats.shadow_rays = 22;
   stats.secondary_rays = 333;
+  stats.clamped_samples = 4444;
   const v1::RayStats proto = ToProto(stats);
   EXPECT_EQ(proto.primary_rays(), 1u);
   EXPECT_EQ(proto.shadow_rays(), 22u);
   EXPECT_EQ(proto.secondary_rays(), 333u);
+  EXPECT_EQ(proto.clamped_samples(), 4444u);
   const RenderStats back = FromProto(proto);
   EXPECT_EQ(back.primary_rays, 1u);
   EXPECT_EQ(back.shadow_rays, 22u);
   EXPECT_EQ(back.secondary_rays, 333u);
+  EXPECT_EQ(back.clamped_samples, 4444u);
 }
 
 TEST(Wire, RectsKeepTheirCorners) {
@@ -69,7 +72,10 @@ TEST(Wire, EveryEnumValueRoundTripsAndUnknownValuesNameTheField) {
   EXPECT_EQ(ToProto(ImageFormat::kJpeg), v1::IMAGE_FORMAT_JPEG);
   absl::StatusOr<ImageFormat> unspecified = FromProto(v1::IMAGE_FORMAT_UNSPECIFIED);
   EXPECT_EQ(unspecified.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(unspecified.status().message().substr(0, 8), "format: ");
+  EXPECT_EQ(unspecified.status().message(), "format: required (EXR, PNG, TIFF or JPEG)");
+  absl::StatusOr<ImageFormat> newer = FromProto(static_cast<v1::ImageFormat>(9), "status.format");
+  EXPECT_EQ(newer.status().message(),
+            "status.format: 9 is not an ImageFormat (EXR, PNG, TIFF or JPEG)");
 
   for (JobState s : {JobState::kQueued, JobState::kRunning, JobState::kCompleted, JobState::kFailed,
                      JobState::kCancelled}) {
