@@ -16,6 +16,7 @@
 #include "proto/rpc_util.h"
 #include "worker/core/quality_presets.h"
 #include "worker/image/image_io.h"
+#include "worker/scene/scene_parser.h"
 
 namespace tilecast::client {
 namespace {
@@ -82,17 +83,19 @@ void AddJobFlags(CLI::App* cmd, SubmitArgs* a) {
                   "(.exr keeps linear float; .png .tif .jpg are 8-bit sRGB). Default: "
                   "SCENE's name with .png");
   cmd->add_option("--size", a->size, "Image size WxH in pixels (default: the scene's)");
+  // The ranges are the scene format's bounds (which the coordinator enforces too), so --help
+  // states the real limits and a bad value fails here, before the scene is uploaded.
   cmd->add_option("--spp", a->request.spp, "Samples per pixel (default: the scene's)")
-      ->check(CLI::Range(1, 1 << 16));
+      ->check(CLI::Range(1, scene_internal::kMaxSpp));
   cmd->add_option("--max-depth", a->request.max_depth, "Bounce limit (default: the scene's)")
-      ->check(CLI::Range(0, 1000));
+      ->check(CLI::Range(0, scene_internal::kMaxDepth));
   cmd->add_option("--tile", a->request.tile_size,
-                  "Tile edge in pixels (0: the coordinator's "
-                  "default, 32)")
+                  "Tile edge in pixels (0: the coordinator's --default-tile)")
+      ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--light-samples", a->request.light_samples,
                   "Area-light samples per shading point (default: each light's own)")
-      ->check(CLI::Range(1, 4096));
+      ->check(CLI::Range(1, scene_internal::kMaxAreaLightSamples));
   cmd->add_option("--quality", a->request.quality,
                   "Quality preset: draft, preview or final (docs/quality-presets.md); it sets "
                   "--spp, --max-depth and --light-samples unless they are given")
@@ -108,7 +111,8 @@ void AddJobFlags(CLI::App* cmd, SubmitArgs* a) {
         absl::StatusOr<TilePrecision> p = ParseTilePrecision(name, "--tile-precision");
         return p.ok() ? "" : std::string(p.status().message());
       });
-  cmd->add_option("--seed", a->request.seed, "Random seed mixed into every pixel");
+  cmd->add_option("--seed", a->request.seed, "Random seed mixed into every pixel")
+      ->capture_default_str();
 }
 
 absl::Status PrepareJob(SubmitArgs* a) {
@@ -189,11 +193,13 @@ int RunCli(int argc, char** argv) {
   };
 
   SubmitArgs render_args;
-  CLI::App* render = app.add_subcommand("render",
-                                        "Render SCENE on this machine through an "
-                                        "in-process coordinator and worker (gRPC in-process channels)");
+  CLI::App* render =
+      app.add_subcommand("render",
+                         "Render SCENE on this machine through an "
+                         "in-process coordinator and worker (gRPC in-process channels)");
   AddJobFlags(render, &render_args);
   render->add_option("--threads", render_args.threads, "Render threads (0: all cores)")
+      ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   render->add_flag("-v,--verbose", render_args.verbose, "Log the services' events");
 
@@ -204,6 +210,7 @@ int RunCli(int argc, char** argv) {
   AddJobFlags(submit, &submit_args);
   add_common(submit);
   submit->add_option("--priority", submit_args.request.priority, "-100..100, higher first")
+      ->capture_default_str()
       ->check(CLI::Range(-100, 100));
   submit->add_flag("--detach", submit_args.detach, "Print the job id and return at once");
   submit
