@@ -5,7 +5,7 @@ include(GoogleTest)
 set(TILECAST_SHARED_SCENES "${PROJECT_SOURCE_DIR}/../shared/scenes" CACHE PATH
     "Folder with the shared test meshes (Stanford bunny, Cornell boxes, ...)")
 
-foreach(suite core scene image service integration numerics)
+foreach(suite core scene image service integration numerics docs)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
     add_subdirectory(${suite})
   endif()
