@@ -157,6 +157,7 @@ struct DocRow {
   std::optional<std::string> env;
   std::optional<std::string> default_value;
   bool required = false;
+  std::string meaning;
 };
 
 std::map<std::string, std::vector<DocRow>> ParseFlagTables(const std::string& markdown) {
@@ -204,6 +205,7 @@ std::map<std::string, std::vector<DocRow>> ParseFlagTables(const std::string& ma
     } else if (default_cell.rfind("required", 0) == 0) {
       row.required = true;
     }
+    row.meaning = cell("meaning");
     tables[binary].push_back(row);
   }
   return tables;
@@ -236,6 +238,15 @@ void ExpectDocumented(const std::string& command, const Help& help,
         << Describe(option.default_value);
     EXPECT_EQ(row->required, option.required)
         << where << (option.required ? "--help says REQUIRED" : "documented as required");
+    // A range check shows in --help as "INT in [A - B]"; the doc must give it as "[A, B]".
+    static const std::regex kRange(R"(in \[(-?[0-9]+) - (-?[0-9]+)\])");
+    std::smatch range;
+    if (std::regex_search(option.type, range, kRange)) {
+      const std::string expected = "[" + range[1].str() + ", " + range[2].str() + "]";
+      EXPECT_NE(row->meaning.find(expected), std::string::npos)
+          << where << "--help checks the range " << expected << ", the meaning does not say so: \""
+          << row->meaning << "\"";
+    }
   }
   for (const auto& [name, option] : help.options) {
     if (name == "--help") continue;
@@ -318,31 +329,34 @@ TEST(OperationsDoc, WrongRowsAreReported) {
       "| flag | env | default | meaning |\n"
       "| --- | --- | --- | --- |\n"
       "| `--default-tile` | `TILECAST_DEFAULT_TILE` | `16` | |\n"
-      "| `--max-depth` | `TILECAST_MAX_DEPTH` | `5` | |\n"
+      "| `--max-depth` | `TILECAST_MAX_DEPTH` | `5` | bounces, in [0, 1000] |\n"
       "| `--coordinator` | `TILECAST_COORDINATOR` | required | |\n");
   std::vector<const DocRow*> rows = RowsFor(tables.at("x"), "x");
   ASSERT_EQ(rows.size(), 3u);
   EXPECT_EQ(rows[0]->default_value, "16");
   EXPECT_EQ(rows[1]->env, "TILECAST_MAX_DEPTH");
   EXPECT_TRUE(rows[2]->required);
-  // Three mismatches: the default of --default-tile, the env of --max-depth, the undocumented
-  // --no-duplicates.
+  // Four mismatches: the default of --default-tile, the env and the range of --max-depth, the
+  // undocumented --no-duplicates.
   ::testing::TestPartResultArray failures;
   {
     ::testing::ScopedFakeTestPartResultReporter reporter(
         ::testing::ScopedFakeTestPartResultReporter::INTERCEPT_ONLY_CURRENT_THREAD, &failures);
     ExpectDocumented("x", help, rows);
   }
-  ASSERT_EQ(failures.size(), 3);
+  ASSERT_EQ(failures.size(), 4);
   EXPECT_NE(std::string(failures.GetTestPartResult(0).message()).find("--help says `32`"),
             std::string::npos)
       << failures.GetTestPartResult(0).message();
   EXPECT_NE(std::string(failures.GetTestPartResult(1).message()).find("env `TILECAST_MAX_DEPTH`"),
             std::string::npos)
       << failures.GetTestPartResult(1).message();
-  EXPECT_NE(std::string(failures.GetTestPartResult(2).message()).find("lists --no-duplicates"),
+  EXPECT_NE(std::string(failures.GetTestPartResult(2).message()).find("range [0, 64]"),
             std::string::npos)
       << failures.GetTestPartResult(2).message();
+  EXPECT_NE(std::string(failures.GetTestPartResult(3).message()).find("lists --no-duplicates"),
+            std::string::npos)
+      << failures.GetTestPartResult(3).message();
 }
 
 // ---------------------------------------------------------------------------------------------
