@@ -15,8 +15,8 @@
 #include "client/embedded.h"
 #include "common/rpc/logging.h"
 #include "common/types/quality_presets.h"
+#include "common/types/render_settings.h"
 #include "worker/image/image_io.h"
-#include "worker/scene/scene_parser.h"
 
 namespace tilecast::client {
 namespace {
@@ -86,16 +86,16 @@ void AddJobFlags(CLI::App* cmd, SubmitArgs* a) {
   // The ranges are the scene format's bounds (which the coordinator enforces too), so --help
   // states the real limits and a bad value fails here, before the scene is uploaded.
   cmd->add_option("--spp", a->request.spp, "Samples per pixel (default: the scene's)")
-      ->check(CLI::Range(1, scene_internal::kMaxSpp));
+      ->check(CLI::Range(1, kMaxSpp));
   cmd->add_option("--max-depth", a->request.max_depth, "Bounce limit (default: the scene's)")
-      ->check(CLI::Range(0, scene_internal::kMaxDepth));
+      ->check(CLI::Range(0, kMaxDepth));
   cmd->add_option("--tile", a->request.tile_size,
                   "Tile edge in pixels (0: the coordinator's --default-tile)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--light-samples", a->request.light_samples,
                   "Area-light samples per shading point (default: each light's own)")
-      ->check(CLI::Range(1, scene_internal::kMaxAreaLightSamples));
+      ->check(CLI::Range(1, kMaxLightSamples));
   cmd->add_option("--quality", a->request.quality,
                   "Quality preset: draft, preview or final (docs/quality-presets.md); it sets "
                   "--spp, --max-depth and --light-samples unless they are given")

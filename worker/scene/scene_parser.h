@@ -12,17 +12,19 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "common/types/render_settings.h"
 #include "worker/core/scene_desc.h"
 #include "worker/scene/json_fields.h"
 #include "worker/scene/mesh_import.h"
 
 namespace tilecast::scene_internal {
 
-// Bounds of the numeric settings (docs/scene-format.md).
-inline constexpr int kMaxImageSide = 65536;
-inline constexpr int kMaxSpp = 65536;
-inline constexpr int kMaxDepth = 64;
-inline constexpr int kMaxAreaLightSamples = 4096;
+// Bounds of the numeric settings (docs/scene-format.md): the render limits of RenderSettings,
+// which the renderer, the coordinator and the CLI enforce too.
+using ::tilecast::kMaxDepth;
+using ::tilecast::kMaxImageSide;
+using ::tilecast::kMaxSpp;
+inline constexpr int kMaxAreaLightSamples = ::tilecast::kMaxLightSamples;
 inline constexpr int kMaxGroupDepth = 100;
 
 // `path` is the material's JSON path ("materials.glass"); `name` becomes MaterialDesc::name.
