@@ -4,6 +4,7 @@
 #include <cmath>
 #include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/matrix_transform.hpp>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "worker/core/float_util.h"
@@ -11,25 +12,23 @@
 namespace tilecast {
 namespace {
 
-// Normalises v; false (leaving *out alone) when v has no usable direction (zero, NaN or Inf).
-bool TryNormalize(const glm::vec3& v, glm::vec3* out) {
+// v normalised; nothing when v has no usable direction (zero, NaN or Inf). Returned rather
+// than written through a pointer, so that normalising a vector in place cannot alias.
+std::optional<glm::vec3> TryNormalize(const glm::vec3& v) {
   const float length2 = glm::dot(v, v);
   if (length2 > 1e-30f && length2 < 1e30f) {  // The common case: one rsqrt-free division.
-    *out = v * (1.0f / std::sqrt(length2));
-    return true;
+    return v * (1.0f / std::sqrt(length2));
   }
   // Tiny vectors (whose squared length flushes to zero) and huge ones: rescale first.
-  if (!AllFinite(v)) return false;
+  if (!AllFinite(v)) return std::nullopt;
   const float largest = std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)});
-  if (!(largest > 0.0f)) return false;
+  if (!(largest > 0.0f)) return std::nullopt;
   const glm::vec3 scaled = v / largest;
-  *out = scaled * (1.0f / std::sqrt(glm::dot(scaled, scaled)));
-  return true;
+  return scaled * (1.0f / std::sqrt(glm::dot(scaled, scaled)));
 }
 
 glm::vec3 SafeNormalize(const glm::vec3& v, const glm::vec3& fallback) {
-  glm::vec3 n;
-  return TryNormalize(v, &n) ? n : fallback;
+  return TryNormalize(v).value_or(fallback);
 }
 
 bool Finite(const glm::dvec3& v) {
@@ -215,19 +214,28 @@ RenderLight ConvertLight(const LightDesc& light, const glm::dvec3& origin) {
   return out;
 }
 
-// Transform of a point with error bounds (pbrt-v4 Transform::operator()(Point3fi)).
-void TransformPoint(const glm::mat4& m, const glm::vec3& p, const glm::vec3& p_error,
-                    glm::vec3* out, glm::vec3* out_error) {
+struct PointWithError {
+  glm::vec3 point;
+  glm::vec3 error;  // Conservative absolute bound per component.
+};
+
+// Transform of a point with error bounds (pbrt-v4 Transform::operator()(Point3fi)). Returns
+// its result: every output row reads all three input components, so writing the output in
+// place (the caller's natural `p = Transform(m, p)`) would feed row 0's result into rows 1
+// and 2.
+PointWithError TransformPoint(const glm::mat4& m, const glm::vec3& p, const glm::vec3& p_error) {
   constexpr float g3 = Gamma(3);
+  PointWithError out;
   for (int i = 0; i < 3; ++i) {
     const float value = m[0][i] * p.x + m[1][i] * p.y + m[2][i] * p.z + m[3][i];
     const float magnitude = std::abs(m[0][i] * p.x) + std::abs(m[1][i] * p.y) +
                             std::abs(m[2][i] * p.z) + std::abs(m[3][i]);
     const float carried = std::abs(m[0][i]) * p_error.x + std::abs(m[1][i]) * p_error.y +
                           std::abs(m[2][i]) * p_error.z;
-    (*out)[i] = value;
-    (*out_error)[i] = (g3 + 1.0f) * carried + g3 * magnitude;
+    out.point[i] = value;
+    out.error[i] = (g3 + 1.0f) * carried + g3 * magnitude;
   }
+  return out;
 }
 
 }  // namespace
@@ -364,7 +372,9 @@ void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surfa
     shading = b0 * mesh.normals[tri[0]] + b1 * mesh.normals[tri[1]] + b2 * mesh.normals[tri[2]];
   }
   if (instance) {
-    TransformPoint(instance->object_to_render, position, error, &position, &error);
+    const PointWithError transformed = TransformPoint(instance->object_to_render, position, error);
+    position = transformed.point;
+    error = transformed.error;
     geometric = instance->normal_to_render * geometric;
     if (!mesh.normals.empty()) shading = instance->normal_to_render * shading;
   }
@@ -372,13 +382,17 @@ void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surfa
   sp.position = position;
   sp.position_error = error;
   // Degenerate (zero-area) triangles have no normal; face the ray so shading stays finite.
-  if (!TryNormalize(geometric, &sp.geometric_normal)) {
-    sp.geometric_normal = SafeNormalize(-ray.dir, glm::vec3(0.0f, 0.0f, 1.0f));
-  }
-  if (mesh.normals.empty() || !TryNormalize(shading, &sp.shading_normal)) {
+  const std::optional<glm::vec3> geometric_normal = TryNormalize(geometric);
+  sp.geometric_normal =
+      geometric_normal ? *geometric_normal : SafeNormalize(-ray.dir, glm::vec3(0.0f, 0.0f, 1.0f));
+  const std::optional<glm::vec3> shading_normal =
+      mesh.normals.empty() ? std::nullopt : TryNormalize(shading);
+  if (!shading_normal) {
     sp.shading_normal = sp.geometric_normal;
-  } else if (glm::dot(sp.shading_normal, sp.geometric_normal) < 0.0f) {
-    sp.shading_normal = -sp.shading_normal;
+  } else if (glm::dot(*shading_normal, sp.geometric_normal) < 0.0f) {
+    sp.shading_normal = -*shading_normal;
+  } else {
+    sp.shading_normal = *shading_normal;
   }
   sp.material =
       instance && instance->material ? *instance->material : mesh.triangle_materials[hit.primitive];

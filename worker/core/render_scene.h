@@ -61,6 +61,11 @@ class RenderScene {
   const EmbreeAccelerator& accelerator() const { return *accelerator_; }
   int64_t bvh_bytes() const { return accelerator_->bvh_bytes(); }
   int64_t triangle_count() const { return triangle_count_; }
+  // How the meshes were laid out: placed-once meshes flattened into the top-level BVH, and
+  // placements of meshes used several times (instances of a shared BVH). Lets tests and
+  // benchmarks know which code path a scene exercises.
+  size_t top_mesh_count() const { return top_meshes_.size(); }
+  size_t instance_count() const { return instances_.size(); }
 
   // Recomputes the hit point from the primitive (never from origin + t*dir) with its error
   // bound, and the normals.
