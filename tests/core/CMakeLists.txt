@@ -2,10 +2,12 @@ add_executable(core_tests
   camera_test.cpp
   determinism_test.cpp
   image_io_test.cpp
+  instancing_test.cpp
   intersection_test.cpp
   shading_test.cpp
   tile_codec_test.cpp
 )
-target_link_libraries(core_tests PRIVATE tilecast::core tilecast::image_io GTest::gtest_main
+target_link_libraries(core_tests PRIVATE tilecast::core tilecast::image_io
+  OpenImageIO::OpenImageIO GTest::gtest_main
   tilecast::warnings tilecast::opt)
 gtest_discover_tests(core_tests PROPERTIES LABELS core)

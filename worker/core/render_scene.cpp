@@ -214,6 +214,17 @@ RenderLight ConvertLight(const LightDesc& light, const glm::dvec3& origin) {
   return out;
 }
 
+// m divided by its largest absolute entry. Normals only need a direction, and a uniform
+// factor keeps the map linear while its entries stay near 1 at any scale (an inverse
+// transpose grows as 1/scale).
+glm::dmat3 ScaledToUnitEntries(const glm::dmat3& m) {
+  double largest = 0.0;
+  for (int c = 0; c < 3; ++c) {
+    for (int r = 0; r < 3; ++r) largest = std::max(largest, std::abs(m[c][r]));
+  }
+  return largest > 0.0 && std::isfinite(largest) ? m / largest : m;
+}
+
 struct PointWithError {
   glm::vec3 point;
   glm::vec3 error;  // Conservative absolute bound per component.
@@ -278,7 +289,8 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> RenderScene::Build(const Scen
     const MeshData& data = *desc.meshes[inst.mesh];
     scene->triangle_count_ += int64_t(data.triangles.size());
     const glm::dmat4 to_render = glm::translate(glm::dmat4(1.0), -origin) * inst.object_to_world;
-    const glm::dmat3 normal_matrix = glm::inverseTranspose(glm::dmat3(to_render));
+    const glm::dmat3 normal_matrix =
+        ScaledToUnitEntries(glm::inverseTranspose(glm::dmat3(to_render)));
     if (uses[inst.mesh] == 1) {
       Mesh mesh;
       mesh.vertex_count = data.positions.size();
@@ -288,7 +300,11 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> RenderScene::Build(const Scen
       }
       mesh.positions.push_back(glm::vec3(0.0f));  // Padding for Embree's 16-byte loads.
       for (const glm::vec3& n : data.normals) {
-        mesh.normals.push_back(SafeNormalize(glm::vec3(normal_matrix * glm::dvec3(n)), n));
+        // Transformed, not normalised: per-vertex normalisation would reweight the
+        // interpolation under a non-uniform scale, and the mesh would shade differently from
+        // the same mesh instanced (whose object-space normals are interpolated, then
+        // transformed). Surface() normalises the interpolated normal.
+        mesh.normals.push_back(glm::vec3(normal_matrix * glm::dvec3(n)));
       }
       mesh.triangles = data.triangles;
       mesh.triangle_materials = triangle_materials(data, inst.material);
