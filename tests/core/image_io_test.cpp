@@ -1,8 +1,11 @@
 #include "worker/image/image_io.h"
 
+#include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <string_view>
 
@@ -55,13 +58,142 @@ TEST(ImageIoTest, PngIsEightBitSrgbClamped) {
   EXPECT_EQ(mid[2], 1.0f);  // 3.5 clamped.
 }
 
-TEST(ImageIoTest, TiffAndJpegAreWritten) {
-  for (const char* name : {"a.tif", "a.tiff", "a.jpg", "a.jpeg"}) {
+// A 7x3 image with every channel varying, alpha included, inside and outside [0, 1].
+Image ColourfulPattern() {
+  Image image(7, 3);
+  for (int y = 0; y < 3; ++y) {
+    for (int x = 0; x < 7; ++x) {
+      float* p = image.pixel(x, y);
+      p[0] = x / 6.0f;
+      p[1] = 0.002f + 0.4f * float(y);  // 0.002 is on the linear segment of the sRGB curve.
+      p[2] = x % 2 ? 3.5f : 0.05f * float(x + y);  // 3.5: clamped to 1.
+      p[3] = 0.25f + 0.1f * float(x);              // x * 255 never near a rounding tie.
+    }
+  }
+  return image;
+}
+
+// 32x16, slowly varying in every channel (blue beyond 1 on the right: clamped), the kind of
+// content JPEG keeps well even with its chroma subsampled.
+Image SmoothPattern() {
+  Image image(32, 16);
+  for (int y = 0; y < 16; ++y) {
+    for (int x = 0; x < 32; ++x) {
+      float* p = image.pixel(x, y);
+      p[0] = 0.1f + 0.6f * float(x) / 31.0f;
+      p[1] = 0.5f - 0.3f * float(y) / 15.0f;
+      p[2] = 0.4f + 0.8f * float(x + y) / 46.0f;
+      p[3] = 1.0f;
+    }
+  }
+  return image;
+}
+
+// The 8-bit sRGB code of a linear value (IEC 61966-2-1), computed in double.
+int ExpectedSrgbCode(double linear) {
+  if (!(linear > 0.0)) return 0;
+  if (linear >= 1.0) return 255;
+  const double encoded =
+      linear <= 0.0031308 ? 12.92 * linear : 1.055 * std::pow(linear, 1.0 / 2.4) - 0.055;
+  return int(std::lround(encoded * 255.0));
+}
+
+double DecodedSrgbCode(int code) {
+  const double encoded = code / 255.0;
+  return encoded <= 0.04045 ? encoded / 12.92 : std::pow((encoded + 0.055) / 1.055, 2.4);
+}
+
+struct RawFile {
+  int width = 0, height = 0, channels = 0;
+  OIIO::TypeDesc format;
+  std::vector<uint8_t> codes;
+};
+
+// The file's own pixel codes, read without ReadImage's conversion.
+RawFile ReadRaw(const std::filesystem::path& path) {
+  RawFile raw;
+  auto in = OIIO::ImageInput::open(path.string());
+  if (!in) {
+    ADD_FAILURE() << "cannot open " << path;
+    return raw;
+  }
+  const OIIO::ImageSpec& spec = in->spec();
+  raw.width = spec.width;
+  raw.height = spec.height;
+  raw.channels = spec.nchannels;
+  raw.format = spec.format;
+  raw.codes.resize(size_t(spec.width) * spec.height * spec.nchannels);
+  EXPECT_TRUE(in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, raw.codes.data()));
+  return raw;
+}
+
+// TIFF: 8-bit sRGB RGBA, every code exactly the sRGB encoding of the clamped value; reading it
+// back gives the decoded code (so within half an 8-bit sRGB step of the original).
+TEST(ImageIoTest, TiffStoresExactSrgbCodesAndAlpha) {
+  const Image image = ColourfulPattern();
+  for (const char* name : {"b.tif", "b.tiff"}) {
     const auto path = TempPath(name);
-    ASSERT_TRUE(WriteImage(Gradient(), path).ok()) << name;
+    ASSERT_TRUE(WriteImage(image, path).ok()) << name;
+    const RawFile raw = ReadRaw(path);
+    ASSERT_EQ(raw.width, 7) << name;
+    ASSERT_EQ(raw.height, 3) << name;
+    ASSERT_EQ(raw.channels, 4) << name;
+    EXPECT_EQ(raw.format, OIIO::TypeDesc::UINT8) << name;
     auto read = ReadImage(path);
-    ASSERT_TRUE(read.ok()) << name;
-    EXPECT_EQ(read->width, 7);
+    ASSERT_TRUE(read.ok()) << read.status();
+    ASSERT_EQ(read->width, 7);
+    ASSERT_EQ(read->height, 3);
+    for (int y = 0; y < 3; ++y) {
+      for (int x = 0; x < 7; ++x) {
+        const float* original = image.pixel(x, y);
+        const uint8_t* codes = &raw.codes[(size_t(y) * 7 + x) * 4];
+        const float* back = read->pixel(x, y);
+        for (int c = 0; c < 3; ++c) {
+          const int expected = ExpectedSrgbCode(original[c]);
+          EXPECT_EQ(codes[c], expected) << name << " pixel " << x << "," << y << " channel " << c;
+          EXPECT_NEAR(back[c], DecodedSrgbCode(expected), 1e-6)
+              << name << " pixel " << x << "," << y << " channel " << c;
+        }
+        // Alpha is linear: round(alpha * 255).
+        EXPECT_EQ(codes[3], std::lround(original[3] * 255.0)) << name << " " << x << "," << y;
+        EXPECT_NEAR(back[3], std::lround(original[3] * 255.0) / 255.0, 1e-6);
+      }
+    }
+  }
+}
+
+// JPEG: 8-bit sRGB RGB (no alpha: it reads back as 1), lossy. At quality 95 (with 4:2:0
+// chroma subsampling) the smooth pattern comes back within a few codes (measured: 6); the
+// budget, 12 codes, is twice that, yet far below what a wrong channel order, a missing sRGB
+// encoding (linear 0.5 would be code 128 instead of 188) or a clamping bug produces.
+TEST(ImageIoTest, JpegIsSrgbRgbWithinLossyTolerance) {
+  const Image image = SmoothPattern();
+  for (const char* name : {"b.jpg", "b.jpeg"}) {
+    const auto path = TempPath(name);
+    ASSERT_TRUE(WriteImage(image, path).ok()) << name;
+    const RawFile raw = ReadRaw(path);
+    ASSERT_EQ(raw.width, 32) << name;
+    ASSERT_EQ(raw.height, 16) << name;
+    ASSERT_EQ(raw.channels, 3) << name;
+    auto read = ReadImage(path);
+    ASSERT_TRUE(read.ok()) << read.status();
+    ASSERT_EQ(read->width, 32);
+    ASSERT_EQ(read->height, 16);
+    int worst = 0;
+    for (int y = 0; y < 16; ++y) {
+      for (int x = 0; x < 32; ++x) {
+        const uint8_t* codes = &raw.codes[(size_t(y) * 32 + x) * 3];
+        for (int c = 0; c < 3; ++c) {
+          const int error = std::abs(int(codes[c]) - ExpectedSrgbCode(image.pixel(x, y)[c]));
+          worst = std::max(worst, error);
+          EXPECT_LE(error, 12) << name << " pixel " << x << "," << y << " channel " << c;
+          // ReadImage decodes the stored code to linear.
+          EXPECT_NEAR(read->pixel(x, y)[c], DecodedSrgbCode(codes[c]), 1e-6);
+        }
+        EXPECT_EQ(read->pixel(x, y)[3], 1.0f);
+      }
+    }
+    std::printf("%s: worst code error %d\n", name, worst);
   }
 }
 
