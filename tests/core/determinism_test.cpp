@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 #include <xmmintrin.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <functional>
 #include <string_view>
@@ -95,13 +98,72 @@ TEST(DeterminismTest, SameBitsForEveryTileSizeAndThreadCount) {
   }
 }
 
+// Mean of channel c over the `width` x `height` pixels from (x0, y0).
+double BlockMean(const Image& image, int x0, int y0, int width, int height, int c) {
+  double sum = 0.0;
+  for (int y = y0; y < y0 + height; ++y) {
+    for (int x = x0; x < x0 + width; ++x) sum += image.pixel(x, y)[c];
+  }
+  return sum / double(width * height);
+}
+
+double ImageMean(const Image& image, int c) {
+  return BlockMean(image, 0, 0, image.width, image.height, c);
+}
+
+// The seed only re-draws the random numbers (pixel jitter, area-light samples): the picture
+// is another estimate of the same radiance. So the noise changes pixel by pixel, but the image
+// mean and the means of 16x16 blocks stay put. Budgets: RichScene's penumbrae and silhouettes
+// carry per-pixel noise of up to ~0.3 at 4 spp x 4 light samples; averaged over a 16x16 block
+// (256 pixels with independent noise) the worst block moves by 2.3e-3 and the whole image by
+// 1.4e-4 (measured); the budgets, 0.01 and 1e-3, are 4x and 7x that, well below the shift of a
+// biased estimator (a light sampled over half its area, or jitter outside the pixel).
 TEST(DeterminismTest, SeedChangesTheNoiseButNotTheMeanMuch) {
   auto scene = Build(RichScene());
-  RenderSettings settings = Settings(32, 24, 4, 3);
+  RenderSettings settings = Settings(96, 64, /*spp=*/4, /*max_depth=*/3);
   const Image a = testing::RenderWhole(*scene, settings);
   settings.seed = 99;
   const Image b = testing::RenderWhole(*scene, settings);
-  EXPECT_NE(Bytes(a), Bytes(b));
+
+  // Real noise: a good share of the pixels (every edge and penumbra) changes visibly, while
+  // the pixels nothing random touches (sky, fully lit floor away from edges) stay identical.
+  int64_t noisy = 0, identical = 0;
+  double largest = 0.0;
+  for (size_t i = 0; i < a.rgba.size(); i += 4) {
+    double diff = 0.0;
+    for (int c = 0; c < 3; ++c) {
+      diff = std::max(diff, double(std::abs(a.rgba[i + c] - b.rgba[i + c])));
+    }
+    largest = std::max(largest, diff);
+    noisy += diff > 1e-3;
+    identical += diff == 0.0;
+  }
+  const int64_t pixels = int64_t(settings.width) * settings.height;
+  std::printf("noisy %lld identical %lld of %lld, largest %.3g\n", (long long)noisy,
+              (long long)identical, (long long)pixels, largest);
+  EXPECT_GT(noisy, pixels / 20) << "the seed should change the noise";
+  EXPECT_GT(largest, 0.02);
+  EXPECT_GT(identical, pixels / 10) << "the sky and plain surfaces have no noise";
+
+  for (int c = 0; c < 3; ++c) {
+    const double mean_a = ImageMean(a, c);
+    const double mean_b = ImageMean(b, c);
+    std::printf("channel %d mean %.5f vs %.5f\n", c, mean_a, mean_b);
+    EXPECT_NEAR(mean_a, mean_b, 1e-3) << "channel " << c;
+    EXPECT_GT(mean_a, 0.05);  // Not a black frame.
+  }
+  double worst_block = 0.0;
+  for (int y0 = 0; y0 + 16 <= settings.height; y0 += 16) {
+    for (int x0 = 0; x0 + 16 <= settings.width; x0 += 16) {
+      for (int c = 0; c < 3; ++c) {
+        const double delta =
+            std::abs(BlockMean(a, x0, y0, 16, 16, c) - BlockMean(b, x0, y0, 16, 16, c));
+        worst_block = std::max(worst_block, delta);
+        EXPECT_LE(delta, 0.01) << "block at " << x0 << "," << y0 << " channel " << c;
+      }
+    }
+  }
+  std::printf("worst block %.4f\n", worst_block);
 }
 
 TEST(FeatureTest, NoShadowRaysWithoutShadowCastingLights) {
