@@ -1,8 +1,10 @@
 // Shading against independent, hand-computed truth.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
+#include <vector>
 
 #include "tests/core/test_scenes.h"
 #include "worker/core/camera.h"
@@ -192,8 +194,7 @@ TEST(ShadingTest, ShadowOfASphereCoversExactlyTheOccludedFloor) {
   EXPECT_GT(lit, 1000);
 }
 
-TEST(ShadingTest, AreaLightGivesAPenumbraAndPointLikeLightFarAway) {
-  // A small area light far away behaves like a point light of the same intensity.
+TEST(ShadingTest, AreaLightFarAwayIsLikeAPointLightOfTheSameIntensity) {
   SceneDesc desc;
   desc.camera = LookDownMinusZ(10);
   const uint32_t m = AddMaterial(desc, Diffuse(Rgb(1.0f)));
@@ -210,6 +211,117 @@ TEST(ShadingTest, AreaLightGivesAPenumbraAndPointLikeLightFarAway) {
   const Image image = RenderWhole(*scene, Settings(5, 5, 1, 0));
   // Centre pixel: wall point (0,0,-10), distance 10, both cosines 1: 100 / 100 = 1.
   EXPECT_NEAR(image.pixel(2, 2)[0], 1.0, 1e-4);
+}
+
+// A 1x1 area light at height H = 4 above a white floor, half of it hidden by an opaque
+// half-plane at height h = 2 whose edge runs along z at x = 0. By similar triangles the floor
+// point at x sees the part x_light > -x of the light: all of it for x > 0.5, none for
+// x < -0.5, so the penumbra is L * h / (H - h) = 1 wide, a ramp through x = 0. The camera
+// sits between the occluder and the floor (y = 1, looking straight down), so image columns
+// map linearly to floor x in [-1.5, 1.5].
+TEST(ShadingTest, AreaLightGivesAPenumbraRampAcrossAShadowEdge) {
+  constexpr double kLightHeight = 4.0, kOccluderHeight = 2.0, kIntensity = 16.0;
+  constexpr int kWidth = 120, kHeight = 20;
+  constexpr double kHalfWidth = 1.5;  // Floor x at the image's left and right edges.
+  SceneDesc desc;
+  desc.camera.eye = {0, 1, 0};
+  desc.camera.look_at = {0, 0, 0};
+  desc.camera.up = {0, 0, -1};  // Image x runs along world +x.
+  desc.camera.vfov_deg = glm::degrees(2.0 * std::atan(kHalfWidth * kHeight / kWidth));
+  const uint32_t white = AddMaterial(desc, Diffuse(Rgb(1.0f)));
+  AddQuad(desc, {-10, 0, 10}, {20, 0, 0}, {0, 0, -20}, white);  // Floor y = 0, facing +y.
+  AddQuad(desc, {-10, kOccluderHeight, -10}, {10, 0, 0}, {0, 0, 20}, white);  // x < 0.
+  LightDesc area;
+  area.type = LightType::kArea;
+  area.position = {-0.5, kLightHeight, -0.5};
+  area.edge_u = {1, 0, 0};
+  area.edge_v = {0, 0, 1};  // edge_u x edge_v = -y: emits downwards.
+  area.intensity = float(kIntensity);
+  area.samples = 256;  // 16 x 16 strata.
+  desc.lights.push_back(area);
+  const Image image = RenderWhole(*Build(desc), Settings(kWidth, kHeight, 1, 0));
+
+  // Oracle, in double: E(q) = I * mean over the visible part of the light of
+  // cos_light * cos_floor / d^2 = I * mean of H^2 / d^4 (unit-area light).
+  const auto floor_x = [&](int px) { return ((px + 0.5) * 2.0 / kWidth - 1.0) * kHalfWidth; };
+  const auto floor_z = [&](int py) {
+    return ((py + 0.5) * 2.0 / kHeight - 1.0) * kHalfWidth * kHeight / kWidth;
+  };
+  const auto oracle = [&](double x, double z) {
+    const double visible_from = std::clamp(-x, -0.5, 0.5);  // Visible: x_light > -x.
+    const double visible_width = 0.5 - visible_from;
+    constexpr int n = 64;
+    double sum = 0.0;
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < n; ++j) {
+        const double lx = visible_from + (i + 0.5) / n * visible_width;
+        const double lz = -0.5 + (j + 0.5) / n;
+        const double d2 = (lx - x) * (lx - x) + kLightHeight * kLightHeight + (lz - z) * (lz - z);
+        sum += kLightHeight * kLightHeight / (d2 * d2);
+      }
+    }
+    return kIntensity * sum / (n * n) * visible_width;
+  };
+  // A column of the image is one floor x: average its pixels, whose noise is independent.
+  std::vector<double> rendered(kWidth, 0.0), expected(kWidth, 0.0);
+  for (int px = 0; px < kWidth; ++px) {
+    for (int py = 0; py < kHeight; ++py) {
+      rendered[px] += image.pixel(px, py)[0] / kHeight;
+      expected[px] += oracle(floor_x(px), floor_z(py)) / kHeight;
+    }
+  }
+  const double pixel = 2.0 * kHalfWidth / kWidth;  // 0.025 floor units.
+  int umbra = 0, lit = 0, penumbra = 0;
+  double previous = -1.0;
+  for (int px = 0; px < kWidth; ++px) {
+    const double x = floor_x(px);
+    if (x < -0.5 - pixel) {
+      // Umbra: every light sample is blocked, and there is no other light.
+      for (int py = 0; py < kHeight; ++py) {
+        ASSERT_EQ(image.pixel(px, py)[0], 0.0f) << "umbra pixel " << px << "," << py;
+      }
+      ++umbra;
+    } else if (x > 0.5 + pixel) {
+      // Fully lit: no visibility noise, only the jitter of the light samples over a smooth
+      // cos/d^2 (<= 0.5 % per pixel).
+      for (int py = 0; py < kHeight; ++py) {
+        const double want = oracle(x, floor_z(py));
+        EXPECT_NEAR(image.pixel(px, py)[0], want, 5e-3 * want) << "lit pixel " << px << "," << py;
+      }
+      ++lit;
+    } else {
+      // Penumbra: each 16x16-stratified pixel estimate of the visible fraction is off by at
+      // most one stratum column (1/16); a column mean of 20 such pixels by ~1/16 / sqrt(20)
+      // at worst, so 0.03 absolute (the ramp rises ~0.025 per column).
+      EXPECT_NEAR(rendered[px], expected[px], 0.03) << "penumbra column " << px << " x " << x;
+      // Monotonic ramp: the visible part of the light only grows with x.
+      EXPECT_GE(rendered[px], previous - 0.01) << "penumbra column " << px << " x " << x;
+      ++penumbra;
+    }
+    previous = rendered[px];
+  }
+  EXPECT_GT(umbra, 30);
+  EXPECT_GT(lit, 30);
+  EXPECT_GE(penumbra, 38);  // 1 floor unit / 0.025 per column, plus the boundary columns.
+
+  // Where the ramp crosses 10 % and 90 % of the lit level: its width matches the oracle's to a
+  // pixel (for a linear ramp over [-0.5, 0.5] it would be 0.8; cos/d^2 makes it ~0.8 too).
+  const double lit_level = expected[kWidth / 2 + int(0.5 / pixel) + 2];
+  const auto crossing = [&](const std::vector<double>& profile, double level) {
+    for (int px = 1; px < kWidth; ++px) {
+      if (profile[px - 1] < level && profile[px] >= level) {
+        const double f = (level - profile[px - 1]) / (profile[px] - profile[px - 1]);
+        return floor_x(px - 1) + f * pixel;
+      }
+    }
+    return std::nan("");
+  };
+  const double width = crossing(rendered, 0.9 * lit_level) - crossing(rendered, 0.1 * lit_level);
+  const double oracle_width =
+      crossing(expected, 0.9 * lit_level) - crossing(expected, 0.1 * lit_level);
+  EXPECT_NEAR(oracle_width, 0.8, 0.05);  // Nearly linear: the analytic 1-unit penumbra.
+  EXPECT_NEAR(width, oracle_width, pixel) << "penumbra 10-90 % width";
+  EXPECT_NEAR(crossing(rendered, 0.5 * lit_level), crossing(expected, 0.5 * lit_level), pixel);
 }
 
 }  // namespace
