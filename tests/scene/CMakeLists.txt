@@ -7,8 +7,7 @@ add_executable(scene_tests
 )
 target_link_libraries(scene_tests PRIVATE tilecast::scene nlohmann_json::nlohmann_json
   absl::strings GTest::gtest_main tilecast::warnings tilecast::opt)
-# Shared test meshes (skipped when absent), and the shipped scenes/ and docs/ of this checkout.
-target_compile_definitions(scene_tests PRIVATE
-  TILECAST_SHARED_SCENES="${TILECAST_SHARED_SCENES}"
-  TILECAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The shipped scenes/ and docs/ of this checkout, and tests/scene/fixtures: every mesh the tests
+# read is in the repository (nothing from ../shared).
+target_compile_definitions(scene_tests PRIVATE TILECAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(scene_tests PROPERTIES LABELS scene)

@@ -85,10 +85,9 @@ TEST(SceneDependencies, MalformedSceneIsInvalid) {
 }
 
 TEST(SceneDependencies, CornellBoxPullsInItsMtl) {
-  SKIP_WITHOUT_SHARED_SCENES();
   TempDir dir;
-  const std::filesystem::path obj =
-      SharedScenesDir() / "cornell_box" / "mcguire_cornellbox_original" / "CornellBox-Original.obj";
+  // The public-domain Cornell box shipped in scenes/meshes (scenes/LICENSES.md).
+  const std::filesystem::path obj = SourceDir() / "scenes" / "meshes" / "CornellBox-Original.obj";
   dir.Copy(obj, "CornellBox-Original.obj");
   dir.Copy(obj.parent_path() / "CornellBox-Original.mtl", "CornellBox-Original.mtl");
   json scene = MinimalScene();

@@ -19,15 +19,8 @@ namespace tilecast::testing {
 
 using nlohmann::json;
 
-inline std::filesystem::path SharedScenesDir() { return TILECAST_SHARED_SCENES; }
+// The source checkout: shipped scenes/ and docs/, and the test fixtures in tests/scene/fixtures.
 inline std::filesystem::path SourceDir() { return TILECAST_SOURCE_DIR; }
-
-#define SKIP_WITHOUT_SHARED_SCENES()                                                           \
-  do {                                                                                         \
-    if (!std::filesystem::is_directory(::tilecast::testing::SharedScenesDir())) {              \
-      GTEST_SKIP() << "shared scenes not found at " << ::tilecast::testing::SharedScenesDir(); \
-    }                                                                                          \
-  } while (false)
 
 // A fresh directory under the system temp folder, removed with everything in it at the end.
 class TempDir {
