@@ -184,10 +184,53 @@ TEST(Denormals, FtzAndDazSetOnEveryRenderThread) {
 }
 
 // A scene at 1e-30 (coordinates near the bottom of float's normal range, squared terms
-// subnormal) renders finitely; with flushing the result is a clean image, never NaN.
+// subnormal) renders finitely; with flushing the result is a clean image, never NaN. It must
+// also be lit: ReferenceScene's point light (intensity 30 s^2 = 3e-59) underflows to 0 in
+// float, so a directional light, whose irradiance does not depend on the scale, replaces it.
+// ReferenceScene at a tiny scale, lit by a directional light: ReferenceScene's point light
+// (intensity 30 s^2) underflows to 0 in float below s ~ 1e-22, and a directional light's
+// irradiance does not depend on the scale.
+SceneDesc TinyScene(double s) {
+  SceneDesc desc = ReferenceScene(s, {0, 0, 0});
+  LightDesc sun;
+  sun.type = LightType::kDirectional;
+  sun.direction = {-0.4, -1.0, -0.3};
+  sun.intensity = 1.5f;
+  desc.lights = {sun};
+  return desc;
+}
+
+// Scenes near the bottom of float's range render finitely (with flushing, never NaN) and
+// correctly lit, checked against the double oracle. At s = 1e-12 the whole scene: triangle
+// edge cross products (~s^2) have squared lengths (~s^4 = 1e-48) that flush to zero, which the
+// rescaling normalisation must survive. At s = 1e-30 (squared terms subnormal) the spheres,
+// which are solved in double: triangles are only scale-exact to ~1e+-12 (docs/numerics.md);
+// measured, a scene with triangles at s <= 2e-14 loses all its geometry, spheres included.
 TEST(Denormals, TinySceneRendersFinitely) {
-  const Image image = Render(ReferenceScene(1e-30, {0, 0, 0}), Settings(48, 36, 1, 3));
-  EXPECT_EQ(NonFiniteValues(image), 0);
+  {
+    const SceneDesc desc = TinyScene(1e-12);
+    const Image image = Render(desc, Settings(96, 72, 1, 3));
+    EXPECT_EQ(NonFiniteValues(image), 0);
+    const OracleTally tally = CheckAgainstOracle(desc, image, 1e-4 * 1e-12, 1e-4, "s 1e-12");
+    EXPECT_EQ(tally.mismatches, 0);
+    EXPECT_GT(tally.red, 500);
+    EXPECT_GT(tally.cube, 200);
+    EXPECT_GT(tally.floor_lit, 2000);
+    EXPECT_GT(tally.floor_shadowed, 100);
+    EXPECT_GT(tally.directly_lit, 2000);
+  }
+  {
+    SceneDesc desc = TinyScene(1e-30);
+    desc.meshes.clear();
+    desc.mesh_instances.clear();
+    const Image image = Render(desc, Settings(96, 72, 1, 3));
+    EXPECT_EQ(NonFiniteValues(image), 0);
+    const OracleTally tally = CheckAgainstOracle(desc, image, 1e-4 * 1e-30, 1e-4, "s 1e-30");
+    EXPECT_EQ(tally.mismatches, 0);
+    EXPECT_GT(tally.red, 500);
+    EXPECT_GT(tally.directly_lit, 300);  // Lit by the sun, not only ambient.
+    EXPECT_GT(tally.mirror, 300);
+  }
 }
 
 TEST(EmptyFrames, EmptySceneIsBackgroundEverywhere) {

@@ -2,7 +2,10 @@
 // comfortable scale (s = 1, T = 0) and against analytic shading.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <string>
 
 #include "tests/numerics/numerics_scenes.h"
 
@@ -14,6 +17,40 @@ constexpr int kHeight = 144;
 
 Image RenderReference(double s, const glm::dvec3& T) {
   return Render(ReferenceScene(s, T), Settings(kWidth, kHeight, /*spp=*/1, /*max_depth=*/3));
+}
+
+// The sweeps below compare the renderer with its own s = 1 render, which a bug present at
+// every scale would pass. This pins the s = 1 render (and a few others) to an independent
+// double-precision ray caster: which object each pixel sees, whether it is in shadow, and its
+// Lambert + Blinn-Phong value. Budget: float hit points and directions are good to ~1e-6
+// relative, which moves the shading by <= ~1e-5 relative (shininess 32 amplifies n.h errors
+// 32x); 1e-4 relative is 4x the measured worst (2.3e-5). Pixels within
+// 1e-4 s of a silhouette, shadow edge or contact line are left out (< 2 % of the image).
+TEST(ScaleSweep, ReferenceRenderMatchesAnIndependentDoubleOracle) {
+  const struct {
+    double s;
+    glm::dvec3 T;
+  } cases[] = {{1.0, {0, 0, 0}},
+               {std::ldexp(1.0, -10), {0, 0, 0}},
+               {1e4, {0, 0, 0}},
+               {1.0, {1e6, -1e6, 3e5}}};
+  for (const auto& [s, T] : cases) {
+    const SceneDesc desc = ReferenceScene(s, T);
+    const Image image = Render(desc, Settings(kWidth, kHeight, /*spp=*/1, /*max_depth=*/3));
+    char label[96];
+    std::snprintf(label, sizeof(label), "s %g T %g,%g,%g", s, T.x, T.y, T.z);
+    const OracleTally tally = CheckAgainstOracle(desc, image, 1e-4 * s, 1e-4, label);
+    EXPECT_EQ(tally.mismatches, 0) << label;
+    // Every kind of pixel is there, in numbers.
+    const int64_t pixels = int64_t(kWidth) * kHeight;
+    EXPECT_GT(tally.sky, pixels / 20) << label;
+    EXPECT_GT(tally.floor_lit, pixels / 10) << label;
+    EXPECT_GT(tally.floor_shadowed, 200) << label;
+    EXPECT_GT(tally.red, 500) << label;
+    EXPECT_GT(tally.cube, 300) << label;
+    EXPECT_GT(tally.mirror, 300) << label;
+    EXPECT_LT(tally.ambiguous, pixels / 50) << label;
+  }
 }
 
 // Float arithmetic is exactly scale-equivariant under powers of two (barring overflow and
