@@ -81,7 +81,7 @@ class RenderScene {
   struct Mesh {                        // Float geometry in the space its BVH was built in.
     std::vector<glm::vec3> positions;  // Padded by one element for Embree's vector loads.
     size_t vertex_count = 0;
-    std::vector<glm::vec3> normals;  // Empty, or one per vertex.
+    std::vector<glm::vec3> normals;  // Empty, or one per vertex; not unit length in general.
     std::vector<std::array<uint32_t, 3>> triangles;
     std::vector<uint32_t> triangle_materials;
   };
