@@ -205,7 +205,7 @@ SceneDesc TinyScene(double s) {
 // edge cross products (~s^2) have squared lengths (~s^4 = 1e-48) that flush to zero, which the
 // rescaling normalisation must survive. At s = 1e-30 (squared terms subnormal) the spheres,
 // which are solved in double: triangles are only scale-exact to ~1e+-12 (docs/numerics.md);
-// measured, a scene with triangles at s <= 2e-14 loses all its geometry, spheres included.
+// measured, at s <= 2e-14 every triangle disappears (its pixels show what is behind it).
 TEST(Denormals, TinySceneRendersFinitely) {
   {
     const SceneDesc desc = TinyScene(1e-12);

@@ -216,6 +216,11 @@ inline LineDistance DistanceToRay(const glm::dvec3& o, const glm::dvec3& d, cons
 struct OraclePixel {
   enum class Seen { kSky, kFloor, kRedSphere, kMirrorSphere, kCube, kAmbiguous };
   Seen seen = Seen::kAmbiguous;
+  const char* seen_name() const {
+    constexpr const char* kNames[] = {"sky",           "floor", "red sphere",
+                                      "mirror sphere", "cube",  "ambiguous"};
+    return kNames[int(seen)];
+  }
   bool shadowed = false;  // By the scene's light (floor, red sphere, cube).
   glm::dvec3 color{0.0};  // Direct lighting + ambient + emission (floor, red sphere, cube).
 };
@@ -469,7 +474,7 @@ inline OracleTally CheckAgainstOracle(const SceneDesc& desc, const Image& image,
       }
       if (!ok && ++tally.mismatches <= 5) {
         ADD_FAILURE() << label << ": pixel " << x << "," << y << " is (" << got[0] << ", " << got[1]
-                      << ", " << got[2] << "), oracle says object " << int(want.seen)
+                      << ", " << got[2] << "), oracle sees the " << want.seen_name()
                       << (want.shadowed ? " (shadowed)" : "") << " colour (" << want.color.r << ", "
                       << want.color.g << ", " << want.color.b << ")";
       }
