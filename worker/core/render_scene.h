@@ -61,6 +61,11 @@ class RenderScene {
   const EmbreeAccelerator& accelerator() const { return *accelerator_; }
   int64_t bvh_bytes() const { return accelerator_->bvh_bytes(); }
   int64_t triangle_count() const { return triangle_count_; }
+  // How the meshes were laid out: placed-once meshes flattened into the top-level BVH, and
+  // placements of meshes used several times (instances of a shared BVH). Lets tests and
+  // benchmarks know which code path a scene exercises.
+  size_t top_mesh_count() const { return top_meshes_.size(); }
+  size_t instance_count() const { return instances_.size(); }
 
   // Recomputes the hit point from the primitive (never from origin + t*dir) with its error
   // bound, and the normals.
@@ -76,7 +81,7 @@ class RenderScene {
   struct Mesh {                        // Float geometry in the space its BVH was built in.
     std::vector<glm::vec3> positions;  // Padded by one element for Embree's vector loads.
     size_t vertex_count = 0;
-    std::vector<glm::vec3> normals;  // Empty, or one per vertex.
+    std::vector<glm::vec3> normals;  // Empty, or one per vertex; not unit length in general.
     std::vector<std::array<uint32_t, 3>> triangles;
     std::vector<uint32_t> triangle_materials;
   };
