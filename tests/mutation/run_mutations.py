@@ -122,12 +122,17 @@ def run(cmd: list[str], cwd: Path, timeout: float, env: dict | None = None):
 def build_env() -> dict:
     env = dict(os.environ)
     env.setdefault("CCACHE_BASEDIR", str(REPO.parent))
+    # With -g ccache hashes the build folder too; without this the scratch copy could never
+    # reuse the main build's objects.
+    env.setdefault("CCACHE_NOHASHDIR", "1")
     return env
 
 
 def configure(scratch: Path, build: Path) -> None:
+    # Release: the same -O2 code as the default RelWithDebInfo build (cmake/tilecast_flags.cmake
+    # sets the optimisation level), without debug info, so that each mutant links faster.
     cmd = ["cmake", "-S", str(scratch), "-B", str(build), "-G", "Ninja",
-           "-DCMAKE_BUILD_TYPE=RelWithDebInfo", "-DTILECAST_BUILD_BENCH=OFF"]
+           "-DCMAKE_BUILD_TYPE=Release", "-DTILECAST_BUILD_BENCH=OFF"]
     if shutil.which("ccache"):
         cmd.append("-DCMAKE_CXX_COMPILER_LAUNCHER=ccache")
     code, out, _ = run(cmd, scratch, 600, build_env())
@@ -153,12 +158,19 @@ FAILED_LINE = re.compile(r"^\s*\d+\s+-\s+(\S+)\s+\((Failed|Timeout|SEGFAULT|Subp
                          r"Child aborted|Exception|Not Run|[A-Za-z ]+)\)", re.M)
 
 
-def run_tests(build_dir: Path, labels: list[str], jobs: int, test_timeout: int):
+PROGRESS_FAILED = re.compile(r"Test\s+#\d+: (\S+) \.*\s*\*\*\*")
+
+
+def run_tests(build_dir: Path, labels: list[str], jobs: int, test_timeout: int, exclude: str):
     cmd = ["ctest", "--test-dir", str(build_dir), "-L", "^(" + "|".join(labels) + ")$",
            "-j", str(jobs), "--stop-on-failure", "--timeout", str(test_timeout)]
+    if exclude:
+        cmd += ["-E", exclude]
     code, out, seconds = run(cmd, build_dir, 3600)
     failed = [name for name, _ in FAILED_LINE.findall(out.split("The following tests FAILED:")[-1])
               ] if "The following tests FAILED:" in out else []
+    if not failed:  # --stop-on-failure can end before the summary: read the progress lines.
+        failed = PROGRESS_FAILED.findall(out)
     ran = re.search(r"(\d+)% tests passed, (\d+) tests failed out of (\d+)", out)
     return code, failed, out, seconds, ran
 
@@ -177,6 +189,7 @@ def markdown(spec: dict, results: list[dict], meta: dict) -> str:
         f"- Command: `{meta['command']}`",
         f"- Tree: `{meta['commit']}`" + (" plus uncommitted changes" if meta["dirty"] else ""),
         f"- Wall time: {meta['minutes']:.1f} min for {len(results)} mutations",
+        f"- Tests left out of every run (ctest -E): `{meta['exclude'] or 'none'}`",
         "",
         "Each mutation is a one-line bug applied alone to a scratch copy of the tree "
         "(`tests/mutation/mutations.json`); the tree is rebuilt and the ctest labels named for "
@@ -215,11 +228,17 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--list", type=Path, default=DEFAULT_LIST)
     parser.add_argument("--only", default="", help="comma-separated mutation ids")
-    parser.add_argument("--scratch", type=Path, default=Path("/tmp/tilecast-mutation"),
-                        help="scratch copy of the tree (kept between runs for speed)")
+    parser.add_argument("--scratch", type=Path, default=REPO.parent / "tilecast-mutation",
+                        help="scratch copy of the tree, kept between runs for speed (default: "
+                        "beside the repository, so that ccache with CCACHE_BASEDIR set to the "
+                        "parent folder shares the main build's objects)")
     parser.add_argument("--results", type=Path, default=DEFAULT_RESULTS)
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
     parser.add_argument("--test-timeout", type=int, default=300, help="seconds per ctest test")
+    parser.add_argument("--exclude", default="ImageSizes.Huge",
+                        help="ctest -E regex of tests left out of every run (default: the "
+                        "16384x16384 image test, which alone takes 15-50 s and checks only size "
+                        "limits)")
     parser.add_argument("--budget-minutes", type=float, default=180.0,
                         help="stop starting new mutations after this long")
     parser.add_argument("--check", action="store_true", help="only validate the list")
@@ -253,7 +272,7 @@ def main() -> int:
     code, out, _ = build(build_dir, targets_for(spec, labels), args.jobs)
     if code != 0:
         sys.exit(f"baseline build failed:\n{out[-4000:]}")
-    code, failed, out, _, _ = run_tests(build_dir, labels, args.jobs, args.test_timeout)
+    code, failed, out, _, _ = run_tests(build_dir, labels, args.jobs, args.test_timeout, args.exclude)
     if code != 0:
         sys.exit(f"baseline tests fail ({failed}); fix the suite first:\n{out[-4000:]}")
 
@@ -273,7 +292,7 @@ def main() -> int:
                 result = {"status": "build error", "detail": " / ".join(errors)[:300]}
             else:
                 code, failed, out, _, ran = run_tests(build_dir, m["labels"], args.jobs,
-                                                      args.test_timeout)
+                                                      args.test_timeout, args.exclude)
                 if code == 0:
                     result = {"status": "survived"}
                 elif failed:
@@ -299,6 +318,7 @@ def main() -> int:
         "dirty": bool(subprocess.run(["git", "-C", str(REPO), "status", "--porcelain"],
                                      capture_output=True, text=True).stdout.strip()),
         "minutes": (time.monotonic() - started) / 60,
+        "exclude": args.exclude,
     }
     args.results.parent.mkdir(parents=True, exist_ok=True)
     if not args.only:
