@@ -261,6 +261,11 @@ def main() -> int:
         return 0
 
     started = time.monotonic()
+    # The tree as synced, recorded now: the working tree may change while the run goes on.
+    commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
+                            capture_output=True, text=True).stdout.strip()
+    dirty = bool(subprocess.run(["git", "-C", str(REPO), "status", "--porcelain"],
+                                capture_output=True, text=True).stdout.strip())
     scratch = args.scratch.resolve()
     build_dir = scratch / "build"
     log(f"syncing the working tree into {scratch}")
@@ -313,10 +318,8 @@ def main() -> int:
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "machine": f"{platform.node()}, {os.cpu_count()} cores, {platform.processor() or platform.machine()}",
         "command": "python3 tests/mutation/run_mutations.py " + " ".join(sys.argv[1:]),
-        "commit": subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
-                                 capture_output=True, text=True).stdout.strip(),
-        "dirty": bool(subprocess.run(["git", "-C", str(REPO), "status", "--porcelain"],
-                                     capture_output=True, text=True).stdout.strip()),
+        "commit": commit,
+        "dirty": dirty,
         "minutes": (time.monotonic() - started) / 60,
         "exclude": args.exclude,
     }
