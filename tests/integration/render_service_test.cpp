@@ -348,13 +348,20 @@ TEST(RenderService, SigkillAndSigstopMidJobStillCompleteWithSameBits) {
 }
 
 TEST(RenderService, WorkerStartedMidJobReceivesTiles) {
-  Cluster cluster;
-  cluster.AddWorker(1);
+  // The first worker is held still (SIGSTOP, well within the heartbeat timeout) while the late
+  // one starts, so tiles are certainly still queued when it registers, however slowly it starts
+  // on a loaded machine.
+  Cluster cluster({"--heartbeat-timeout", "30"});
+  const int first = cluster.AddWorker(1);
   ASSERT_TRUE(cluster.WaitForWorkers(1));
   const fs::path scene = SourceDir() / "scenes" / "cornell_box.json";
   const std::string id = SubmitOrDie(cluster, Job(scene, 128, 96, 8, 16));
   ASSERT_TRUE(cluster.WaitForFirstTile(id));
+  cluster.worker(first).Signal(SIGSTOP);
   cluster.AddWorker(1);
+  const bool registered = cluster.WaitForWorkers(2, absl::Seconds(20));
+  cluster.worker(first).Signal(SIGCONT);
+  ASSERT_TRUE(registered) << cluster.Logs();
   auto done = cluster.WaitForJob(id, absl::Seconds(90));
   ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
   bool late_worker_helped = false;
