@@ -1,13 +1,17 @@
 # Unit tests of the services' pure logic (scheduler, job life cycle, assembly, scene cache, wire
-# conversions): no network, injected time.
+# conversions, the worker's session): no network, injected time. The worker's render pool and
+# scene provider tests run real threads, waiting on events with bounded timeouts.
 add_executable(tilecast_service_tests
   tile_scheduler_test.cpp
   job_table_test.cpp
   frame_assembler_test.cpp
   scene_cache_test.cpp
-  wire_test.cpp)
+  wire_test.cpp
+  worker_session_test.cpp
+  render_pool_test.cpp
+  scene_provider_test.cpp)
 target_link_libraries(tilecast_service_tests PRIVATE
-  tilecast::coordinator_logic tilecast::worker_lib tilecast::wire tilecast::core GTest::gtest_main tilecast::warnings tilecast::opt)
+  tilecast::coordinator_logic tilecast::worker_lib tilecast::wire tilecast::core absl::synchronization GTest::gtest_main tilecast::warnings tilecast::opt)
 gtest_discover_tests(tilecast_service_tests
   PROPERTIES LABELS service TIMEOUT 60
   DISCOVERY_TIMEOUT 30)
