@@ -5,24 +5,26 @@ namespace tilecast::worker {
 absl::StatusOr<std::shared_ptr<const RenderScene>> SceneCache::Get(const std::string& digest,
                                                                    const Builder& build,
                                                                    bool* hit) {
-  std::unique_lock<std::mutex> lock(mu_);
-  while (true) {
-    auto it = entries_.find(digest);
-    if (it == entries_.end()) break;
-    if (it->second.scene != nullptr) {
+  {
+    absl::MutexLock lock(&mu_);
+    // Another thread may be building it (a placeholder entry without a scene): wait for that.
+    const auto not_building = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+      auto it = entries_.find(digest);
+      return it == entries_.end() || it->second.scene != nullptr;
+    };
+    mu_.Await(absl::Condition(&not_building));
+    if (auto it = entries_.find(digest); it != entries_.end()) {
       it->second.last_use = ++clock_;
       *hit = true;
       return it->second.scene;
     }
-    built_.wait(lock);  // Another thread is building it.
+    entries_[digest];  // Placeholder: building.
   }
-  entries_[digest];  // Placeholder: building.
-  lock.unlock();
-  absl::StatusOr<Built> built = build();
-  lock.lock();
+  absl::StatusOr<Built> built = build();  // Without the lock: other scenes stay available.
+  absl::MutexLock lock(&mu_);
   if (!built.ok()) {
+    // Waiters wake (the mutex re-evaluates their condition) and one of them builds anew.
     entries_.erase(digest);
-    built_.notify_all();
     return built.status();
   }
   Entry& e = entries_[digest];
@@ -31,7 +33,6 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> SceneCache::Get(const std::st
   e.last_use = ++clock_;
   bytes_ += e.bytes;
   EvictLocked();
-  built_.notify_all();
   *hit = false;
   return built->scene;
 }
@@ -52,24 +53,24 @@ void SceneCache::EvictLocked() {
 }
 
 void SceneCache::Trim() {
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   EvictLocked();
 }
 
 int64_t SceneCache::bytes() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   return bytes_;
 }
 
 int32_t SceneCache::size() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   int32_t n = 0;
   for (const auto& [d, e] : entries_) n += e.scene != nullptr;
   return n;
 }
 
 int64_t SceneCache::evictions() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   return evictions_;
 }
 

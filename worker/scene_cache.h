@@ -4,15 +4,15 @@
 // wait for one build.
 #pragma once
 
-#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <string>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "worker/core/render.h"
 
 namespace tilecast::worker {
@@ -46,15 +46,14 @@ class SceneCache {
     int64_t bytes = 0;
     uint64_t last_use = 0;
   };
-  void EvictLocked();
+  void EvictLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const int64_t budget_bytes_;
-  mutable std::mutex mu_;
-  std::condition_variable built_;
-  std::map<std::string, Entry> entries_;
-  int64_t bytes_ = 0;
-  int64_t evictions_ = 0;
-  uint64_t clock_ = 0;
+  mutable absl::Mutex mu_;
+  std::map<std::string, Entry> entries_ ABSL_GUARDED_BY(mu_);
+  int64_t bytes_ ABSL_GUARDED_BY(mu_) = 0;
+  int64_t evictions_ ABSL_GUARDED_BY(mu_) = 0;
+  uint64_t clock_ ABSL_GUARDED_BY(mu_) = 0;
 };
 
 }  // namespace tilecast::worker

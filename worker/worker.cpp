@@ -370,7 +370,7 @@ void Worker::Impl::PumpLoop() {
   }
   if (stream != nullptr) {
     context->TryCancel();
-    close_stream();
+    close_stream().IgnoreError();  // Stopping: how the stream ended no longer matters.
   }
   absl::MutexLock lock(&mu_);
   finished_ = true;

@@ -149,8 +149,9 @@ TEST(SceneProvider, ASlowBuildOfOneJobDoesNotHoldUpAnotherJobsTiles) {
 
 TEST(SceneProvider, ReportsAFailedBuildWithItsStatus) {
   SceneCache cache(1 << 20);
-  absl::Mutex mu;
-  std::optional<absl::Status> reported ABSL_GUARDED_BY(mu);
+  absl::Notification done;
+  absl::Status reported;  // Written before done.Notify(), read after it.
+  BuildTicket reported_ticket = 0;
   SceneProvider provider(
       &cache,
       [](const SceneRequest&) -> absl::StatusOr<SceneCache::Built> {
@@ -158,15 +159,14 @@ TEST(SceneProvider, ReportsAFailedBuildWithItsStatus) {
       },
       1,
       [&](BuildTicket ticket, absl::StatusOr<std::shared_ptr<const RenderScene>> scene, bool) {
-        absl::MutexLock lock(&mu);
-        EXPECT_EQ(ticket, 5u);
+        reported_ticket = ticket;
         reported = scene.status();
+        done.Notify();
       });
   provider.Request(SceneRequest{5, "A", "digest-A", {}});
-  absl::MutexLock lock(&mu);
-  const auto done = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) { return reported.has_value(); };
-  ASSERT_TRUE(mu.AwaitWithTimeout(absl::Condition(&done), kWait));
-  EXPECT_EQ(*reported, absl::InvalidArgumentError("scene.json: line 3: unknown key \"camra\""));
+  ASSERT_TRUE(done.WaitForNotificationWithTimeout(kWait));
+  EXPECT_EQ(reported_ticket, 5u);
+  EXPECT_EQ(reported, absl::InvalidArgumentError("scene.json: line 3: unknown key \"camra\""));
   EXPECT_EQ(cache.size(), 0) << "a failure was cached";
 }
 
