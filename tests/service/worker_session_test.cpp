@@ -329,6 +329,30 @@ TEST_F(WorkerSessionTest, DrainWhileDisconnectedFinishesAtOnce) {
   EXPECT_TRUE(session_.final_status().ok());
 }
 
+TEST_F(WorkerSessionTest, DrainWhileConnectingSaysSoOnceRegisteredAndCloses) {
+  session_.Start(now_);
+  session_.TakeActions();
+  session_.Drain(now_);
+  EXPECT_FALSE(session_.finished()) << "the coordinator was never told";
+  EXPECT_TRUE(session_.TakeActions().messages.empty()) << "wrote before registering";
+  session_.OnMessage(Registered(), now_);
+  SessionActions a = session_.TakeActions();
+  ASSERT_FALSE(a.messages.empty());
+  EXPECT_TRUE(a.messages[0].has_drain());
+  EXPECT_TRUE(a.half_close) << "nothing to finish, yet the stream stays open";
+}
+
+TEST_F(WorkerSessionTest, AnAnswerOtherThanRegisteredCancelsTheStream) {
+  session_.Start(now_);
+  session_.TakeActions();
+  session_.OnMessage(Assign("A", {0}), now_);
+  SessionActions a = session_.TakeActions();
+  EXPECT_TRUE(a.cancel_stream);
+  EXPECT_TRUE(a.build.empty());
+  session_.OnStreamClosed(absl::CancelledError("cancelled"), now_);
+  EXPECT_EQ(session_.NextWakeup(), now_ + kFirstReconnectDelay);
+}
+
 TEST_F(WorkerSessionTest, CancelDuringSceneBuildNeverRendersTheJob) {
   Connect();
   session_.OnMessage(Assign("A", {0, 1, 2}), now_);
