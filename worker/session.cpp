@@ -11,10 +11,6 @@
 namespace tilecast::worker {
 namespace {
 
-absl::Duration FromProtoDuration(const google::protobuf::Duration& d) {
-  return absl::Seconds(d.seconds()) + absl::Nanoseconds(d.nanos());
-}
-
 v1::TileRef Ref(const std::string& job_id, int32_t tile) {
   v1::TileRef ref;
   ref.set_job_id(job_id);
@@ -75,7 +71,7 @@ void WorkerSession::HandleRegistered(const v1::WorkerRegistered& registered, abs
   register_deadline_ = absl::InfiniteFuture();
   reconnect_delay_ = kFirstReconnectDelay;
   heartbeat_interval_ =
-      std::max(kMinHeartbeatInterval, FromProtoDuration(registered.heartbeat_timeout()) / 4);
+      std::max(kMinHeartbeatInterval, wire::FromProto(registered.heartbeat_timeout()) / 4);
   next_heartbeat_ = now;  // The first heartbeat goes at once.
   spdlog::info("event=registered worker_id={} coordinator={} heartbeat={}", registered.worker_id(),
                options_.coordinator, absl::FormatDuration(heartbeat_interval_));
