@@ -1,6 +1,7 @@
 add_executable(core_tests
   camera_test.cpp
   determinism_test.cpp
+  render_settings_test.cpp
   image_io_test.cpp
   instancing_test.cpp
   intersection_test.cpp

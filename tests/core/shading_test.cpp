@@ -350,3 +350,158 @@ TEST(ShadingTest, OverflowingLightNeverPutsInfOrNanInAPixel) {
 
 }  // namespace
 }  // namespace tilecast
+
+namespace tilecast {
+namespace {
+
+// At Brewster's angle the p-polarised reflectance vanishes, so the unpolarised reflectance is
+// half the s-polarised one: an oblique case that the normal-incidence test above cannot tell
+// apart from other mixes of the two terms.
+TEST(ShadingTest, GlassAtBrewstersAngleReflectsHalfTheSPolarisedReflectance) {
+  const double n2 = 1.5;
+  const double incidence = std::atan(n2);  // Brewster's angle for air -> glass.
+  const glm::dvec3 along(std::cos(incidence), 0.0, -std::sin(incidence));
+  SceneDesc desc;
+  desc.camera = LookDownMinusZ(1.0);
+  desc.background = Rgb(0.0f);
+  MaterialDesc glass = Diffuse(Rgb(0.0f));
+  glass.transparency = Rgb(1.0f);
+  glass.ior = float(n2);
+  // A glass sheet through (0, 0, -5) tilted so the camera's rays meet it at Brewster's angle;
+  // its front side (along x up) is (sin, 0, cos) of that angle, towards the camera.
+  const glm::dvec3 centre(0, 0, -5);
+  AddQuad(desc, centre - 5.0 * along - glm::dvec3(0, 5, 0), 10.0 * along, {0, 10, 0},
+          AddMaterial(desc, glass));
+  // The mirror direction leaves towards +x and meets this glowing wall; the refracted ray goes
+  // on inside the sheet and sees the black background.
+  AddQuad(desc, {20, -50, -60}, {0, 100, 0}, {0, 0, 100}, AddMaterial(desc, Emissive(Rgb(1.0f))));
+  auto scene = Build(desc);
+  const Image image = RenderWhole(*scene, Settings(9, 9, 1, 2));
+
+  const double cos_i = std::cos(incidence);
+  const double cos_t = std::sqrt(1.0 - std::pow(std::sin(incidence) / n2, 2.0));
+  const double rs = (cos_i - n2 * cos_t) / (cos_i + n2 * cos_t);
+  const double rp = (n2 * cos_i - cos_t) / (n2 * cos_i + cos_t);
+  ASSERT_NEAR(rp, 0.0, 1e-12);                        // The oracle really is at Brewster's angle.
+  const double expected = 0.5 * (rs * rs + rp * rp);  // 0.0740
+  const float* c = image.pixel(4, 4);
+  EXPECT_NEAR(c[0], expected, 2e-4);
+  EXPECT_NEAR(c[1], expected, 2e-4);
+  EXPECT_NEAR(c[2], expected, 2e-4);
+}
+
+// A spot light's cone: full inside the inner angle, nothing outside the outer one, and between
+// them the smoothstep of the cosine, checked against the same falloff computed here in double
+// for every pixel of a row across the cone.
+TEST(ShadingTest, SpotLightFallsOffSmoothlyBetweenItsInnerAndOuterAngles) {
+  constexpr int kWidth = 81;
+  const double max_angle = 26.0;  // Degrees from the axis at the row's ends.
+  const double half_height = std::tan(glm::radians(max_angle)) / kWidth;
+  SceneDesc desc;
+  desc.camera = LookDownMinusZ(glm::degrees(2.0 * std::atan(half_height)));
+  desc.background = Rgb(0.0f);
+  const double wall_z = -10.0;
+  AddQuad(desc, {-50, -50, wall_z}, {100, 0, 0}, {0, 100, 0},
+          AddMaterial(desc, Diffuse(Rgb(1.0f))));
+  LightDesc spot;
+  spot.type = LightType::kSpot;
+  spot.position = {0, 0, 0};
+  spot.direction = {0, 0, -1};
+  spot.inner_angle_deg = 10.0;
+  spot.outer_angle_deg = 20.0;
+  spot.intensity = 100.0f;
+  desc.lights.push_back(spot);
+  auto scene = Build(desc);
+  const RenderSettings settings = Settings(kWidth, 1, 1, 0);
+  const Image image = RenderWhole(*scene, settings);
+  const Camera camera(desc.camera, kWidth, 1);
+
+  int inner = 0, between = 0, outside = 0;
+  for (int x = 0; x < kWidth; ++x) {
+    const Ray ray = camera.ConstructRayThroughPixel(float(x) + 0.5f, 0.5f);
+    const glm::dvec3 d = glm::normalize(glm::dvec3(ray.dir));
+    const glm::dvec3 p = d * (wall_z / d.z);  // Camera and light both at the origin.
+    const double cos_axis = -d.z;
+    const double lo = std::cos(glm::radians(20.0)), hi = std::cos(glm::radians(10.0));
+    const double t = std::clamp((cos_axis - lo) / (hi - lo), 0.0, 1.0);
+    const double falloff = t * t * (3.0 - 2.0 * t);
+    const double expected = 100.0 * falloff / glm::dot(p, p) * cos_axis;  // Lambert, n = +z.
+    EXPECT_NEAR(image.pixel(x, 0)[0], expected, 1e-5 + 1e-4 * expected)
+        << "pixel " << x << " at " << glm::degrees(std::acos(cos_axis)) << " degrees";
+    inner += falloff == 1.0;
+    between += falloff > 0.0 && falloff < 1.0;
+    outside += falloff == 0.0;
+  }
+  // The row really crosses all three zones.
+  EXPECT_GT(inner, 5);
+  EXPECT_GT(between, 10);
+  EXPECT_GT(outside, 5);
+}
+
+// Light must reach the surface's front side, not just the interpolated normal's: a triangle lit
+// from just below its plane stays dark even though its vertex normals lean towards the light.
+TEST(ShadingTest, LightBelowTheGeometricSurfaceDoesNotLeakThroughShadingNormals) {
+  const auto render = [](double light_z) {
+    SceneDesc desc;
+    desc.camera.eye = {0, 0, 5};
+    desc.camera.look_at = {0, 0, 0};
+    desc.camera.vfov_deg = 20.0;
+    desc.background = Rgb(0.0f);
+    auto mesh = std::make_shared<MeshData>();
+    mesh->name = "leaning_normals";
+    mesh->positions = {{-1, -1, 0}, {1, -1, 0}, {0, 1, 0}};  // Faces +z, the camera.
+    const glm::vec3 leaning = glm::normalize(glm::vec3(0.7f, 0.0f, 0.7f));
+    mesh->normals = {leaning, leaning, leaning};
+    mesh->triangles = {{0, 1, 2}};
+    testing::AddMesh(desc, mesh, glm::dmat4(1.0), AddMaterial(desc, Diffuse(Rgb(1.0f))));
+    LightDesc sun;
+    sun.type = LightType::kDirectional;
+    sun.direction = -glm::normalize(glm::dvec3(1.0, 0.0, light_z));  // Travel direction.
+    sun.casts_shadows = false;  // Only the normal tests decide.
+    desc.lights.push_back(sun);
+    return RenderWhole(*Build(desc), Settings(15, 15, 1, 0));
+  };
+  const Image above = render(+0.1);  // Just above the plane: lit through the leaning normal.
+  const Image below = render(-0.1);  // Just below: the front side gets no light.
+  const float* lit = above.pixel(7, 7);
+  const double expected_lit =
+      glm::dot(glm::normalize(glm::dvec3(0.7, 0, 0.7)), glm::normalize(glm::dvec3(1.0, 0.0, 0.1)));
+  EXPECT_NEAR(lit[0], expected_lit, 1e-5);
+  for (int y = 0; y < 15; ++y) {
+    for (int x = 0; x < 15; ++x) EXPECT_EQ(below.pixel(x, y)[0], 0.0f) << x << "," << y;
+  }
+}
+
+// Without area lights the seed moves only the anti-aliasing jitter: pixels on the sphere's
+// silhouette change with it, pixels wholly inside or outside do not.
+TEST(ShadingTest, SeedMovesTheAntiAliasingJitter) {
+  SceneDesc desc;
+  desc.camera = LookDownMinusZ(30.0);
+  desc.background = Rgb(0.0f);
+  desc.spheres.push_back({{0, 0, -5}, 1.0, AddMaterial(desc, Emissive(Rgb(1.0f)))});
+  auto scene = Build(desc);
+  RenderSettings settings = Settings(48, 48, 4, 0);
+  settings.seed = 1;
+  const Image a = RenderWhole(*scene, settings);
+  settings.seed = 2;
+  const Image b = RenderWhole(*scene, settings);
+  int changed = 0, edge = 0;
+  for (int y = 0; y < 48; ++y) {
+    for (int x = 0; x < 48; ++x) {
+      const float va = a.pixel(x, y)[0], vb = b.pixel(x, y)[0];
+      const bool partial = va > 0.0f && va < 1.0f;
+      edge += partial;
+      changed += va != vb;
+    }
+  }
+  EXPECT_GT(edge, 20);
+  EXPECT_GT(changed, edge / 4) << "the seed does not move the jitter";
+  // Centre and corner: whole pixels, the same under any seed.
+  EXPECT_EQ(a.pixel(24, 24)[0], 1.0f);
+  EXPECT_EQ(b.pixel(24, 24)[0], 1.0f);
+  EXPECT_EQ(a.pixel(0, 0)[0], 0.0f);
+  EXPECT_EQ(b.pixel(0, 0)[0], 0.0f);
+}
+
+}  // namespace
+}  // namespace tilecast
