@@ -328,7 +328,12 @@ TEST(RenderService, SigkillAndSigstopMidJobStillCompleteWithSameBits) {
   auto st = cluster.GetJob(id);
   ASSERT_TRUE(st.ok());
   ASSERT_LT(st->tiles_done(), st->tiles_total()) << "job too short to test failures";
+  // First the broken stream alone: its tiles are requeued (and counted) as soon as it closes.
   cluster.worker(0).Signal(SIGKILL);
+  ASSERT_TRUE(WaitFor([&] { return cluster.Stats().workers_lost() == 1; }, absl::Seconds(10)))
+      << cluster.Logs();
+  EXPECT_GT(cluster.Stats().tiles_requeued(), 0) << "the killed worker's tiles were not requeued";
+  // Then a silent one, found by its missed heartbeat.
   cluster.worker(1).Signal(SIGSTOP);
   auto done = cluster.WaitForJob(id, absl::Seconds(90));
   ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();

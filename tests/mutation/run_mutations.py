@@ -190,6 +190,7 @@ def markdown(spec: dict, results: list[dict], meta: dict) -> str:
         f"- Tree: `{meta['commit']}`" + (" plus uncommitted changes" if meta["dirty"] else ""),
         f"- Wall time: {meta['minutes']:.1f} min for {len(results)} mutations",
         f"- Tests left out of every run (ctest -E): `{meta['exclude'] or 'none'}`",
+        *[f"- Re-run after fixes: {line}" for line in meta.get("reruns", [])],
         "",
         "Each mutation is a one-line bug applied alone to a scratch copy of the tree "
         "(`tests/mutation/mutations.json`); the tree is rebuilt and the ctest labels named for "
@@ -242,6 +243,9 @@ def main() -> int:
     parser.add_argument("--budget-minutes", type=float, default=180.0,
                         help="stop starting new mutations after this long")
     parser.add_argument("--check", action="store_true", help="only validate the list")
+    parser.add_argument("--update", action="store_true",
+                        help="with --only: replace those mutations' rows in the recorded results "
+                        "instead of printing them (after a fix, re-run what it should now catch)")
     args = parser.parse_args()
 
     spec = load_list(args.list)
@@ -324,7 +328,16 @@ def main() -> int:
         "exclude": args.exclude,
     }
     args.results.parent.mkdir(parents=True, exist_ok=True)
-    if not args.only:
+    if args.only and args.update:
+        recorded = json.loads(args.results.with_suffix(".json").read_text())
+        by_id = {r["id"]: r for r in results}
+        merged = [by_id.pop(r["id"], r) for r in recorded["results"]] + list(by_id.values())
+        reruns = recorded["meta"].get("reruns", []) + [
+            f"{meta['date']}: {', '.join(sorted(r['id'] for r in results))} on `{meta['commit']}`"
+            + (" plus uncommitted changes" if meta["dirty"] else "")]
+        meta = {**recorded["meta"], "reruns": reruns}
+        results = merged
+    if not args.only or args.update:
         args.results.write_text(markdown(spec, results, meta))
         args.results.with_suffix(".json").write_text(
             json.dumps({"meta": meta, "results": results}, indent=1) + "\n")

@@ -230,6 +230,8 @@ TEST(TileScheduler, ReturnedTilesAndDrainingWorkers) {
   auto b = s.Assign(2, kT0);
   ASSERT_FALSE(b.empty());
   EXPECT_EQ(b[0].ref.tile, a[1].ref.tile);
+  // Back in the queue, not a speculative copy of a tile someone still holds.
+  EXPECT_FALSE(b[0].duplicate);
 }
 
 TEST(TileScheduler, WindowGrowsForTrivialTiles) {
