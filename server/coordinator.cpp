@@ -71,13 +71,17 @@ absl::Status Coordinator::Impl::Start() {
     return absl::FailedPreconditionError(
         absl::StrCat("--data-dir \"", options_.data_dir.string(), "\": ", ec.message()));
   }
-  // Files uploaded before a restart stay usable.
-  for (const auto& entry : fs::directory_iterator(options_.data_dir / "blobs", ec)) {
-    if (rpc::IsHexDigest(entry.path().filename().string())) {
-      blobs_.insert(entry.path().filename().string());
+  // Files uploaded before a restart stay usable. (No other thread runs yet; the lock is for
+  // the analysis, which cannot know that.)
+  {
+    MutexLock lock(&mu_);
+    for (const auto& entry : fs::directory_iterator(options_.data_dir / "blobs", ec)) {
+      if (rpc::IsHexDigest(entry.path().filename().string())) {
+        blobs_.insert(entry.path().filename().string());
+      }
     }
+    stats_.set_files_stored(int64_t(blobs_.size()));
   }
-  stats_.set_files_stored(int64_t(blobs_.size()));
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -102,11 +106,11 @@ absl::Status Coordinator::Impl::Start() {
 
 void Coordinator::Impl::Shutdown() {
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(&mu_);
     if (stopping_) return;
     stopping_ = true;
+    cv_.SignalAll();
   }
-  cv_.notify_all();
   if (ticker_.joinable()) ticker_.join();
   if (finisher_.joinable()) finisher_.join();
   if (server_ != nullptr) {
@@ -115,10 +119,9 @@ void Coordinator::Impl::Shutdown() {
     server_->Shutdown(rpc::DeadlineAfter(absl::Milliseconds(500)));
     server_->Wait();
   }
-  std::lock_guard<std::mutex> lock(mu_);
-  for (auto& [n, conn] : workers_) conn->Unref();
+  MutexLock lock(&mu_);
   workers_.clear();
-  for (auto& [n, watcher] : watchers_) watcher->Unref();
+  registered_.clear();
   watchers_.clear();
   spdlog::info("event=coordinator_stopped");
 }
@@ -126,7 +129,7 @@ void Coordinator::Impl::Shutdown() {
 void Coordinator::Impl::StartDrain() {
   if (draining_.exchange(true)) return;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(&mu_);
     stats_.set_draining(true);
   }
   if (server_ != nullptr) server_->GetHealthCheckService()->SetServingStatus(false);
@@ -134,61 +137,65 @@ void Coordinator::Impl::StartDrain() {
 }
 
 bool Coordinator::Impl::WaitIdle(absl::Duration timeout) {
-  std::unique_lock<std::mutex> lock(mu_);
-  return cv_.wait_for(lock, absl::ToChronoMilliseconds(timeout),
-                      [&] { return jobs_.CountUnfinished() == 0 || stopping_; });
+  const absl::Time deadline = absl::Now() + timeout;
+  MutexLock lock(&mu_);
+  while (jobs_.CountUnfinished() != 0 && !stopping_) {
+    const absl::Duration left = deadline - absl::Now();
+    if (left <= absl::ZeroDuration()) return false;
+    cv_.WaitWithTimeout(&mu_, left);
+  }
+  return true;
 }
 
 void Coordinator::Impl::Sends::Flush() {
-  for (auto& [conn, message] : messages) {
-    conn->Send(std::move(message));
-    conn->Unref();
-  }
-  for (auto& [conn, status] : closes) {
-    conn->Close(status);
-    conn->Unref();
-  }
+  for (auto& [conn, message] : messages) conn->Send(std::move(message));
+  for (auto& [conn, status] : closes) conn->Close(status);
   messages.clear();
   closes.clear();
 }
 
-void Coordinator::Impl::SendLocked(WorkerConn* conn, v1::AttachResponse message, Sends* sends) {
-  conn->Ref();
-  sends->messages.emplace_back(conn, std::move(message));
+void Coordinator::Impl::SendLocked(const WorkerRecord& worker, v1::AttachResponse message,
+                                   Sends* sends) {
+  sends->messages.emplace_back(worker.conn, std::move(message));
 }
 
 // ---- Workers ------------------------------------------------------------------------------
 
 void Coordinator::Impl::OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& message) {
   Sends sends;
+  std::vector<AcceptedTile> accepted;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(&mu_);
     const absl::Time now = options_.clock();
-    if (!conn->registered) {
+    auto registered = registered_.find(conn);
+    auto worker =
+        registered == registered_.end() ? workers_.end() : workers_.find(registered->second);
+    if (registered == registered_.end()) {
       if (!message.has_register_()) {
-        sends.closes.emplace_back(conn, grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
-                                                     "register: must be the first message"));
-        conn->Ref();
+        sends.closes.emplace_back(conn->shared_from_this(),
+                                  grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                                               "register: must be the first message"));
       } else {
         RegisterLocked(conn, message.register_(), &sends);
       }
-    } else if (!workers_.contains(conn->number)) {
+    } else if (worker == workers_.end()) {
       // Declared lost (missed heartbeat) and closed; ignore stragglers until the stream ends.
     } else {
-      conn->last_seen = now;
-      scheduler_.Touch(conn->number, now);
+      const WorkerNumber number = worker->first;
+      WorkerRecord& record = worker->second;
+      record.last_seen = now;
+      scheduler_.Touch(number, now);
       switch (message.kind_case()) {
         case v1::AttachRequest::kHeartbeat:
-          conn->counters = message.heartbeat().counters();
+          record.counters = message.heartbeat().counters();
           break;
         case v1::AttachRequest::kResults:
-          ResultsLocked(conn, *message.mutable_results(), &sends);
+          AcceptResultsLocked(record, number, *message.mutable_results(), &accepted, &sends);
           break;
         case v1::AttachRequest::kReturnTiles:
           for (const auto& t : message.return_tiles().tiles()) {
             JobRecord* job = jobs_.Find(t.job_id());
-            if (job != nullptr &&
-                scheduler_.Return(conn->number, TileRef{job->number, t.tile_index()})) {
+            if (job != nullptr && scheduler_.Return(number, TileRef{job->number, t.tile_index()})) {
               stats_.set_tiles_returned(stats_.tiles_returned() + 1);
             }
           }
@@ -198,23 +205,31 @@ void Coordinator::Impl::OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& mes
           if (JobRecord* job = jobs_.Find(message.job_failure().job_id());
               job != nullptr && !IsTerminal(job->state)) {
             spdlog::warn("event=job_failure job={} worker={} code={} error=\"{}\"", job->id,
-                         conn->id, message.job_failure().code(), message.job_failure().message());
+                         record.id, message.job_failure().code(), message.job_failure().message());
             EndJobLocked(*job, JobState::kFailed,
-                         absl::StrCat("worker ", conn->id, ": ", message.job_failure().message()),
+                         absl::StrCat("worker ", record.id, ": ", message.job_failure().message()),
                          &sends);
             PumpLocked(now, &sends);
           }
           break;
         case v1::AttachRequest::kDrain:
-          conn->draining = true;
-          scheduler_.SetDraining(conn->number);
-          spdlog::info("event=worker_draining worker={} in_flight={}", conn->id,
-                       scheduler_.InFlight(conn->number));
+          record.draining = true;
+          scheduler_.SetDraining(number);
+          spdlog::info("event=worker_draining worker={} in_flight={}", record.id,
+                       scheduler_.InFlight(number));
           break;
         default:
           break;
       }
     }
+  }
+  // New assignments go out before the pasting, so the worker stays busy meanwhile.
+  sends.Flush();
+  if (accepted.empty()) return;
+  PasteTiles(accepted);
+  {
+    MutexLock lock(&mu_);
+    CountPastedLocked(accepted, &sends);
   }
   sends.Flush();
 }
@@ -222,42 +237,42 @@ void Coordinator::Impl::OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& mes
 void Coordinator::Impl::RegisterLocked(WorkerConn* conn, const v1::RegisterWorker& reg,
                                        Sends* sends) {
   if (reg.protocol_version() != 1 || reg.threads() < 1) {
-    conn->Ref();
     sends->closes.emplace_back(
-        conn, grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                           reg.threads() < 1 ? "register.threads: must be >= 1"
-                                             : "register.protocol_version: must be 1"));
+        conn->shared_from_this(),
+        grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                     reg.threads() < 1 ? "register.threads: must be >= 1"
+                                       : "register.protocol_version: must be 1"));
     return;
   }
   if (stopping_) {
-    conn->Ref();
-    sends->closes.emplace_back(conn, grpc::Status(grpc::StatusCode::UNAVAILABLE, "stopping"));
+    sends->closes.emplace_back(conn->shared_from_this(),
+                               grpc::Status(grpc::StatusCode::UNAVAILABLE, "stopping"));
     return;
   }
   const absl::Time now = options_.clock();
-  conn->registered = true;
-  conn->number = next_worker_++;
-  conn->id = absl::StrCat("w-", conn->number);
-  conn->name = reg.name();
-  conn->threads = reg.threads();
-  conn->connect_time = now;
-  conn->last_seen = now;
-  conn->Ref();
-  workers_[conn->number] = conn;
-  scheduler_.AddWorker(conn->number, reg.threads(), std::max(reg.max_in_flight(), reg.threads()),
-                       now);
+  const WorkerNumber number = next_worker_++;
+  registered_[conn] = number;
+  WorkerRecord& record = workers_[number];
+  record.conn = conn->shared_from_this();
+  record.id = absl::StrCat("w-", number);
+  record.name = reg.name();
+  record.threads = reg.threads();
+  record.connect_time = now;
+  record.last_seen = now;
+  scheduler_.AddWorker(number, reg.threads(), std::max(reg.max_in_flight(), reg.threads()), now);
   v1::AttachResponse ack;
-  ack.mutable_registered()->set_worker_id(conn->id);
+  ack.mutable_registered()->set_worker_id(record.id);
   *ack.mutable_registered()->mutable_heartbeat_timeout() =
       wire::ToProto(options_.heartbeat_timeout);
-  SendLocked(conn, std::move(ack), sends);
-  spdlog::info("event=worker_registered worker={} name={} peer={} threads={}", conn->id, conn->name,
-               conn->peer, conn->threads);
-  AssignLocked(conn, now, sends);
+  SendLocked(record, std::move(ack), sends);
+  spdlog::info("event=worker_registered worker={} name={} peer={} threads={}", record.id,
+               record.name, conn->peer(), record.threads);
+  AssignLocked(number, record, now, sends);
 }
 
-void Coordinator::Impl::AssignLocked(WorkerConn* conn, absl::Time now, Sends* sends) {
-  std::vector<TileScheduler::Assignment> assigned = scheduler_.Assign(conn->number, now);
+void Coordinator::Impl::AssignLocked(WorkerNumber number, WorkerRecord& worker, absl::Time now,
+                                     Sends* sends) {
+  std::vector<TileScheduler::Assignment> assigned = scheduler_.Assign(number, now);
   if (assigned.empty()) return;
   v1::AttachResponse msg;
   auto* out = msg.mutable_assignments();
@@ -269,7 +284,7 @@ void Coordinator::Impl::AssignLocked(WorkerConn* conn, absl::Time now, Sends* se
       spdlog::info("event=job_started job={} queued_seconds={:.3f}", job->id,
                    absl::ToDoubleSeconds(now - job->create_time));
     }
-    if (conn->known_jobs.insert(job->number).second) {
+    if (worker.known_jobs.insert(job->number).second) {
       auto* spec = out->add_jobs();
       spec->set_job_id(job->id);
       spec->set_bundle_digest(job->spec.bundle_digest);
@@ -290,84 +305,125 @@ void Coordinator::Impl::AssignLocked(WorkerConn* conn, absl::Time now, Sends* se
     *t->mutable_lease_deadline() = wire::ToProto(a.deadline);
   }
   stats_.set_tiles_dispatched(stats_.tiles_dispatched() + int64_t(assigned.size()));
-  SendLocked(conn, std::move(msg), sends);
+  SendLocked(worker, std::move(msg), sends);
 }
 
 void Coordinator::Impl::PumpLocked(absl::Time now, Sends* sends) {
   if (!scheduler_.AnyQueuedTiles() && !options_.duplicates) return;
-  for (auto& [n, conn] : workers_) AssignLocked(conn, now, sends);
+  for (auto& [number, worker] : workers_) AssignLocked(number, worker, now, sends);
 }
 
-void Coordinator::Impl::ResultsLocked(WorkerConn* conn, v1::TileResults& results, Sends* sends) {
+// Scheduler bookkeeping only: which results are first (accepted), which are duplicates, who
+// should drop their copy, what the worker gets next. The pixels are moved out of the message.
+void Coordinator::Impl::AcceptResultsLocked(WorkerRecord& worker, WorkerNumber number,
+                                            v1::TileResults& results,
+                                            std::vector<AcceptedTile>* accepted, Sends* sends) {
   const absl::Time now = options_.clock();
   std::map<WorkerNumber, v1::AttachResponse> cancels;
   for (v1::TileResult& r : *results.mutable_results()) {
     JobRecord* job = jobs_.Find(r.job_id());
     if (job == nullptr || IsTerminal(job->state)) continue;
     const TileRef ref{job->number, r.tile_index()};
-    auto result = scheduler_.Complete(conn->number, ref, now);
+    auto result = scheduler_.Complete(number, ref, now);
     if (result.outcome == TileScheduler::CompleteResult::kDuplicate) {
       stats_.set_duplicate_results(stats_.duplicate_results() + 1);
       continue;
     }
     if (result.outcome != TileScheduler::CompleteResult::kAccepted) continue;
-    const TileRect rect = wire::FromProto(r.rect());
-    absl::Status pasted =
-        assemblers_.at(job->number)->PasteBytes(rect, r.rgba(), job->spec.tile_precision);
-    if (!pasted.ok()) {
-      EndJobLocked(*job, JobState::kFailed,
-                   absl::StrCat("worker ", conn->id, " sent a bad tile: ", pasted.message()),
-                   sends);
-      continue;
-    }
-    ++job->tiles_done;
-    job->rays += wire::FromProto(r.rays());
-    ++job->worker_tiles[conn->id];
-    ++conn->tiles_credited;
+    auto assembler = assemblers_.find(job->number);
+    if (assembler == assemblers_.end()) continue;
+    AcceptedTile& tile = accepted->emplace_back();
+    tile.job = job->number;
+    tile.worker = number;
+    tile.worker_id = worker.id;
+    tile.rect = wire::FromProto(r.rect());
+    tile.rgba = std::move(*r.mutable_rgba());
+    tile.precision = job->spec.tile_precision;
+    tile.rays = wire::FromProto(r.rays());
+    tile.assembler = assembler->second;
     auto [wb, we] = watchers_.equal_range(job->number);
     for (auto it = wb; it != we; ++it) {
-      if (it->second->include_tiles) it->second->AddTile(rect, r.rgba());
+      if (it->second.watcher->include_tiles) tile.preview_watchers.push_back(it->second.watcher);
     }
     for (WorkerNumber other : result.other_holders) {
       auto* t = cancels[other].mutable_cancel()->add_tiles();
       t->set_job_id(job->id);
       t->set_tile_index(r.tile_index());
     }
-    if (result.job_done) {
-      scheduler_.RemoveJob(job->number);
-      to_finish_.push_back(job->number);
-      cv_.notify_all();
-    }
+    // Every tile is now accepted; the job completes once the last paste is counted.
+    if (result.job_done) scheduler_.RemoveJob(job->number);
   }
   for (auto& [other, msg] : cancels) {
     auto it = workers_.find(other);
     if (it != workers_.end()) SendLocked(it->second, std::move(msg), sends);
   }
-  AssignLocked(conn, now, sends);
+  AssignLocked(number, worker, now, sends);
 }
 
-void Coordinator::Impl::RemoveWorkerLocked(WorkerConn* conn, bool lost, const char* reason) {
-  auto it = workers_.find(conn->number);
-  if (it == workers_.end() || it->second != conn) return;
-  const int64_t requeued = scheduler_.RemoveWorker(conn->number);
+// The heavy part, without mu_: decode, copy into the framebuffer (under the job's assembler's
+// own lock), copy for preview watchers. A job cancelled meanwhile still owns its assembler
+// through the shared_ptr; the paste lands in a framebuffer nobody reads.
+void Coordinator::Impl::PasteTiles(std::vector<AcceptedTile>& accepted) {
+  for (AcceptedTile& tile : accepted) {
+    tile.pasted = tile.assembler->PasteBytes(tile.rect, tile.rgba, tile.precision);
+    if (!tile.pasted.ok()) continue;
+    for (const auto& watcher : tile.preview_watchers) watcher->AddTile(tile.rect, tile.rgba);
+  }
+}
+
+void Coordinator::Impl::CountPastedLocked(std::vector<AcceptedTile>& accepted, Sends* sends) {
+  for (AcceptedTile& tile : accepted) {
+    JobRecord* job = jobs_.Find(tile.job);
+    if (job == nullptr || IsTerminal(job->state)) continue;  // Cancelled or failed meanwhile.
+    if (!tile.pasted.ok()) {
+      EndJobLocked(
+          *job, JobState::kFailed,
+          absl::StrCat("worker ", tile.worker_id, " sent a bad tile: ", tile.pasted.message()),
+          sends);
+      PumpLocked(options_.clock(), sends);
+      continue;
+    }
+    ++job->tiles_done;
+    job->rays += tile.rays;
+    ++job->worker_tiles[tile.worker_id];
+    if (auto worker = workers_.find(tile.worker); worker != workers_.end()) {
+      ++worker->second.tiles_credited;
+    }
+    // Each tile is accepted once, so the count reaches the total only after the last paste.
+    if (job->tiles_done == job->tiles_total) {
+      to_finish_.push_back(job->number);
+      cv_.SignalAll();
+    }
+  }
+}
+
+void Coordinator::Impl::RemoveWorkerLocked(WorkerNumber number, bool lost, const char* reason) {
+  auto it = workers_.find(number);
+  if (it == workers_.end()) return;
+  const int64_t requeued = scheduler_.RemoveWorker(number);
+  spdlog::log(lost ? spdlog::level::warn : spdlog::level::info,
+              "event=worker_removed worker={} reason=\"{}\" requeued={}", it->second.id, reason,
+              requeued);
   workers_.erase(it);
   stats_.set_tiles_requeued(stats_.tiles_requeued() + requeued);
   if (lost) stats_.set_workers_lost(stats_.workers_lost() + 1);
-  spdlog::log(lost ? spdlog::level::warn : spdlog::level::info,
-              "event=worker_removed worker={} reason=\"{}\" requeued={}", conn->id, reason,
-              requeued);
-  conn->Unref();  // The map's reference.
 }
 
-void Coordinator::Impl::OnWorkerGone(WorkerConn* conn, const char* reason) {
+void Coordinator::Impl::OnWorkerGone(const WorkerConn* conn, const char* reason, bool stream_done) {
   Sends sends;
   {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (!conn->registered || !workers_.contains(conn->number)) return;
+    MutexLock lock(&mu_);
+    auto registered = registered_.find(conn);
+    if (registered == registered_.end()) return;
+    const WorkerNumber number = registered->second;
+    // After OnDone nothing refers to the conn by address any more.
+    if (stream_done) registered_.erase(registered);
+    auto worker = workers_.find(number);
+    if (worker == workers_.end()) return;
     // A drained worker is not lost, even if assignments sent before its drain message arrived
     // were still in transit when it closed: those are requeued here like any others.
-    const bool lost = !conn->draining;
-    RemoveWorkerLocked(conn, lost, reason);
+    const bool lost = !worker->second.draining;
+    RemoveWorkerLocked(number, lost, reason);
     PumpLocked(options_.clock(), &sends);
   }
   sends.Flush();
@@ -376,9 +432,9 @@ void Coordinator::Impl::OnWorkerGone(WorkerConn* conn, const char* reason) {
 // ---- Background threads -------------------------------------------------------------------
 
 void Coordinator::Impl::TickerLoop() {
-  std::unique_lock<std::mutex> lock(mu_);
+  mu_.Lock();
   while (!stopping_) {
-    cv_.wait_for(lock, absl::ToChronoMilliseconds(options_.tick));
+    cv_.WaitWithTimeout(&mu_, options_.tick);
     if (stopping_) break;
     const absl::Time now = options_.clock();
     Sends sends;
@@ -387,19 +443,18 @@ void Coordinator::Impl::TickerLoop() {
     for (WorkerNumber n : expired.lost_workers) {
       auto it = workers_.find(n);
       if (it == workers_.end()) continue;
-      WorkerConn* conn = it->second;
+      spdlog::warn("event=worker_removed worker={} reason=\"heartbeat missed\"", it->second.id);
+      sends.closes.emplace_back(
+          std::move(it->second.conn),
+          grpc::Status(grpc::StatusCode::UNAVAILABLE, "heartbeat missed; tiles reassigned"));
       workers_.erase(it);
       stats_.set_workers_lost(stats_.workers_lost() + 1);
-      spdlog::warn("event=worker_removed worker={} reason=\"heartbeat missed\"", conn->id);
-      // The map's reference moves to the close.
-      sends.closes.emplace_back(
-          conn, grpc::Status(grpc::StatusCode::UNAVAILABLE, "heartbeat missed; tiles reassigned"));
     }
     for (const auto& [n, ref] : expired.expired_leases) {
       auto wit = workers_.find(n);
       JobRecord* job = jobs_.Find(ref.job);
       if (wit == workers_.end() || job == nullptr) continue;
-      spdlog::warn("event=lease_expired worker={} job={} tile={}", wit->second->id, job->id,
+      spdlog::warn("event=lease_expired worker={} job={} tile={}", wit->second.id, job->id,
                    ref.tile);
       v1::AttachResponse msg;
       auto* t = msg.mutable_cancel()->add_tiles();
@@ -409,49 +464,50 @@ void Coordinator::Impl::TickerLoop() {
     }
     PumpLocked(now, &sends);
     // Progress for watchers that are due (or whose job just ended).
-    std::vector<std::tuple<Watcher*, v1::JobStatus, bool>> offers;
-    for (auto& [number, watcher] : watchers_) {
+    std::vector<std::tuple<std::shared_ptr<Watcher>, v1::JobStatus, bool>> offers;
+    for (auto& [number, entry] : watchers_) {
       JobRecord* job = jobs_.Find(number);
       if (job == nullptr) continue;
       const bool terminal = IsTerminal(job->state);
-      if (!terminal && now - watcher->last_sent < watcher->interval) continue;
-      watcher->last_sent = now;
+      if (!terminal && now - entry.last_sent < entry.watcher->interval) continue;
+      entry.last_sent = now;
       v1::JobStatus status;
       FillStatusLocked(*job, &status);
-      watcher->Ref();
-      offers.emplace_back(watcher, std::move(status), terminal);
+      offers.emplace_back(entry.watcher, std::move(status), terminal);
     }
-    lock.unlock();
+    mu_.Unlock();
     sends.Flush();
-    for (auto& [watcher, status, terminal] : offers) {
-      watcher->Offer(status, terminal);
-      watcher->Unref();
-    }
-    lock.lock();
+    for (auto& [watcher, status, terminal] : offers) watcher->Offer(status, terminal);
+    offers.clear();
+    mu_.Lock();
   }
+  mu_.Unlock();
 }
 
 void Coordinator::Impl::FinisherLoop() {
-  std::unique_lock<std::mutex> lock(mu_);
+  mu_.Lock();
   while (true) {
-    cv_.wait(lock, [&] { return stopping_ || !to_finish_.empty(); });
-    if (stopping_) return;
+    while (!stopping_ && to_finish_.empty()) cv_.Wait(&mu_);
+    if (stopping_) break;
     const JobNumber number = to_finish_.front();
     to_finish_.pop_front();
     JobRecord* job = jobs_.Find(number);
     auto ait = assemblers_.find(number);
     if (job == nullptr || job->state != JobState::kRunning || ait == assemblers_.end()) continue;
-    Image image = ait->second->TakeImage();
+    std::shared_ptr<FrameAssembler> assembler = std::move(ait->second);
     assemblers_.erase(ait);
     const ImageFormat format = job->spec.format;
     const fs::path path =
         options_.data_dir / "images" / absl::StrCat(job->id, ImageFormatExtension(format));
-    lock.unlock();
+    mu_.Unlock();
     // Encoding a large image takes a while; no RPC waits on it and mu_ is free meanwhile.
+    // Every accepted tile was pasted before the job was queued here.
+    const Image image = assembler->TakeImage();
+    assembler.reset();
     absl::Status written = WriteImage(image, path, format);
     std::error_code ec;
     const int64_t size = written.ok() ? int64_t(fs::file_size(path, ec)) : 0;
-    lock.lock();
+    mu_.Lock();
     job = jobs_.Find(number);
     if (job == nullptr || job->state != JobState::kRunning) continue;  // Cancelled meanwhile.
     Sends sends;
@@ -463,10 +519,11 @@ void Coordinator::Impl::FinisherLoop() {
       EndJobLocked(*job, JobState::kFailed, absl::StrCat("writing the image: ", written.message()),
                    &sends);
     }
-    lock.unlock();
+    mu_.Unlock();
     sends.Flush();
-    lock.lock();
+    mu_.Lock();
   }
+  mu_.Unlock();
 }
 
 // ---- Coordinator --------------------------------------------------------------------------

@@ -1,17 +1,17 @@
 // Internal to the coordinator: the state behind Coordinator and the gRPC reactors that drive it.
-// Locking: Impl::mu_ guards all job/scheduler/worker state. Reactors have their own small mutex
-// for their write queue; the order is always mu_ before a reactor mutex, and no gRPC Start*/
-// Finish call is made while mu_ is held (sends are collected and flushed after unlocking).
+// Locking: Impl::mu_ guards all job/scheduler/worker state and is held only for bookkeeping.
+// Reactors have their own small mutex for their write queue and each job's FrameAssembler has
+// its own for its framebuffer; the order is always mu_ before those, and no gRPC Start*/Finish
+// call, tile decode, paste or preview copy happens while mu_ is held (sends are collected and
+// flushed after unlocking; tiles are pasted between two short critical sections).
 #pragma once
 
 #include <grpcpp/grpcpp.h>
 
 #include <atomic>
-#include <condition_variable>
 #include <deque>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <set>
 #include <string>
 #include <thread>
@@ -21,95 +21,80 @@
 #include "server/coordinator.h"
 #include "server/frame_assembler.h"
 #include "server/job_table.h"
+#include "server/sync.h"
 #include "server/tile_scheduler.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
 
 namespace tilecast::server {
 
-// Intrusive reference count for reactors that the coordinator state points at: the state holds a
-// reference while it may call into the reactor; OnDone drops the reactor's own reference.
-class RefCounted {
+// One worker's Attach stream. Owned by shared_ptr: the reactor holds its own reference from
+// Attach until OnDone (gRPC's lifetime of the call); the coordinator's worker table and any sends
+// being flushed hold theirs. Once the call is finished, Send and Close do nothing, so a late
+// holder never touches a finished call.
+class WorkerConn final : public grpc::ServerBidiReactor<v1::AttachRequest, v1::AttachResponse>,
+                         public std::enable_shared_from_this<WorkerConn> {
  public:
-  void Ref() { refs_.fetch_add(1, std::memory_order_relaxed); }
-  void Unref() {
-    if (refs_.fetch_sub(1, std::memory_order_acq_rel) == 1) delete this;
-  }
-
- protected:
-  virtual ~RefCounted() = default;
+  // Creates the reactor and starts reading; the returned pointer is handed to gRPC.
+  static WorkerConn* Start(Coordinator::Impl* impl, grpc::CallbackServerContext* context);
+  void Send(v1::AttachResponse message) ABSL_LOCKS_EXCLUDED(mu_);
+  void Close(const grpc::Status& status) ABSL_LOCKS_EXCLUDED(mu_);
+  const std::string& peer() const { return peer_; }
 
  private:
-  std::atomic<int> refs_{1};
-};
-
-// One worker's Attach stream.
-class WorkerConn final : public RefCounted,
-                         public grpc::ServerBidiReactor<v1::AttachRequest, v1::AttachResponse> {
- public:
   WorkerConn(Coordinator::Impl* impl, grpc::CallbackServerContext* context);
-  void Send(v1::AttachResponse message);
-  void Close(const grpc::Status& status);
-
-  // Guarded by Impl::mu_.
-  WorkerNumber number = 0;
-  std::string id;
-  std::string name;
-  std::string peer;
-  int threads = 0;
-  bool draining = false;
-  bool registered = false;
-  std::set<JobNumber> known_jobs;
-  int64_t tiles_credited = 0;
-  v1::WorkerCounters counters;
-  absl::Time connect_time;
-  absl::Time last_seen;
-
- private:
-  void OnReadDone(bool ok) override;
-  void OnWriteDone(bool ok) override;
-  void OnCancel() override;
+  void OnReadDone(bool ok) override ABSL_LOCKS_EXCLUDED(mu_);
+  void OnWriteDone(bool ok) override ABSL_LOCKS_EXCLUDED(mu_);
+  void OnCancel() override ABSL_LOCKS_EXCLUDED(mu_);
   void OnDone() override;
-  void StartNextWriteLocked(std::unique_lock<std::mutex>& lock);
+  // Takes the next message off the outbox and starts writing it; releases mu_ before StartWrite.
+  void StartNextWriteAndUnlock() ABSL_UNLOCK_FUNCTION(mu_);
 
-  Coordinator::Impl* impl_;
-  v1::AttachRequest in_;
-  std::mutex mu_;
-  std::deque<v1::AttachResponse> outbox_;
-  v1::AttachResponse out_;
-  bool writing_ = false;
-  bool finished_ = false;
-  bool finish_pending_ = false;
-  grpc::Status finish_status_;
+  Coordinator::Impl* const impl_;
+  const std::string peer_;
+  std::shared_ptr<WorkerConn> self_;  // The reactor's own reference; dropped in OnDone.
+  v1::AttachRequest in_;              // Only the read path (one OnReadDone at a time) uses it.
+  Mutex mu_;
+  std::deque<v1::AttachResponse> outbox_ ABSL_GUARDED_BY(mu_);
+  v1::AttachResponse out_ ABSL_GUARDED_BY(mu_);
+  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;
+  bool finish_pending_ ABSL_GUARDED_BY(mu_) = false;
+  grpc::Status finish_status_ ABSL_GUARDED_BY(mu_);
 };
 
-// One WatchJob stream.
-class Watcher final : public RefCounted, public grpc::ServerWriteReactor<v1::WatchJobResponse> {
+// One WatchJob stream; owned like WorkerConn (its own reference until OnDone, plus the
+// coordinator's watcher table and whoever is offering it a snapshot or a tile).
+class Watcher final : public grpc::ServerWriteReactor<v1::WatchJobResponse>,
+                      public std::enable_shared_from_this<Watcher> {
  public:
-  Watcher(Coordinator::Impl* impl, JobNumber job, bool include_tiles, absl::Duration interval);
+  static std::shared_ptr<Watcher> Create(Coordinator::Impl* impl, JobNumber job, bool include_tiles,
+                                         absl::Duration interval);
   // Writes the snapshot unless a write is in flight (the next tick retries).
-  void Offer(const v1::JobStatus& status, bool terminal);
-  void AddTile(const TileRect& rect, const std::string& rgba);  // Under Impl::mu_.
-  void Fail(const grpc::Status& status);
+  void Offer(const v1::JobStatus& status, bool terminal) ABSL_LOCKS_EXCLUDED(mu_);
+  // Queues a copy of a finished tile for the next snapshot (called outside Impl::mu_).
+  void AddTile(const TileRect& rect, const std::string& rgba) ABSL_LOCKS_EXCLUDED(mu_);
+  void Fail(const grpc::Status& status) ABSL_LOCKS_EXCLUDED(mu_);
 
   const JobNumber job;
   const bool include_tiles;
   const absl::Duration interval;
-  absl::Time last_sent = absl::InfinitePast();  // Guarded by Impl::mu_.
 
  private:
-  void OnWriteDone(bool ok) override;
-  void OnCancel() override;
+  Watcher(Coordinator::Impl* impl, JobNumber job, bool include_tiles, absl::Duration interval);
+  void OnWriteDone(bool ok) override ABSL_LOCKS_EXCLUDED(mu_);
+  void OnCancel() override ABSL_LOCKS_EXCLUDED(mu_);
   void OnDone() override;
 
-  Coordinator::Impl* impl_;
-  std::mutex mu_;
-  v1::WatchJobResponse out_;
-  std::vector<v1::TilePixels> preview_;
-  size_t preview_bytes_ = 0;
-  bool writing_ = false;
-  bool finished_ = false;
-  bool terminal_sent_ = false;
+  Coordinator::Impl* const impl_;
+  std::shared_ptr<Watcher> self_;  // The reactor's own reference; dropped in OnDone.
+  Mutex mu_;
+  v1::WatchJobResponse out_ ABSL_GUARDED_BY(mu_);
+  std::vector<v1::TilePixels> preview_ ABSL_GUARDED_BY(mu_);
+  size_t preview_bytes_ ABSL_GUARDED_BY(mu_) = 0;
+  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;
+  bool terminal_sent_ ABSL_GUARDED_BY(mu_) = false;
 };
 
 class RenderServiceImpl final : public v1::RenderService::CallbackService {
@@ -161,9 +146,9 @@ class Coordinator::Impl {
   explicit Impl(CoordinatorOptions options);
   ~Impl();
   absl::Status Start();
-  void Shutdown();
-  void StartDrain();
-  bool WaitIdle(absl::Duration timeout);
+  void Shutdown() ABSL_LOCKS_EXCLUDED(mu_);
+  void StartDrain() ABSL_LOCKS_EXCLUDED(mu_);
+  bool WaitIdle(absl::Duration timeout) ABSL_LOCKS_EXCLUDED(mu_);
   int port() const { return port_; }
   std::shared_ptr<grpc::Channel> InProcessChannel() {
     return server_->InProcessChannel(rpc::ChannelArgumentsFor({}));
@@ -171,52 +156,102 @@ class Coordinator::Impl {
 
   // Client-facing operations, each returning the status the RPC finishes with.
   absl::Status FindMissingBlobs(const v1::FindMissingBlobsRequest& request,
-                                v1::FindMissingBlobsResponse* response);
-  absl::Status SubmitJob(const v1::SubmitJobRequest& request, v1::SubmitJobResponse* response);
-  absl::Status GetJob(const v1::GetJobRequest& request, v1::GetJobResponse* response);
-  absl::Status ListJobs(const v1::ListJobsRequest& request, v1::ListJobsResponse* response);
-  absl::Status CancelJob(const v1::CancelJobRequest& request, v1::CancelJobResponse* response);
-  absl::Status ListWorkers(v1::ListWorkersResponse* response);
+                                v1::FindMissingBlobsResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status SubmitJob(const v1::SubmitJobRequest& request, v1::SubmitJobResponse* response)
+      ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status GetJob(const v1::GetJobRequest& request, v1::GetJobResponse* response)
+      ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status ListJobs(const v1::ListJobsRequest& request, v1::ListJobsResponse* response)
+      ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status CancelJob(const v1::CancelJobRequest& request, v1::CancelJobResponse* response)
+      ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status ListWorkers(v1::ListWorkersResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
   // Validates and resolves the image of a COMPLETED job.
   absl::StatusOr<std::filesystem::path> ImagePath(const std::string& job_id,
-                                                  v1::ImageFormat* format);
-  absl::StatusOr<std::filesystem::path> BlobPath(const std::string& digest);
-  // Upload bookkeeping.
+                                                  v1::ImageFormat* format) ABSL_LOCKS_EXCLUDED(mu_);
+  absl::StatusOr<std::filesystem::path> BlobPath(const std::string& digest)
+      ABSL_LOCKS_EXCLUDED(mu_);
+  // Upload bookkeeping. `hash` is the SHA-256 of what was received, computed chunk by chunk
+  // as the upload arrived, so committing never re-reads the file.
   absl::Status CheckUpload(const std::string& digest, int64_t size_bytes);
   std::filesystem::path NewUploadPath();
   absl::Status CommitUpload(const std::filesystem::path& temp, const std::string& digest,
-                            int64_t size_bytes, bool* stored);
-  void CountFileServed();
+                            const std::string& hash, int64_t size_bytes, bool* stored)
+      ABSL_LOCKS_EXCLUDED(mu_);
+  void CountFileServed() ABSL_LOCKS_EXCLUDED(mu_);
 
   // Watchers.
-  absl::Status AddWatcher(Watcher* watcher);
-  void RemoveWatcher(Watcher* watcher);
-  bool HasJob(const std::string& job_id, JobNumber* number);
+  absl::Status AddWatcher(std::shared_ptr<Watcher> watcher) ABSL_LOCKS_EXCLUDED(mu_);
+  void RemoveWatcher(const Watcher* watcher) ABSL_LOCKS_EXCLUDED(mu_);
+  bool HasJob(const std::string& job_id, JobNumber* number) ABSL_LOCKS_EXCLUDED(mu_);
 
-  // Worker stream events.
-  void OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& message);
-  void OnWorkerGone(WorkerConn* conn, const char* reason);
+  // Worker stream events (from the conn's reactor callbacks).
+  void OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& message) ABSL_LOCKS_EXCLUDED(mu_);
+  void OnWorkerGone(const WorkerConn* conn, const char* reason, bool stream_done)
+      ABSL_LOCKS_EXCLUDED(mu_);
 
   bool draining() const { return draining_.load(); }
 
  private:
-  using Outgoing = std::vector<std::pair<WorkerConn*, v1::AttachResponse>>;  // Ref'ed conns.
+  // What the coordinator knows about one registered worker.
+  struct WorkerRecord {
+    std::shared_ptr<WorkerConn> conn;
+    std::string id;
+    std::string name;
+    int threads = 0;
+    bool draining = false;
+    std::set<JobNumber> known_jobs;
+    int64_t tiles_credited = 0;
+    v1::WorkerCounters counters;
+    absl::Time connect_time;
+    absl::Time last_seen;
+  };
+  struct WatcherEntry {
+    std::shared_ptr<Watcher> watcher;
+    absl::Time last_sent = absl::InfinitePast();
+  };
+  // Messages and closes collected under mu_, made after it is released.
   struct Sends {
-    Outgoing messages;
-    std::vector<std::pair<WorkerConn*, grpc::Status>> closes;
+    std::vector<std::pair<std::shared_ptr<WorkerConn>, v1::AttachResponse>> messages;
+    std::vector<std::pair<std::shared_ptr<WorkerConn>, grpc::Status>> closes;
     void Flush();
   };
+  // A tile the scheduler accepted, on its way into the job's framebuffer. Collected under mu_,
+  // pasted (and copied to the job's preview watchers) without it, then counted under mu_.
+  struct AcceptedTile {
+    JobNumber job = 0;
+    WorkerNumber worker = 0;
+    std::string worker_id;
+    TileRect rect;
+    std::string rgba;
+    TilePrecision precision = TilePrecision::kFloat32;
+    RenderStats rays;
+    std::shared_ptr<FrameAssembler> assembler;
+    std::vector<std::shared_ptr<Watcher>> preview_watchers;
+    absl::Status pasted;
+  };
 
-  void RegisterLocked(WorkerConn* conn, const v1::RegisterWorker& reg, Sends* sends);
-  void ResultsLocked(WorkerConn* conn, v1::TileResults& results, Sends* sends);
-  void AssignLocked(WorkerConn* conn, absl::Time now, Sends* sends);
-  void PumpLocked(absl::Time now, Sends* sends);
-  void EndJobLocked(JobRecord& job, JobState to, std::string error, Sends* sends);
-  void RemoveWorkerLocked(WorkerConn* conn, bool lost, const char* reason);
-  void SendLocked(WorkerConn* conn, v1::AttachResponse message, Sends* sends);
-  void FillStatusLocked(const JobRecord& job, v1::JobStatus* status);
-  void TickerLoop();
-  void FinisherLoop();
+  void RegisterLocked(WorkerConn* conn, const v1::RegisterWorker& reg, Sends* sends)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void AcceptResultsLocked(WorkerRecord& worker, WorkerNumber number, v1::TileResults& results,
+                           std::vector<AcceptedTile>* accepted, Sends* sends)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  static void PasteTiles(std::vector<AcceptedTile>& accepted);
+  void CountPastedLocked(std::vector<AcceptedTile>& accepted, Sends* sends)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void AssignLocked(WorkerNumber number, WorkerRecord& worker, absl::Time now, Sends* sends)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void PumpLocked(absl::Time now, Sends* sends) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void EndJobLocked(JobRecord& job, JobState to, std::string error, Sends* sends)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void RemoveWorkerLocked(WorkerNumber number, bool lost, const char* reason)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void SendLocked(const WorkerRecord& worker, v1::AttachResponse message, Sends* sends)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void FillStatusLocked(const JobRecord& job, v1::JobStatus* status)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void TickerLoop() ABSL_LOCKS_EXCLUDED(mu_);
+  void FinisherLoop() ABSL_LOCKS_EXCLUDED(mu_);
   absl::Status ValidateSubmit(const v1::SubmitJobRequest& request, JobSpec* spec);
 
   CoordinatorOptions options_;
@@ -228,18 +263,21 @@ class Coordinator::Impl {
   std::atomic<bool> draining_{false};
   std::atomic<uint64_t> upload_seq_{0};
 
-  std::mutex mu_;
-  std::condition_variable cv_;  // Signals job state changes, new finisher work, shutdown.
-  bool stopping_ = false;
-  JobTable jobs_;
-  TileScheduler scheduler_;
-  std::map<JobNumber, std::unique_ptr<FrameAssembler>> assemblers_;
-  std::map<WorkerNumber, WorkerConn*> workers_;  // Ref'ed.
-  WorkerNumber next_worker_ = 1;
-  std::multimap<JobNumber, Watcher*> watchers_;  // Ref'ed.
-  std::set<std::string> blobs_;
-  std::deque<JobNumber> to_finish_;
-  v1::CoordinatorStats stats_;
+  Mutex mu_;
+  CondVar cv_;  // Signals job state changes, new finisher work, shutdown.
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  JobTable jobs_ ABSL_GUARDED_BY(mu_);
+  TileScheduler scheduler_ ABSL_GUARDED_BY(mu_);
+  std::map<JobNumber, std::shared_ptr<FrameAssembler>> assemblers_ ABSL_GUARDED_BY(mu_);
+  std::map<WorkerNumber, WorkerRecord> workers_ ABSL_GUARDED_BY(mu_);
+  // Every conn that registered, until its stream is done; a number missing from workers_ was
+  // removed (lost or closed) and its stragglers are ignored.
+  std::map<const WorkerConn*, WorkerNumber> registered_ ABSL_GUARDED_BY(mu_);
+  WorkerNumber next_worker_ ABSL_GUARDED_BY(mu_) = 1;
+  std::multimap<JobNumber, WatcherEntry> watchers_ ABSL_GUARDED_BY(mu_);
+  std::set<std::string> blobs_ ABSL_GUARDED_BY(mu_);
+  std::deque<JobNumber> to_finish_ ABSL_GUARDED_BY(mu_);
+  v1::CoordinatorStats stats_ ABSL_GUARDED_BY(mu_);
   std::thread ticker_;
   std::thread finisher_;
 };

@@ -30,7 +30,7 @@ absl::Status Coordinator::Impl::FindMissingBlobs(const v1::FindMissingBlobsReque
           absl::StrCat("digests[", i, "]: not a lowercase hex SHA-256"));
     }
   }
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(&mu_);
   for (const auto& d : request.digests()) {
     if (!blobs_.contains(d)) response->add_missing_digests(d);
   }
@@ -62,7 +62,8 @@ fs::path Coordinator::Impl::NewUploadPath() {
 }
 
 absl::Status Coordinator::Impl::CommitUpload(const fs::path& temp, const std::string& digest,
-                                             int64_t size_bytes, bool* stored) {
+                                             const std::string& hash, int64_t size_bytes,
+                                             bool* stored) {
   std::error_code ec;
   const int64_t actual = int64_t(fs::file_size(temp, ec));
   if (ec || actual != size_bytes) {
@@ -70,13 +71,12 @@ absl::Status Coordinator::Impl::CommitUpload(const fs::path& temp, const std::st
     return absl::InvalidArgumentError(
         absl::StrCat("size_bytes: declared ", size_bytes, " bytes, received ", ec ? 0 : actual));
   }
-  absl::StatusOr<std::string> hash = rpc::Sha256File(temp);
-  if (!hash.ok() || *hash != digest) {
+  if (hash != digest) {
     fs::remove(temp, ec);
     return absl::InvalidArgumentError(
-        absl::StrCat("digest: the data hashes to ", hash.ok() ? *hash : "?", ", not ", digest));
+        absl::StrCat("digest: the data hashes to ", hash, ", not ", digest));
   }
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(&mu_);
   *stored = !blobs_.contains(digest);
   if (*stored) {
     fs::rename(temp, options_.data_dir / "blobs" / digest, ec);
@@ -92,7 +92,7 @@ absl::Status Coordinator::Impl::CommitUpload(const fs::path& temp, const std::st
 }
 
 absl::StatusOr<fs::path> Coordinator::Impl::BlobPath(const std::string& digest) {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(&mu_);
   if (!blobs_.contains(digest)) {
     return absl::NotFoundError(absl::StrCat("digest: no stored file ", digest));
   }
@@ -100,7 +100,7 @@ absl::StatusOr<fs::path> Coordinator::Impl::BlobPath(const std::string& digest) 
 }
 
 void Coordinator::Impl::CountFileServed() {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(&mu_);
   stats_.set_files_served(stats_.files_served() + 1);
 }
 
@@ -220,7 +220,7 @@ absl::Status Coordinator::Impl::SubmitJob(const v1::SubmitJobRequest& request,
   if (absl::Status s = ValidateSubmit(request, &spec); !s.ok()) return s;
   Sends sends;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(&mu_);
     for (size_t i = 0; i < spec.files.size(); ++i) {
       if (!blobs_.contains(spec.files[i].digest)) {
         return absl::FailedPreconditionError(absl::StrCat(
@@ -238,7 +238,7 @@ absl::Status Coordinator::Impl::SubmitJob(const v1::SubmitJobRequest& request,
         OrderTilesCenterOut(spec.settings.width, spec.settings.height, spec.tile_size);
     const int width = spec.settings.width, height = spec.settings.height;
     JobRecord& job = jobs_.Create(std::move(spec), int64_t(tiles.size()), now);
-    assemblers_[job.number] = std::make_unique<FrameAssembler>(width, height);
+    assemblers_[job.number] = std::make_shared<FrameAssembler>(width, height);
     scheduler_.AddJob(job.number, job.spec.priority, std::move(tiles));
     stats_.set_jobs_submitted(stats_.jobs_submitted() + 1);
     spdlog::info(
@@ -300,7 +300,7 @@ void Coordinator::Impl::FillStatusLocked(const JobRecord& job, v1::JobStatus* st
 
 absl::Status Coordinator::Impl::GetJob(const v1::GetJobRequest& request,
                                        v1::GetJobResponse* response) {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(&mu_);
   JobRecord* job = jobs_.Find(request.job_id());
   if (job == nullptr) {
     return absl::NotFoundError(absl::StrCat("job_id: no job \"", request.job_id(), "\""));
@@ -312,7 +312,7 @@ absl::Status Coordinator::Impl::GetJob(const v1::GetJobRequest& request,
 absl::Status Coordinator::Impl::ListJobs(const v1::ListJobsRequest& request,
                                          v1::ListJobsResponse* response) {
   std::set<int> states(request.states().begin(), request.states().end());
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(&mu_);
   for (const JobRecord* job : jobs_.NewestFirst()) {
     if (!states.empty() && !states.contains(wire::ToProto(job->state))) continue;
     FillStatusLocked(*job, response->add_jobs());
@@ -326,13 +326,13 @@ void Coordinator::Impl::EndJobLocked(JobRecord& job, JobState to, std::string er
   scheduler_.RemoveJob(job.number);
   assemblers_.erase(job.number);
   // Every worker that saw the job drops what it still holds of it and forgets it.
-  for (auto& [n, conn] : workers_) {
-    if (conn->known_jobs.erase(job.number) == 0) continue;
+  for (auto& [n, worker] : workers_) {
+    if (worker.known_jobs.erase(job.number) == 0) continue;
     v1::AttachResponse msg;
     msg.mutable_cancel()->add_job_ids(job.id);
-    SendLocked(conn, std::move(msg), sends);
+    SendLocked(worker, std::move(msg), sends);
   }
-  cv_.notify_all();
+  cv_.SignalAll();
   spdlog::info(
       "event=job_ended job={} state={} tiles_done={}/{} seconds={:.3f} rays={} error=\"{}\"",
       job.id, JobStateName(job.state), job.tiles_done, job.tiles_total,
@@ -343,7 +343,7 @@ absl::Status Coordinator::Impl::CancelJob(const v1::CancelJobRequest& request,
                                           v1::CancelJobResponse* response) {
   Sends sends;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(&mu_);
     JobRecord* job = jobs_.Find(request.job_id());
     if (job == nullptr) {
       return absl::NotFoundError(absl::StrCat("job_id: no job \"", request.job_id(), "\""));
@@ -361,7 +361,7 @@ absl::Status Coordinator::Impl::CancelJob(const v1::CancelJobRequest& request,
 
 absl::StatusOr<fs::path> Coordinator::Impl::ImagePath(const std::string& job_id,
                                                       v1::ImageFormat* format) {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(&mu_);
   JobRecord* job = jobs_.Find(job_id);
   if (job == nullptr) return absl::NotFoundError(absl::StrCat("job_id: no job \"", job_id, "\""));
   if (job->state != JobState::kCompleted) {
@@ -374,20 +374,20 @@ absl::StatusOr<fs::path> Coordinator::Impl::ImagePath(const std::string& job_id,
 }
 
 absl::Status Coordinator::Impl::ListWorkers(v1::ListWorkersResponse* response) {
-  std::lock_guard<std::mutex> lock(mu_);
-  for (const auto& [n, conn] : workers_) {
+  MutexLock lock(&mu_);
+  for (const auto& [n, worker] : workers_) {
     auto* w = response->add_workers();
-    w->set_worker_id(conn->id);
-    w->set_name(conn->name);
-    w->set_peer(conn->peer);
-    w->set_threads(conn->threads);
-    w->set_state(conn->draining ? v1::WORKER_STATE_DRAINING : v1::WORKER_STATE_ACTIVE);
+    w->set_worker_id(worker.id);
+    w->set_name(worker.name);
+    w->set_peer(worker.conn->peer());
+    w->set_threads(worker.threads);
+    w->set_state(worker.draining ? v1::WORKER_STATE_DRAINING : v1::WORKER_STATE_ACTIVE);
     w->set_tiles_in_flight(scheduler_.InFlight(n));
     w->set_window(scheduler_.Window(n));
-    w->set_tiles_credited(conn->tiles_credited);
-    *w->mutable_counters() = conn->counters;
-    *w->mutable_connect_time() = wire::ToProto(conn->connect_time);
-    *w->mutable_last_seen_time() = wire::ToProto(conn->last_seen);
+    w->set_tiles_credited(worker.tiles_credited);
+    *w->mutable_counters() = worker.counters;
+    *w->mutable_connect_time() = wire::ToProto(worker.connect_time);
+    *w->mutable_last_seen_time() = wire::ToProto(worker.last_seen);
   }
   *response->mutable_stats() = stats_;
   response->mutable_stats()->set_duplicates_dispatched(scheduler_.duplicates_dispatched());
@@ -397,27 +397,28 @@ absl::Status Coordinator::Impl::ListWorkers(v1::ListWorkersResponse* response) {
 // ---- Watchers -----------------------------------------------------------------------------
 
 bool Coordinator::Impl::HasJob(const std::string& job_id, JobNumber* number) {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(&mu_);
   JobRecord* job = jobs_.Find(job_id);
   if (job != nullptr) *number = job->number;
   return job != nullptr;
 }
 
-absl::Status Coordinator::Impl::AddWatcher(Watcher* watcher) {
-  std::lock_guard<std::mutex> lock(mu_);
+absl::Status Coordinator::Impl::AddWatcher(std::shared_ptr<Watcher> watcher) {
+  MutexLock lock(&mu_);
   if (stopping_) return absl::UnavailableError("coordinator is shutting down");
-  watcher->Ref();
-  watchers_.emplace(watcher->job, watcher);
+  const JobNumber job = watcher->job;
+  watchers_.emplace(job, WatcherEntry{std::move(watcher)});
   return absl::OkStatus();
 }
 
-void Coordinator::Impl::RemoveWatcher(Watcher* watcher) {
-  std::lock_guard<std::mutex> lock(mu_);
+void Coordinator::Impl::RemoveWatcher(const Watcher* watcher) {
+  std::shared_ptr<Watcher> last;  // Released after mu_, in case it is the last reference.
+  MutexLock lock(&mu_);
   auto [begin, end] = watchers_.equal_range(watcher->job);
   for (auto it = begin; it != end; ++it) {
-    if (it->second == watcher) {
+    if (it->second.watcher.get() == watcher) {
+      last = std::move(it->second.watcher);
       watchers_.erase(it);
-      watcher->Unref();
       return;
     }
   }

@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/rpc/channel.h"
+#include "common/rpc/digest.h"
 #include "common/wire/wire.h"
 #include "server/coordinator_impl.h"
 
@@ -81,7 +82,8 @@ class FileStreamer final : public grpc::ServerWriteReactor<Response> {
   Response out_;
 };
 
-// UploadBlob: chunks go to a temp file, which is verified and moved into the store at the end.
+// UploadBlob: chunks go to a temp file and into a running SHA-256 (at most 1 MiB of hashing per
+// reaction); at the end the digest is compared and the file moved into the store.
 class UploadReader final : public grpc::ServerReadReactor<v1::UploadBlobRequest> {
  public:
   UploadReader(Coordinator::Impl* impl, v1::UploadBlobResponse* response)
@@ -95,7 +97,8 @@ class UploadReader final : public grpc::ServerReadReactor<v1::UploadBlobRequest>
       if (!started_) return Fail(absl::InvalidArgumentError("digest: no message received"));
       out_.close();
       bool stored = false;
-      absl::Status s = impl_->CommitUpload(temp_, digest_, size_, &stored);
+      // The hash was computed chunk by chunk; committing is a size check and a rename.
+      absl::Status s = impl_->CommitUpload(temp_, digest_, hash_.HexDigest(), size_, &stored);
       temp_.clear();
       response_->set_digest(digest_);
       response_->set_stored(stored);
@@ -122,6 +125,7 @@ class UploadReader final : public grpc::ServerReadReactor<v1::UploadBlobRequest>
     }
     out_.write(in_.data().data(), std::streamsize(in_.data().size()));
     if (!out_) return Fail(absl::ResourceExhaustedError("coordinator disk full"));
+    hash_.Update(in_.data().data(), in_.data().size());
     StartRead(&in_);
   }
   void Fail(const absl::Status& status) {
@@ -145,6 +149,7 @@ class UploadReader final : public grpc::ServerReadReactor<v1::UploadBlobRequest>
   int64_t received_ = 0;
   fs::path temp_;
   std::ofstream out_;
+  rpc::Sha256 hash_;  // Of the bytes received so far.
 };
 
 }  // namespace
@@ -152,33 +157,44 @@ class UploadReader final : public grpc::ServerReadReactor<v1::UploadBlobRequest>
 // ---- WorkerConn ---------------------------------------------------------------------------
 
 WorkerConn::WorkerConn(Coordinator::Impl* impl, grpc::CallbackServerContext* context)
-    : impl_(impl) {
-  peer = context->peer();
-  StartRead(&in_);
+    : impl_(impl), peer_(context->peer()) {}
+
+WorkerConn* WorkerConn::Start(Coordinator::Impl* impl, grpc::CallbackServerContext* context) {
+  std::shared_ptr<WorkerConn> conn(new WorkerConn(impl, context));
+  conn->self_ = conn;  // Before the first read, whose callback may run on another thread.
+  conn->StartRead(&conn->in_);
+  return conn.get();
 }
 
 void WorkerConn::OnReadDone(bool ok) {
   if (!ok) {
-    impl_->OnWorkerGone(this, "stream closed");
+    impl_->OnWorkerGone(this, "stream closed", /*stream_done=*/false);
     Close(grpc::Status::OK);
     return;
   }
   impl_->OnWorkerMessage(this, in_);
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(&mu_);
     if (finished_) return;
   }
   StartRead(&in_);
 }
 
 void WorkerConn::Send(v1::AttachResponse message) {
-  std::unique_lock<std::mutex> lock(mu_);
-  if (finished_ || finish_pending_) return;
+  mu_.Lock();
+  if (finished_ || finish_pending_) {
+    mu_.Unlock();
+    return;
+  }
   outbox_.push_back(std::move(message));
-  if (!writing_) StartNextWriteLocked(lock);
+  if (writing_) {
+    mu_.Unlock();
+    return;
+  }
+  StartNextWriteAndUnlock();
 }
 
-void WorkerConn::StartNextWriteLocked(std::unique_lock<std::mutex>& lock) {
+void WorkerConn::StartNextWriteAndUnlock() {
   // Merge queued assignments into one message: fewer, larger writes at high tile rates.
   out_ = std::move(outbox_.front());
   outbox_.pop_front();
@@ -190,47 +206,52 @@ void WorkerConn::StartNextWriteLocked(std::unique_lock<std::mutex>& lock) {
     outbox_.pop_front();
   }
   writing_ = true;
-  lock.unlock();
-  StartWrite(&out_);
+  // out_ is not touched again until OnWriteDone clears writing_.
+  v1::AttachResponse* out = &out_;
+  mu_.Unlock();
+  StartWrite(out);
 }
 
 void WorkerConn::OnWriteDone(bool ok) {
-  std::unique_lock<std::mutex> lock(mu_);
+  mu_.Lock();
   writing_ = false;
   if (ok && !outbox_.empty() && !finished_) {
-    StartNextWriteLocked(lock);
+    StartNextWriteAndUnlock();
     return;
   }
   if (finish_pending_ && !finished_) {
     finished_ = true;
     const grpc::Status status = finish_status_;
-    lock.unlock();
+    mu_.Unlock();
     Finish(status);
+    return;
   }
+  mu_.Unlock();
 }
 
 void WorkerConn::Close(const grpc::Status& status) {
-  std::unique_lock<std::mutex> lock(mu_);
-  if (finished_ || finish_pending_) return;
-  outbox_.clear();
-  if (writing_) {  // Finish after the write in flight completes.
-    finish_pending_ = true;
-    finish_status_ = status;
-    return;
+  {
+    MutexLock lock(&mu_);
+    if (finished_ || finish_pending_) return;
+    outbox_.clear();
+    if (writing_) {  // Finish after the write in flight completes.
+      finish_pending_ = true;
+      finish_status_ = status;
+      return;
+    }
+    finished_ = true;
   }
-  finished_ = true;
-  lock.unlock();
   Finish(status);
 }
 
 void WorkerConn::OnCancel() {
-  impl_->OnWorkerGone(this, "stream cancelled");
+  impl_->OnWorkerGone(this, "stream cancelled", /*stream_done=*/false);
   Close(grpc::Status::CANCELLED);
 }
 
 void WorkerConn::OnDone() {
-  impl_->OnWorkerGone(this, "stream done");
-  Unref();
+  impl_->OnWorkerGone(this, "stream done", /*stream_done=*/true);
+  self_.reset();  // May delete this; the coordinator holds no other reference by now.
 }
 
 // ---- Watcher ------------------------------------------------------------------------------
@@ -238,10 +259,17 @@ void WorkerConn::OnDone() {
 Watcher::Watcher(Coordinator::Impl* impl, JobNumber job_number, bool tiles, absl::Duration every)
     : job(job_number), include_tiles(tiles), interval(every), impl_(impl) {}
 
+std::shared_ptr<Watcher> Watcher::Create(Coordinator::Impl* impl, JobNumber job, bool include_tiles,
+                                         absl::Duration interval) {
+  std::shared_ptr<Watcher> watcher(new Watcher(impl, job, include_tiles, interval));
+  watcher->self_ = watcher;
+  return watcher;
+}
+
 void Watcher::AddTile(const TileRect& rect, const std::string& rgba) {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(&mu_);
   constexpr size_t kMaxPreviewBytes = 4 << 20;
-  if (rgba.size() > kMaxPreviewBytes) return;
+  if (finished_ || rgba.size() > kMaxPreviewBytes) return;
   while (!preview_.empty() && preview_bytes_ + rgba.size() > kMaxPreviewBytes) {
     preview_bytes_ -= preview_.front().rgba().size();
     preview_.erase(preview_.begin());  // A slow client loses the oldest preview tiles.
@@ -253,49 +281,53 @@ void Watcher::AddTile(const TileRect& rect, const std::string& rgba) {
 }
 
 void Watcher::Offer(const v1::JobStatus& status, bool terminal) {
-  std::unique_lock<std::mutex> lock(mu_);
-  if (writing_ || finished_ || terminal_sent_) return;
-  out_.Clear();
-  *out_.mutable_status() = status;
-  for (auto& t : preview_) *out_.add_tiles() = std::move(t);
-  preview_.clear();
-  preview_bytes_ = 0;
-  writing_ = true;
-  terminal_sent_ = terminal;
-  lock.unlock();
-  StartWrite(&out_);
+  v1::WatchJobResponse* out = nullptr;
+  {
+    MutexLock lock(&mu_);
+    if (writing_ || finished_ || terminal_sent_) return;
+    out_.Clear();
+    *out_.mutable_status() = status;
+    for (auto& t : preview_) *out_.add_tiles() = std::move(t);
+    preview_.clear();
+    preview_bytes_ = 0;
+    writing_ = true;
+    terminal_sent_ = terminal;
+    out = &out_;  // Not touched again until OnWriteDone clears writing_.
+  }
+  StartWrite(out);
 }
 
 void Watcher::Fail(const grpc::Status& status) {
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(&mu_);
     finished_ = true;
   }
   Finish(status);
 }
 
 void Watcher::OnWriteDone(bool ok) {
-  std::unique_lock<std::mutex> lock(mu_);
-  writing_ = false;
-  if (finished_) return;
-  if (!ok || terminal_sent_) {
+  {
+    MutexLock lock(&mu_);
+    writing_ = false;
+    if (finished_) return;
+    if (ok && !terminal_sent_) return;
     finished_ = true;
-    lock.unlock();
-    Finish(ok ? grpc::Status::OK : grpc::Status::CANCELLED);
   }
+  Finish(ok ? grpc::Status::OK : grpc::Status::CANCELLED);
 }
 
 void Watcher::OnCancel() {
-  std::unique_lock<std::mutex> lock(mu_);
-  if (finished_ || writing_) return;  // A write in flight fails and finishes in OnWriteDone.
-  finished_ = true;
-  lock.unlock();
+  {
+    MutexLock lock(&mu_);
+    if (finished_ || writing_) return;  // A write in flight fails and finishes in OnWriteDone.
+    finished_ = true;
+  }
   Finish(grpc::Status::CANCELLED);
 }
 
 void Watcher::OnDone() {
   impl_->RemoveWatcher(this);
-  Unref();
+  self_.reset();  // May delete this.
 }
 
 // ---- RenderService ------------------------------------------------------------------------
@@ -326,14 +358,15 @@ grpc::ServerWriteReactor<v1::WatchJobResponse>* RenderServiceImpl::WatchJob(
   JobNumber number = 0;
   const bool found = impl_->HasJob(request->job_id(), &number);
   const int ms = request->interval_ms() == 0 ? 200 : std::clamp(request->interval_ms(), 20, 10000);
-  auto* watcher = new Watcher(impl_, number, request->include_tiles(), absl::Milliseconds(ms));
+  std::shared_ptr<Watcher> watcher =
+      Watcher::Create(impl_, number, request->include_tiles(), absl::Milliseconds(ms));
   if (!found) {
     watcher->Fail(grpc::Status(grpc::StatusCode::NOT_FOUND,
                                absl::StrCat("job_id: no job \"", request->job_id(), "\"")));
   } else if (absl::Status s = impl_->AddWatcher(watcher); !s.ok()) {
     watcher->Fail(wire::ToGrpcStatus(s));
   }
-  return watcher;
+  return watcher.get();
 }
 
 grpc::ServerUnaryReactor* RenderServiceImpl::GetJob(grpc::CallbackServerContext* context,
@@ -374,7 +407,7 @@ grpc::ServerUnaryReactor* RenderServiceImpl::ListWorkers(grpc::CallbackServerCon
 
 grpc::ServerBidiReactor<v1::AttachRequest, v1::AttachResponse>* WorkerServiceImpl::Attach(
     grpc::CallbackServerContext* context) {
-  return new WorkerConn(impl_, context);
+  return WorkerConn::Start(impl_, context);
 }
 
 grpc::ServerWriteReactor<v1::FetchBlobResponse>* WorkerServiceImpl::FetchBlob(

@@ -12,7 +12,23 @@ namespace tilecast::server {
 static_assert(std::endian::native == std::endian::little,
               "tile pixels travel little-endian; add a byte swap for this target");
 
-FrameAssembler::FrameAssembler(int width, int height) : image_(width, height) {}
+FrameAssembler::FrameAssembler(int width, int height)
+    : width_(width), height_(height), image_(width, height) {}
+
+int64_t FrameAssembler::pixels_written() const {
+  MutexLock lock(&mu_);
+  return pixels_written_;
+}
+
+Image FrameAssembler::image() const {
+  MutexLock lock(&mu_);
+  return image_;
+}
+
+Image FrameAssembler::TakeImage() {
+  MutexLock lock(&mu_);
+  return std::move(image_);
+}
 
 absl::Status FrameAssembler::Paste(const TileRect& rect, std::span<const float> rgba) {
   return PasteRaw(rect, reinterpret_cast<const char*>(rgba.data()), rgba.size() * sizeof(float));
@@ -33,11 +49,10 @@ absl::Status FrameAssembler::PasteBytes(const TileRect& rect, std::span<const ch
 }
 
 absl::Status FrameAssembler::CheckRect(const TileRect& rect) const {
-  if (rect.empty() || rect.x0 < 0 || rect.y0 < 0 || rect.x1 > image_.width ||
-      rect.y1 > image_.height) {
+  if (rect.empty() || rect.x0 < 0 || rect.y0 < 0 || rect.x1 > width_ || rect.y1 > height_) {
     return absl::InvalidArgumentError(absl::StrCat("rect: [", rect.x0, ",", rect.x1, ") x [",
                                                    rect.y0, ",", rect.y1, ") is outside the ",
-                                                   image_.width, "x", image_.height, " image"));
+                                                   width_, "x", height_, " image"));
   }
   return absl::OkStatus();
 }
@@ -51,6 +66,10 @@ absl::Status FrameAssembler::PasteRaw(const TileRect& rect, const char* src, siz
         absl::StrCat("rgba: ", bytes, " bytes, expected ", expected, " for the rect"));
   }
   const size_t row_bytes = size_t(rect.width()) * 4 * sizeof(float);
+  MutexLock lock(&mu_);
+  if (image_.rgba.empty()) {  // TakeImage ran: the job is finished and nothing may change it.
+    return absl::FailedPreconditionError("the image was already taken");
+  }
   for (int y = rect.y0; y < rect.y1; ++y) {
     std::memcpy(image_.pixel(rect.x0, y), src + size_t(y - rect.y0) * row_bytes, row_bytes);
   }
