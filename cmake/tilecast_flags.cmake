@@ -1,7 +1,11 @@
 # Warning and optimisation flags as INTERFACE targets, linked by every tilecast target.
 add_library(tilecast_warnings INTERFACE)
 target_compile_options(tilecast_warnings INTERFACE
-  -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor -Wno-missing-field-initializers)
+  -Wall -Wextra -Wpedantic -Wnon-virtual-dtor -Wno-missing-field-initializers
+  $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>
+  # clang checks the ABSL_GUARDED_BY / ABSL_*_LOCKS_* annotations (server/sync.h); a violation
+  # is a build error, not a warning to scroll past.
+  $<$<CXX_COMPILER_ID:Clang>:-Wthread-safety -Werror=thread-safety>)
 add_library(tilecast::warnings ALIAS tilecast_warnings)
 
 add_library(tilecast_opt INTERFACE)
@@ -15,4 +19,16 @@ option(TILECAST_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 if(TILECAST_SANITIZE)
   target_compile_options(tilecast_opt INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
   target_link_options(tilecast_opt INTERFACE -fsanitize=address,undefined)
+endif()
+
+# ThreadSanitizer tier (deploy/run-tests.sh builds build-tsan with clang and this on). Debian's
+# gRPC, protobuf and absl are not instrumented: tests/tsan.supp lists what that costs, and
+# server/sync.h makes the coordinator's absl::Mutex visible to TSAN.
+option(TILECAST_TSAN "Build with ThreadSanitizer" OFF)
+if(TILECAST_TSAN)
+  if(TILECAST_SANITIZE)
+    message(FATAL_ERROR "TILECAST_TSAN and TILECAST_SANITIZE (ASan) cannot be combined")
+  endif()
+  target_compile_options(tilecast_opt INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_link_options(tilecast_opt INTERFACE -fsanitize=thread)
 endif()
