@@ -1,0 +1,412 @@
+// The coordinator's job and lease logic, driven through its in-process channel by scripted fake
+// workers (no renderer, no sockets) with a fake clock: heartbeat loss is tested by advancing the
+// clock, never by sleeping for the timeout. Every wait is bounded.
+#include "server/coordinator.h"
+
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/synchronization/mutex.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
+#include "common/rpc/digest.h"
+#include "tilecast/v1/render_service.grpc.pb.h"
+#include "tilecast/v1/worker_service.grpc.pb.h"
+#include "worker/image/image_io.h"
+
+namespace tilecast::server {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr absl::Duration kWait = absl::Seconds(10);  // Bound on every wait for an event.
+
+class FakeClock {
+ public:
+  absl::Time Now() const { return absl::FromUnixNanos(nanos_.load()); }
+  void Advance(absl::Duration d) { nanos_.fetch_add(absl::ToInt64Nanoseconds(d)); }
+
+ private:
+  std::atomic<int64_t> nanos_{absl::ToUnixNanos(absl::FromUnixSeconds(1'700'000'000))};
+};
+
+// A worker played by the test: it registers, records what the coordinator sends and sends
+// exactly the results the test asks for.
+class FakeWorker {
+ public:
+  // `threads` is also the worker's window: the coordinator starts it at that many tiles.
+  FakeWorker(const std::shared_ptr<grpc::Channel>& channel, int threads)
+      : stub_(v1::WorkerService::NewStub(channel)) {
+    stream_ = stub_->Attach(&context_);
+    v1::AttachRequest reg;
+    reg.mutable_register_()->set_name("fake");
+    reg.mutable_register_()->set_threads(threads);
+    reg.mutable_register_()->set_max_in_flight(threads);
+    reg.mutable_register_()->set_protocol_version(1);
+    EXPECT_TRUE(stream_->Write(reg));
+    reader_ = std::thread([this] {
+      v1::AttachResponse msg;
+      while (stream_->Read(&msg)) {
+        absl::MutexLock lock(&mu_);
+        if (msg.has_registered()) id_ = msg.registered().worker_id();
+        if (msg.has_assignments()) {
+          for (const auto& t : msg.assignments().tiles()) assigned_.push_back(t);
+        }
+        if (msg.has_cancel()) {
+          for (const auto& j : msg.cancel().job_ids()) cancelled_jobs_.push_back(j);
+          for (const auto& t : msg.cancel().tiles()) cancelled_tiles_.push_back(t);
+        }
+      }
+      absl::MutexLock lock(&mu_);
+      closed_ = true;
+    });
+  }
+  ~FakeWorker() {
+    context_.TryCancel();
+    reader_.join();
+    stream_->Finish();
+  }
+
+  std::string WaitRegistered() {
+    absl::MutexLock lock(&mu_);
+    mu_.AwaitWithTimeout(absl::Condition(
+                             +[](std::string* id) { return !id->empty(); }, &id_),
+                         kWait);
+    return id_;
+  }
+  // Waits until at least `n` tiles were assigned in all; returns them all.
+  std::vector<v1::TileAssignment> WaitAssigned(size_t n) {
+    absl::MutexLock lock(&mu_);
+    auto enough = [&] { return assigned_.size() >= n; };
+    mu_.AwaitWithTimeout(absl::Condition(&enough), kWait);
+    return {assigned_.begin(), assigned_.end()};
+  }
+  size_t assigned_count() {
+    absl::MutexLock lock(&mu_);
+    return assigned_.size();
+  }
+  bool WaitJobCancelled(const std::string& job) {
+    absl::MutexLock lock(&mu_);
+    auto seen = [&] {
+      return std::find(cancelled_jobs_.begin(), cancelled_jobs_.end(), job) !=
+             cancelled_jobs_.end();
+    };
+    return mu_.AwaitWithTimeout(absl::Condition(&seen), kWait);
+  }
+  bool WaitTileCancelled(const std::string& job, int tile) {
+    absl::MutexLock lock(&mu_);
+    auto seen = [&] {
+      for (const auto& t : cancelled_tiles_) {
+        if (t.job_id() == job && t.tile_index() == tile) return true;
+      }
+      return false;
+    };
+    return mu_.AwaitWithTimeout(absl::Condition(&seen), kWait);
+  }
+  bool WaitClosed() {
+    absl::MutexLock lock(&mu_);
+    return mu_.AwaitWithTimeout(absl::Condition(&closed_), kWait);
+  }
+
+  // Sends one finished tile, every pixel `value` (float32 RGBA, as the worker would).
+  void SendResult(const v1::TileAssignment& tile, float value, int64_t rgba_bytes = -1) {
+    const int64_t pixels =
+        int64_t(tile.rect().x1() - tile.rect().x0()) * (tile.rect().y1() - tile.rect().y0());
+    std::vector<float> rgba(size_t(pixels) * 4, value);
+    v1::AttachRequest msg;
+    auto* r = msg.mutable_results()->add_results();
+    r->set_job_id(tile.job_id());
+    r->set_tile_index(tile.tile_index());
+    *r->mutable_rect() = tile.rect();
+    std::string bytes(reinterpret_cast<const char*>(rgba.data()), rgba.size() * sizeof(float));
+    if (rgba_bytes >= 0) bytes.resize(size_t(rgba_bytes));
+    r->set_rgba(bytes);
+    r->mutable_rays()->set_primary_rays(pixels);
+    ASSERT_TRUE(stream_->Write(msg));
+  }
+  void Send(const v1::AttachRequest& msg) { ASSERT_TRUE(stream_->Write(msg)); }
+  void Heartbeat() {
+    v1::AttachRequest msg;
+    msg.mutable_heartbeat();
+    Send(msg);
+  }
+
+ private:
+  std::unique_ptr<v1::WorkerService::Stub> stub_;
+  grpc::ClientContext context_;
+  std::unique_ptr<grpc::ClientReaderWriter<v1::AttachRequest, v1::AttachResponse>> stream_;
+  std::thread reader_;
+  absl::Mutex mu_;
+  std::string id_ ABSL_GUARDED_BY(mu_);
+  std::deque<v1::TileAssignment> assigned_ ABSL_GUARDED_BY(mu_);
+  std::vector<std::string> cancelled_jobs_ ABSL_GUARDED_BY(mu_);
+  std::vector<v1::TileRef> cancelled_tiles_ ABSL_GUARDED_BY(mu_);
+  bool closed_ ABSL_GUARDED_BY(mu_) = false;
+};
+
+class CoordinatorTest : public ::testing::Test {
+ protected:
+  void StartCoordinator(bool duplicates) {
+    CoordinatorOptions options;
+    options.listen = "127.0.0.1:0";
+    options.clock = [this] { return clock_.Now(); };
+    options.tick = absl::Milliseconds(5);  // Expiry runs often; time itself is the fake clock.
+    options.heartbeat_timeout = absl::Seconds(6);
+    options.tile_lease = absl::Seconds(120);
+    options.duplicates = duplicates;
+    auto started = Coordinator::Start(options);
+    ASSERT_TRUE(started.ok()) << started.status();
+    coordinator_ = std::move(*started);
+    channel_ = coordinator_->InProcessChannel();
+    render_ = v1::RenderService::NewStub(channel_);
+  }
+
+  // Uploads a stand-in scene file (the coordinator never parses scenes) and submits a job of
+  // width x height pixels in tiles of `tile` pixels, as EXR so pixels read back exactly.
+  std::string Submit(int width, int height, int tile) {
+    const std::string scene = "{\"stand-in\": true}";
+    const std::string digest = rpc::Sha256Hex(scene);
+    {
+      grpc::ClientContext ctx;
+      v1::UploadBlobResponse response;
+      auto writer = render_->UploadBlob(&ctx, &response);
+      v1::UploadBlobRequest chunk;
+      chunk.set_digest(digest);
+      chunk.set_size_bytes(int64_t(scene.size()));
+      chunk.set_data(scene);
+      EXPECT_TRUE(writer->Write(chunk));
+      writer->WritesDone();
+      grpc::Status s = writer->Finish();
+      EXPECT_TRUE(s.ok()) << s.error_message();
+    }
+    grpc::ClientContext ctx;
+    v1::SubmitJobRequest request;
+    auto* f = request.mutable_bundle()->add_files();
+    f->set_path("scene.json");
+    f->set_digest(digest);
+    f->set_size_bytes(int64_t(scene.size()));
+    request.mutable_bundle()->set_scene_path("scene.json");
+    request.mutable_settings()->set_width(width);
+    request.mutable_settings()->set_height(height);
+    request.mutable_settings()->set_spp(1);
+    request.mutable_settings()->set_max_depth(1);
+    request.set_tile_size(tile);
+    request.set_format(v1::IMAGE_FORMAT_EXR);
+    v1::SubmitJobResponse response;
+    grpc::Status s = render_->SubmitJob(&ctx, request, &response);
+    EXPECT_TRUE(s.ok()) << s.error_message();
+    return response.job_id();
+  }
+
+  v1::JobStatus Job(const std::string& id) {
+    grpc::ClientContext ctx;
+    v1::GetJobRequest request;
+    request.set_job_id(id);
+    v1::GetJobResponse response;
+    EXPECT_TRUE(render_->GetJob(&ctx, request, &response).ok());
+    return response.status();
+  }
+  // Polls GetJob until the job is in `state` (the coordinator pushes no event for it here).
+  v1::JobStatus WaitState(const std::string& id, v1::JobState state) {
+    const absl::Time deadline = absl::Now() + kWait;
+    v1::JobStatus status = Job(id);
+    while (status.state() != state && absl::Now() < deadline) {
+      grpc::ClientContext ctx;
+      v1::WatchJobRequest watch;  // Waits for the next progress push instead of spinning.
+      watch.set_job_id(id);
+      watch.set_interval_ms(20);
+      auto reader = render_->WatchJob(&ctx, watch);
+      v1::WatchJobResponse progress;
+      reader->Read(&progress);
+      ctx.TryCancel();
+      reader->Finish();
+      status = Job(id);
+    }
+    return status;
+  }
+  v1::ListWorkersResponse Workers() {
+    grpc::ClientContext ctx;
+    v1::ListWorkersResponse response;
+    EXPECT_TRUE(render_->ListWorkers(&ctx, v1::ListWorkersRequest(), &response).ok());
+    return response;
+  }
+  Image Fetch(const std::string& id) {
+    grpc::ClientContext ctx;
+    v1::FetchImageRequest request;
+    request.set_job_id(id);
+    auto reader = render_->FetchImage(&ctx, request);
+    std::string bytes;
+    v1::FetchImageResponse chunk;
+    while (reader->Read(&chunk)) bytes += chunk.data();
+    EXPECT_TRUE(reader->Finish().ok());
+    const fs::path path = fs::temp_directory_path() /
+                          ("tilecast-coordinator-test-" + std::to_string(getpid()) + ".exr");
+    std::ofstream(path, std::ios::binary) << bytes;
+    absl::StatusOr<Image> image = ReadImage(path);
+    fs::remove(path);
+    EXPECT_TRUE(image.ok()) << image.status();
+    return image.ok() ? *image : Image();
+  }
+
+  FakeClock clock_;
+  std::unique_ptr<Coordinator> coordinator_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::RenderService::Stub> render_;
+};
+
+TEST_F(CoordinatorTest, DuplicateResultFirstWinsAndSecondIsCounted) {
+  StartCoordinator(/*duplicates=*/true);
+  FakeWorker first(channel_, 4);
+  ASSERT_EQ(first.WaitRegistered(), "w-1");
+  const std::string job = Submit(16, 8, 8);  // Two tiles, both to w-1.
+  const auto tiles = first.WaitAssigned(2);
+  ASSERT_EQ(tiles.size(), 2u);
+  // An idle worker gets speculative copies of tiles still out.
+  FakeWorker second(channel_, 4);
+  ASSERT_EQ(second.WaitRegistered(), "w-2");
+  const auto copies = second.WaitAssigned(1);
+  ASSERT_GE(copies.size(), 1u);
+  const v1::TileAssignment& raced = copies[0];
+  const v1::TileAssignment& other =
+      tiles[0].tile_index() == raced.tile_index() ? tiles[1] : tiles[0];
+  const v1::TileAssignment& raced_first =
+      tiles[0].tile_index() == raced.tile_index() ? tiles[0] : tiles[1];
+
+  first.SendResult(raced_first, 0.25f);
+  EXPECT_TRUE(second.WaitTileCancelled(job, raced.tile_index()));
+  second.SendResult(raced, 0.75f);  // Too late: it must not overwrite the first.
+  absl::Time deadline = absl::Now() + kWait;
+  while (Workers().stats().duplicate_results() < 1 && absl::Now() < deadline) {
+  }
+  EXPECT_EQ(Workers().stats().duplicate_results(), 1);
+  first.SendResult(other, 0.125f);
+  const v1::JobStatus done = WaitState(job, v1::JOB_STATE_COMPLETED);
+  ASSERT_EQ(done.state(), v1::JOB_STATE_COMPLETED) << done.error();
+  EXPECT_EQ(done.tiles_done(), 2);
+  ASSERT_EQ(done.worker_tiles_size(), 1);
+  EXPECT_EQ(done.worker_tiles(0).worker_id(), "w-1");
+  EXPECT_EQ(done.worker_tiles(0).tiles(), 2);
+  const Image image = Fetch(job);
+  ASSERT_EQ(image.width, 16);
+  ASSERT_EQ(image.height, 8);
+  const int raced_x = raced.rect().x0(), other_x = other.rect().x0();
+  EXPECT_EQ(image.rgba[size_t(raced_x) * 4], 0.25f);
+  EXPECT_EQ(image.rgba[size_t(other_x) * 4], 0.125f);
+}
+
+TEST_F(CoordinatorTest, SilentWorkerIsLostAfterHeartbeatTimeoutAndItsTilesRequeued) {
+  StartCoordinator(/*duplicates=*/false);
+  FakeWorker silent(channel_, 8);
+  ASSERT_EQ(silent.WaitRegistered(), "w-1");
+  const std::string job = Submit(16, 8, 8);  // Two tiles, both to the only worker.
+  ASSERT_EQ(silent.WaitAssigned(2).size(), 2u);
+  clock_.Advance(absl::Seconds(4));
+  FakeWorker healthy(channel_, 8);  // Registers at t+4s: 2s inside its own timeout at t+7s.
+  ASSERT_EQ(healthy.WaitRegistered(), "w-2");
+  EXPECT_EQ(healthy.assigned_count(), 0u);  // Nothing queued: both tiles are out.
+  clock_.Advance(absl::Seconds(3));         // w-1 silent for 7s > 6s.
+
+  const auto requeued = healthy.WaitAssigned(2);
+  ASSERT_EQ(requeued.size(), 2u);
+  EXPECT_TRUE(silent.WaitClosed());
+  const v1::ListWorkersResponse workers = Workers();
+  EXPECT_EQ(workers.stats().workers_lost(), 1);
+  EXPECT_EQ(workers.stats().tiles_requeued(), 2);
+  ASSERT_EQ(workers.workers_size(), 1);
+  EXPECT_EQ(workers.workers(0).worker_id(), "w-2");
+  for (const auto& t : requeued) healthy.SendResult(t, 0.5f);
+  const v1::JobStatus done = WaitState(job, v1::JOB_STATE_COMPLETED);
+  ASSERT_EQ(done.state(), v1::JOB_STATE_COMPLETED) << done.error();
+  ASSERT_EQ(done.worker_tiles_size(), 1);
+  EXPECT_EQ(done.worker_tiles(0).worker_id(), "w-2");
+  EXPECT_EQ(done.worker_tiles(0).tiles(), 2);
+}
+
+TEST_F(CoordinatorTest, CancelWhileTilesAreOutTellsTheWorkerAndIgnoresLateResults) {
+  StartCoordinator(/*duplicates=*/false);
+  FakeWorker worker(channel_, 2);
+  ASSERT_EQ(worker.WaitRegistered(), "w-1");
+  const std::string job = Submit(32, 8, 8);  // Four tiles; the window holds two.
+  const auto out = worker.WaitAssigned(2);
+  ASSERT_EQ(out.size(), 2u);
+  {
+    grpc::ClientContext ctx;
+    v1::CancelJobRequest request;
+    request.set_job_id(job);
+    v1::CancelJobResponse response;
+    ASSERT_TRUE(render_->CancelJob(&ctx, request, &response).ok());
+    EXPECT_EQ(response.status().state(), v1::JOB_STATE_CANCELLED);
+  }
+  EXPECT_TRUE(worker.WaitJobCancelled(job));
+  worker.SendResult(out[0], 1.0f);  // Rendered before the cancel arrived: dropped.
+  // The worker is free again: a new job's tiles go to it.
+  const std::string next = Submit(8, 8, 8);
+  const auto all = worker.WaitAssigned(3);
+  ASSERT_EQ(all.size(), 3u);
+  EXPECT_EQ(all[2].job_id(), next);
+  const v1::JobStatus cancelled = Job(job);
+  EXPECT_EQ(cancelled.state(), v1::JOB_STATE_CANCELLED);
+  EXPECT_EQ(cancelled.tiles_done(), 0);
+  EXPECT_EQ(cancelled.tiles_in_flight(), 0);
+}
+
+TEST_F(CoordinatorTest, BadTileFailsTheJobNamingTheWorker) {
+  StartCoordinator(/*duplicates=*/false);
+  FakeWorker worker(channel_, 4);
+  ASSERT_EQ(worker.WaitRegistered(), "w-1");
+  const std::string job = Submit(8, 8, 8);
+  const auto tiles = worker.WaitAssigned(1);
+  ASSERT_EQ(tiles.size(), 1u);
+  worker.SendResult(tiles[0], 0.5f, /*rgba_bytes=*/12);
+  const v1::JobStatus failed = WaitState(job, v1::JOB_STATE_FAILED);
+  EXPECT_EQ(failed.state(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(failed.error(),
+            "worker w-1 sent a bad tile: rgba: 12 bytes, expected 1024 for the rect");
+}
+
+TEST_F(CoordinatorTest, DrainingWorkerGetsNoNewTilesAndDrainingCoordinatorRejectsJobs) {
+  StartCoordinator(/*duplicates=*/false);
+  FakeWorker draining(channel_, 4);
+  ASSERT_EQ(draining.WaitRegistered(), "w-1");
+  v1::AttachRequest drain;
+  drain.mutable_drain();
+  draining.Send(drain);
+  const absl::Time deadline = absl::Now() + kWait;
+  while (Workers().workers(0).state() != v1::WORKER_STATE_DRAINING && absl::Now() < deadline) {
+    draining.Heartbeat();  // Orders after the drain on the same stream.
+  }
+  ASSERT_EQ(Workers().workers(0).state(), v1::WORKER_STATE_DRAINING);
+
+  const std::string job = Submit(8, 8, 8);
+  FakeWorker active(channel_, 4);
+  ASSERT_EQ(active.WaitRegistered(), "w-2");
+  const auto tiles = active.WaitAssigned(1);
+  ASSERT_EQ(tiles.size(), 1u);
+  EXPECT_EQ(draining.assigned_count(), 0u);
+
+  coordinator_->StartDrain();
+  {
+    grpc::ClientContext ctx;
+    v1::SubmitJobRequest request;
+    v1::SubmitJobResponse response;
+    grpc::Status s = render_->SubmitJob(&ctx, request, &response);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAVAILABLE);
+    EXPECT_EQ(s.error_message(), "coordinator is draining; submit to another coordinator");
+  }
+  EXPECT_FALSE(coordinator_->WaitIdle(absl::Milliseconds(1)));  // The job is still running.
+  active.SendResult(tiles[0], 0.5f);
+  EXPECT_TRUE(coordinator_->WaitIdle(kWait));
+  EXPECT_EQ(Job(job).state(), v1::JOB_STATE_COMPLETED);
+}
+
+}  // namespace
+}  // namespace tilecast::server
