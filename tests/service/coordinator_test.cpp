@@ -16,10 +16,10 @@
 #include <thread>
 #include <vector>
 
-#include "absl/synchronization/mutex.h"
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
 #include "common/rpc/digest.h"
+#include "server/sync.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
 #include "worker/image/image_io.h"
@@ -56,7 +56,8 @@ class FakeWorker {
     reader_ = std::thread([this] {
       v1::AttachResponse msg;
       while (stream_->Read(&msg)) {
-        absl::MutexLock lock(&mu_);
+        MutexLock lock(&mu_);
+        changed_.SignalAll();
         if (msg.has_registered()) id_ = msg.registered().worker_id();
         if (msg.has_assignments()) {
           for (const auto& t : msg.assignments().tiles()) assigned_.push_back(t);
@@ -66,8 +67,9 @@ class FakeWorker {
           for (const auto& t : msg.cancel().tiles()) cancelled_tiles_.push_back(t);
         }
       }
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       closed_ = true;
+      changed_.SignalAll();
     });
   }
   ~FakeWorker() {
@@ -77,44 +79,42 @@ class FakeWorker {
   }
 
   std::string WaitRegistered() {
-    absl::MutexLock lock(&mu_);
-    mu_.AwaitWithTimeout(absl::Condition(
-                             +[](std::string* id) { return !id->empty(); }, &id_),
-                         kWait);
+    MutexLock lock(&mu_);
+    WaitUntilLocked([&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return !id_.empty(); });
     return id_;
   }
   // Waits until at least `n` tiles were assigned in all; returns them all.
   std::vector<v1::TileAssignment> WaitAssigned(size_t n) {
-    absl::MutexLock lock(&mu_);
-    auto enough = [&] { return assigned_.size() >= n; };
-    mu_.AwaitWithTimeout(absl::Condition(&enough), kWait);
+    MutexLock lock(&mu_);
+    auto enough = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return assigned_.size() >= n; };
+    WaitUntilLocked(enough);
     return {assigned_.begin(), assigned_.end()};
   }
   size_t assigned_count() {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     return assigned_.size();
   }
   bool WaitJobCancelled(const std::string& job) {
-    absl::MutexLock lock(&mu_);
-    auto seen = [&] {
+    MutexLock lock(&mu_);
+    auto seen = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
       return std::find(cancelled_jobs_.begin(), cancelled_jobs_.end(), job) !=
              cancelled_jobs_.end();
     };
-    return mu_.AwaitWithTimeout(absl::Condition(&seen), kWait);
+    return WaitUntilLocked(seen);
   }
   bool WaitTileCancelled(const std::string& job, int tile) {
-    absl::MutexLock lock(&mu_);
-    auto seen = [&] {
+    MutexLock lock(&mu_);
+    auto seen = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
       for (const auto& t : cancelled_tiles_) {
         if (t.job_id() == job && t.tile_index() == tile) return true;
       }
       return false;
     };
-    return mu_.AwaitWithTimeout(absl::Condition(&seen), kWait);
+    return WaitUntilLocked(seen);
   }
   bool WaitClosed() {
-    absl::MutexLock lock(&mu_);
-    return mu_.AwaitWithTimeout(absl::Condition(&closed_), kWait);
+    MutexLock lock(&mu_);
+    return WaitUntilLocked([&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return closed_; });
   }
 
   // Sends one finished tile, every pixel `value` (float32 RGBA, as the worker would).
@@ -141,11 +141,24 @@ class FakeWorker {
   }
 
  private:
+  // Waits (bounded) until `done` holds; the reader thread signals after every message.
+  template <typename Predicate>
+  bool WaitUntilLocked(Predicate done) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    const absl::Time deadline = absl::Now() + kWait;
+    while (!done()) {
+      const absl::Duration left = deadline - absl::Now();
+      if (left <= absl::ZeroDuration()) return false;
+      changed_.WaitWithTimeout(&mu_, left);
+    }
+    return true;
+  }
+
   std::unique_ptr<v1::WorkerService::Stub> stub_;
   grpc::ClientContext context_;
   std::unique_ptr<grpc::ClientReaderWriter<v1::AttachRequest, v1::AttachResponse>> stream_;
   std::thread reader_;
-  absl::Mutex mu_;
+  Mutex mu_;  // server/sync.h: visible to the TSAN tier, unlike a bare absl::Mutex.
+  CondVar changed_;
   std::string id_ ABSL_GUARDED_BY(mu_);
   std::deque<v1::TileAssignment> assigned_ ABSL_GUARDED_BY(mu_);
   std::vector<std::string> cancelled_jobs_ ABSL_GUARDED_BY(mu_);
