@@ -1,8 +1,30 @@
 #!/usr/bin/env bash
 # Quick start, second command (and what CI runs): install, build, run the whole test suite.
 # Slow tiers carry ctest labels (integration, numerics, containers, ...) and run here too.
+# Then the ThreadSanitizer tier: a clang build in build-tsan (-fsanitize=thread, and
+# -Wthread-safety as an error) running the integration and service labels.
+# TILECAST_SKIP_TSAN=1 skips that tier (e.g. for a quick local run).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/build.sh
 build_dir=${TILECAST_BUILD_DIR:-build}
 ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)" --timeout 900 "$@"
+
+if [[ "${TILECAST_SKIP_TSAN:-0}" == 1 ]]; then
+  exit 0
+fi
+tsan_dir=${TILECAST_TSAN_BUILD_DIR:-build-tsan}
+start=$(date +%s)
+launcher=()
+if command -v ccache >/dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+CC=clang CXX=clang++ cmake -S . -B "$tsan_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DTILECAST_TSAN=ON -DTILECAST_BUILD_BENCH=OFF "${launcher[@]}"
+# Only what the integration and service labels run (the binaries the integration tests start).
+cmake --build "$tsan_dir" -j "$(nproc)" --target tilecast_integration_tests \
+  tilecast_service_tests tilecast_coordinator_tests tilecast-coordinator tilecast-worker tilecast
+# halt_on_error: the first race fails the test that hit it. second_deadlock_stack: both stacks
+# of a lock-order inversion. The suppressions cover uninstrumented Debian libraries only.
+export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp"
+ctest --test-dir "$tsan_dir" --output-on-failure -j "$(nproc)" --timeout 900 \
+  -L 'integration|service'
+echo "run-tests: ThreadSanitizer tier took $(($(date +%s) - start)) s (build + tests)"
