@@ -24,6 +24,9 @@ cmake --build "$tsan_dir" -j "$(nproc)" --target tilecast_integration_tests \
   tilecast_service_tests tilecast_coordinator_tests tilecast-coordinator tilecast-worker tilecast
 # halt_on_error: the first race fails the test that hit it. second_deadlock_stack: both stacks
 # of a lock-order inversion. The suppressions cover uninstrumented Debian libraries only.
+# Instrumented workers start and render several times slower; the integration harness stretches
+# its bounded waits by this factor.
+export TILECAST_TEST_TIMEOUT_SCALE=3
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp"
 ctest --test-dir "$tsan_dir" --output-on-failure -j "$(nproc)" --timeout 900 \
   -L 'integration|service'

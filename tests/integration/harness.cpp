@@ -7,6 +7,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -98,8 +100,16 @@ std::string Process::log_text() const {
   return ss.str();
 }
 
+// TILECAST_TEST_TIMEOUT_SCALE stretches every bounded wait: the ThreadSanitizer tier runs
+// instrumented processes several times slower (deploy/run-tests.sh sets it there).
+absl::Duration ScaledTimeout(absl::Duration timeout) {
+  const char* scale = std::getenv("TILECAST_TEST_TIMEOUT_SCALE");
+  const double factor = scale == nullptr ? 1.0 : std::max(1.0, std::atof(scale));
+  return timeout * factor;
+}
+
 bool WaitFor(const std::function<bool()>& done, absl::Duration timeout) {
-  const absl::Time deadline = absl::Now() + timeout;
+  const absl::Time deadline = absl::Now() + ScaledTimeout(timeout);
   while (absl::Now() < deadline) {
     if (done()) return true;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
