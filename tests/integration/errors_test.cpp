@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 
+#include <fstream>
 #include <future>
 
 #include "absl/strings/match.h"
@@ -315,6 +316,36 @@ TEST(Errors, JobThatAWorkerCannotLoadFailsNamingTheCause) {
   const std::string prefix = "worker w-1: mesh \"meshes/broken.obj\": cannot be read: ";
   EXPECT_TRUE(absl::StartsWith(done->error(), prefix)) << done->error();
   EXPECT_GT(done->error().size(), prefix.size()) << "no cause after the file name";
+  EXPECT_EQ(done->tiles_done(), 0);
+}
+
+// A file that changed in the coordinator's store after it was uploaded (disk corruption, an
+// operator's mistake) must not be rendered: the worker checks every fetched file against the
+// digest the job names, and the job fails saying which file.
+TEST(Errors, AFileCorruptedInTheCoordinatorsStoreFailsTheJob) {
+  Cluster cluster;
+  auto& stub = cluster.stub();
+  const std::string scene =
+      "{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 0]},"
+      " \"lights\": [{\"type\": \"point\", \"position\": [0, 3, 3], \"intensity\": 10}],"
+      " \"objects\": [{\"type\": \"mesh\", \"file\": \"meshes/tri.obj\"}]}";
+  const std::string mesh = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n";
+  ASSERT_TRUE(Upload(stub, scene).ok());
+  ASSERT_TRUE(Upload(stub, mesh).ok());
+  // Still a valid OBJ, so only the digest check can tell.
+  const fs::path stored = cluster.dir() / "data" / "blobs" / Digest(mesh);
+  ASSERT_TRUE(fs::exists(stored));
+  std::ofstream(stored, std::ios::binary | std::ios::trunc)
+      << "v -2 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n";
+  auto request = ValidJob(scene);
+  AddFile(&request, "meshes/tri.obj", mesh);
+  std::string job_id;
+  ASSERT_TRUE(Submit(stub, request, &job_id).ok());
+  cluster.AddWorker(1);
+  auto done = cluster.WaitForJob(job_id, absl::Seconds(30));
+  ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
+  EXPECT_EQ(done->state(), v1::JOB_STATE_FAILED) << cluster.Logs();
+  EXPECT_EQ(done->error(), "worker w-1: fetching \"meshes/tri.obj\": digest mismatch");
   EXPECT_EQ(done->tiles_done(), 0);
 }
 

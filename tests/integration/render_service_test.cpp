@@ -556,6 +556,12 @@ TEST(RenderService, WatchStreamsProgressAndPreviewTiles) {
   const std::string id = SubmitOrDie(cluster, Job(scene, 64, 48, 8));
   grpc::ClientContext context;
   auto reader = WatchWithTiles(cluster, id, &context);
+  // A second watcher that did not ask for previews gets progress only.
+  grpc::ClientContext plain_context;
+  plain_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  v1::WatchJobRequest plain_request;
+  plain_request.set_job_id(id);
+  auto plain = cluster.stub().WatchJob(&plain_context, plain_request);
   v1::WatchJobResponse message;
   ASSERT_TRUE(reader->Read(&message));
   EXPECT_EQ(message.status().state(), v1::JOB_STATE_QUEUED);  // No worker yet.
@@ -580,6 +586,15 @@ TEST(RenderService, WatchStreamsProgressAndPreviewTiles) {
   EXPECT_GT(last.rays_per_second(), 0);
   ASSERT_EQ(last.worker_tiles_size(), 1);
   EXPECT_EQ(last.worker_tiles(0).tiles(), last.tiles_total());
+  int plain_tiles = 0;
+  v1::JobStatus plain_last;
+  for (int n = 0; plain->Read(&message) && n < 100000; ++n) {
+    plain_tiles += message.tiles_size();
+    plain_last = message.status();
+  }
+  ASSERT_TRUE(plain->Finish().ok());
+  EXPECT_EQ(plain_last.state(), v1::JOB_STATE_COMPLETED);
+  EXPECT_EQ(plain_tiles, 0) << "previews sent to a watcher that did not ask for them";
 }
 
 // ---- The CLI binary ---------------------------------------------------------------------
