@@ -3,9 +3,8 @@
 # Slow tiers carry ctest labels (integration, numerics, containers, ...) and run here too.
 # With TILECAST_WITH_TSAN=1, then the ThreadSanitizer tier: a clang build in build-tsan
 # (-fsanitize=thread, and -Wthread-safety as an error) running the integration and service labels.
-# It is opt-in until it is clean: the worker's locks are bare absl::Mutex, which Debian's
-# uninstrumented libabsl hides from TSAN (false reports in worker/), and Embree's TBB threads hand
-# work over invisibly too (see docs/architecture.md).
+# It is opt-in until it is clean: the integration label still fails under it (see
+# docs/architecture.md, "What the ThreadSanitizer tier can and cannot see").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/build.sh

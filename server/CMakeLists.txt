@@ -5,7 +5,7 @@ add_library(tilecast_coordinator_logic STATIC
   job_table.cpp)
 target_include_directories(tilecast_coordinator_logic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(tilecast_coordinator_logic
-  PUBLIC absl::status absl::time absl::synchronization absl::flat_hash_map absl::inlined_vector absl::strings
+  PUBLIC absl::status absl::time tilecast::sync absl::flat_hash_map absl::inlined_vector absl::strings
          tilecast::types
   PRIVATE tilecast::warnings tilecast::opt)
 add_library(tilecast::coordinator_logic ALIAS tilecast_coordinator_logic)

@@ -21,7 +21,7 @@
 #include "server/coordinator.h"
 #include "server/frame_assembler.h"
 #include "server/job_table.h"
-#include "server/sync.h"
+#include "common/sync/sync.h"
 #include "server/tile_scheduler.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"

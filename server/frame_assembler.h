@@ -11,7 +11,7 @@
 #include "absl/status/status.h"
 #include "common/types/image.h"
 #include "common/types/tile_codec.h"
-#include "server/sync.h"
+#include "common/sync/sync.h"
 
 namespace tilecast::server {
 

@@ -21,13 +21,13 @@ RenderPool::~RenderPool() { Stop(); }
 
 void RenderPool::Submit(RenderRequest request) {
   auto token = std::make_shared<CancelToken>();
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   tokens_[request.ticket] = token;
   queue_.push_back(Pending{std::move(request), std::move(token)});
 }
 
 void RenderPool::Cancel(RenderTicket ticket) {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   auto it = tokens_.find(ticket);
   if (it != tokens_.end()) it->second->Cancel();
 }
@@ -35,7 +35,7 @@ void RenderPool::Cancel(RenderTicket ticket) {
 void RenderPool::Stop() {
   std::deque<Pending> abandoned;
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     stopping_ = true;
     for (auto& [ticket, token] : tokens_) token->Cancel();
     abandoned.swap(queue_);
@@ -46,7 +46,7 @@ void RenderPool::Stop() {
   threads_.clear();
   for (Pending& p : abandoned) {
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       tokens_.erase(p.request.ticket);
     }
     RenderOutcome outcome;
@@ -60,7 +60,7 @@ void RenderPool::RenderLoop() {
   while (true) {
     Pending pending;
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       mu_.Await(absl::Condition(this, &RenderPool::HasWorkOrStopping));
       if (stopping_) return;
       pending = std::move(queue_.front());
@@ -68,7 +68,7 @@ void RenderPool::RenderLoop() {
     }
     RenderOutcome outcome = Render(pending);
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       tokens_.erase(pending.request.ticket);
     }
     on_done_(std::move(outcome));

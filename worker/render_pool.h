@@ -18,6 +18,7 @@
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
 #include "absl/synchronization/mutex.h"
+#include "common/sync/sync.h"
 #include "worker/session.h"
 
 namespace tilecast::worker {
@@ -56,7 +57,7 @@ class RenderPool {
 
   const DoneCallback on_done_;
   const RenderFunction render_;
-  absl::Mutex mu_;
+  Mutex mu_;
   std::deque<Pending> queue_ ABSL_GUARDED_BY(mu_);
   // Tokens of every request not yet reported, queued or rendering.
   std::map<RenderTicket, std::shared_ptr<CancelToken>> tokens_ ABSL_GUARDED_BY(mu_);

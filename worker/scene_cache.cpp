@@ -6,7 +6,7 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> SceneCache::Get(const std::st
                                                                    const Builder& build,
                                                                    bool* hit) {
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     // Another thread may be building it (a placeholder entry without a scene): wait for that.
     const auto not_building = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
       auto it = entries_.find(digest);
@@ -21,7 +21,7 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> SceneCache::Get(const std::st
     entries_[digest];  // Placeholder: building.
   }
   absl::StatusOr<Built> built = build();  // Without the lock: other scenes stay available.
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   if (!built.ok()) {
     // Waiters wake (the mutex re-evaluates their condition) and one of them builds anew.
     entries_.erase(digest);
@@ -53,24 +53,24 @@ void SceneCache::EvictLocked() {
 }
 
 void SceneCache::Trim() {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   EvictLocked();
 }
 
 int64_t SceneCache::bytes() const {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   return bytes_;
 }
 
 int32_t SceneCache::size() const {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   int32_t n = 0;
   for (const auto& [d, e] : entries_) n += e.scene != nullptr;
   return n;
 }
 
 int64_t SceneCache::evictions() const {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   return evictions_;
 }
 

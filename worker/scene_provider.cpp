@@ -39,13 +39,13 @@ SceneProvider::SceneProvider(SceneCache* cache, BuildFunction build, int threads
 SceneProvider::~SceneProvider() { Stop(); }
 
 void SceneProvider::Request(SceneRequest request) {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   queue_.push_back(std::move(request));
 }
 
 void SceneProvider::Stop() {
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     stopping_ = true;
     queue_.clear();
   }
@@ -59,7 +59,7 @@ void SceneProvider::BuildLoop() {
   while (true) {
     SceneRequest request;
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       mu_.Await(absl::Condition(this, &SceneProvider::HasWorkOrStopping));
       if (stopping_) return;
       request = std::move(queue_.front());

@@ -20,6 +20,7 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "common/sync/sync.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
 #include "worker/scene_cache.h"
 #include "worker/session.h"
@@ -52,7 +53,7 @@ class SceneProvider {
   SceneCache* const cache_;
   const BuildFunction build_;
   const DoneCallback on_done_;
-  absl::Mutex mu_;
+  Mutex mu_;
   std::deque<SceneRequest> queue_ ABSL_GUARDED_BY(mu_);
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   std::vector<std::thread> threads_;  // Written only by the constructor and Stop().

@@ -22,6 +22,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/synchronization/mutex.h"
 #include "common/rpc/channel.h"
+#include "common/sync/sync.h"
 #include "common/wire/wire.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
 #include "worker/render_pool.h"
@@ -86,7 +87,7 @@ class Worker::Impl {
   std::unique_ptr<RenderPool> pool_;
   std::unique_ptr<SceneProvider> provider_;
 
-  mutable absl::Mutex mu_;
+  mutable Mutex mu_;
   std::optional<WorkerSession> session_ ABSL_GUARDED_BY(mu_);
   // Stream work for the pump thread, the only one that writes on or finishes the stream.
   std::deque<v1::AttachRequest> outgoing_ ABSL_GUARDED_BY(mu_);
@@ -160,7 +161,7 @@ absl::Status Worker::Impl::Start() {
       [this](BuildTicket ticket, absl::StatusOr<std::shared_ptr<const RenderScene>> scene,
              bool built) { OnSceneDone(ticket, std::move(scene), built); });
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     const absl::Time now = absl::Now();
     WorkerSession::Options session;
     session.coordinator = options_.coordinator;
@@ -191,7 +192,7 @@ void Worker::Impl::ExecuteLocked() {
 }
 
 void Worker::Impl::OnRenderDone(RenderOutcome outcome) {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   if (stopping_) return;
   session_->OnRenderDone(std::move(outcome), absl::Now());
   ExecuteLocked();
@@ -200,7 +201,7 @@ void Worker::Impl::OnRenderDone(RenderOutcome outcome) {
 void Worker::Impl::OnSceneDone(BuildTicket ticket,
                                absl::StatusOr<std::shared_ptr<const RenderScene>> scene,
                                bool built) {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   if (stopping_) return;
   if (scene.ok()) {
     session_->OnSceneReady(ticket, *std::move(scene), built, absl::Now());
@@ -212,7 +213,7 @@ void Worker::Impl::OnSceneDone(BuildTicket ticket,
 
 void Worker::Impl::Drain() {
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (stopping_ || session_->draining()) return;
     session_->Drain(absl::Now());
     ExecuteLocked();
@@ -222,7 +223,7 @@ void Worker::Impl::Drain() {
 
 absl::Status Worker::Impl::Wait() {
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     const bool drained =
         !session_->draining() ||
         mu_.AwaitWithTimeout(absl::Condition(this, &Impl::Finished), options_.drain_timeout);
@@ -238,7 +239,7 @@ absl::Status Worker::Impl::Wait() {
 
 void Worker::Impl::Stop() {
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (stopped_) return;
     stopped_ = true;
     stopping_ = true;
@@ -259,7 +260,7 @@ void Worker::Impl::Stop() {
     fs::remove_all(options_.cache_dir, ec);
     own_cache_dir_ = false;
   }
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   finished_ = true;
 }
 
@@ -271,12 +272,12 @@ bool Worker::Impl::PumpHasWork() const {
 void Worker::Impl::ReadLoop(Stream* stream) {
   v1::AttachResponse message;
   while (stream->Read(&message)) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (stopping_) continue;  // Drains the stream until the cancel ends it.
     session_->OnMessage(message, absl::Now());
     ExecuteLocked();
   }
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   read_ended_ = true;
 }
 
@@ -298,7 +299,7 @@ void Worker::Impl::PumpLoop() {
   bool write_failed = false;
   const auto close_stream = [&]() -> absl::Status {
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       context_ = nullptr;
     }
     if (reader.joinable()) reader.join();
@@ -311,7 +312,7 @@ void Worker::Impl::PumpLoop() {
     std::deque<v1::AttachRequest> writes;
     bool open = false, cancel = false, half_close = false, trim = false, closed = false;
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       pump_wake_ = session_->NextWakeup();
       mu_.AwaitWithDeadline(absl::Condition(this, &Impl::PumpHasWork), pump_wake_);
       pump_wake_ = absl::InfiniteFuture();
@@ -337,7 +338,7 @@ void Worker::Impl::PumpLoop() {
     if (trim) cache_.Trim();
     if (closed && stream != nullptr) {
       const absl::Status status = close_stream();
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       session_->OnStreamClosed(status, absl::Now());
       ExecuteLocked();
       continue;
@@ -351,7 +352,7 @@ void Worker::Impl::PumpLoop() {
       stream = stub_->Attach(context.get());
       write_failed = false;
       {
-        absl::MutexLock lock(&mu_);
+        MutexLock lock(&mu_);
         context_ = context.get();
         if (stopping_) context->TryCancel();
       }
@@ -372,7 +373,7 @@ void Worker::Impl::PumpLoop() {
     context->TryCancel();
     close_stream().IgnoreError();  // Stopping: how the stream ended no longer matters.
   }
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   finished_ = true;
 }
 

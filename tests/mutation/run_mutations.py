@@ -36,6 +36,16 @@ DEFAULT_LIST = REPO / "tests" / "mutation" / "mutations.json"
 DEFAULT_RESULTS = REPO / "bench" / "results" / "mutation.md"
 
 
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.machine()
+
+
 def log(message: str) -> None:
     print(message, flush=True)
 
@@ -196,9 +206,9 @@ def markdown(spec: dict, results: list[dict], meta: dict) -> str:
         "(`tests/mutation/mutations.json`); the tree is rebuilt and the ctest labels named for "
         "the mutation are run (`--stop-on-failure`). *Caught* means a test failed.",
         "",
-        f"**{len(caught)} of {len(counted)} caught ({100.0 * len(caught) / max(1, len(counted)):.0f} %)**; "
-        f"{len(equivalent)} survivors are explained as equivalent or out of reach below; "
-        f"caught among the rest: {len(caught)} of {len(real)} "
+        f"**{len(caught)} of {len(counted)} caught ({100.0 * len(caught) / max(1, len(counted)):.0f} %).** "
+        f"{len(equivalent)} survivors are explained below as equivalent (no test can tell them "
+        f"apart from the real code); without them, {len(caught)} of {len(real)} "
         f"({100.0 * len(caught) / max(1, len(real)):.0f} %).",
         "",
         "| id | area | mutation | labels | result | caught by | s |",
@@ -320,7 +330,8 @@ def main() -> int:
 
     meta = {
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "machine": f"{platform.node()}, {os.cpu_count()} cores, {platform.processor() or platform.machine()}",
+        "machine": f"{cpu_model()}, {os.cpu_count()} cores, load average at the end "
+                   f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}",
         "command": "python3 tests/mutation/run_mutations.py " + " ".join(sys.argv[1:]),
         "commit": commit,
         "dirty": dirty,

@@ -19,7 +19,7 @@
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
 #include "common/rpc/digest.h"
-#include "server/sync.h"
+#include "common/sync/sync.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
 #include "worker/image/image_io.h"
@@ -157,7 +157,7 @@ class FakeWorker {
   grpc::ClientContext context_;
   std::unique_ptr<grpc::ClientReaderWriter<v1::AttachRequest, v1::AttachResponse>> stream_;
   std::thread reader_;
-  Mutex mu_;  // server/sync.h: visible to the TSAN tier, unlike a bare absl::Mutex.
+  Mutex mu_;  // common/sync/sync.h: visible to the TSAN tier, unlike a bare absl::Mutex.
   CondVar changed_;
   std::string id_ ABSL_GUARDED_BY(mu_);
   std::deque<v1::TileAssignment> assigned_ ABSL_GUARDED_BY(mu_);

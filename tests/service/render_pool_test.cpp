@@ -8,6 +8,7 @@
 
 #include "absl/synchronization/mutex.h"
 #include "absl/synchronization/notification.h"
+#include "common/sync/sync.h"
 #include "common/types/tile_codec.h"
 #include "worker/core/render.h"
 
@@ -20,12 +21,12 @@ constexpr absl::Duration kWait = absl::Seconds(20);
 class Outcomes {
  public:
   void Add(RenderOutcome outcome) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     outcomes_.push_back(std::move(outcome));
   }
   // The outcome of `ticket`, waiting for it at most kWait.
   std::optional<RenderOutcome> Await(RenderTicket ticket) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     const auto has = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return Find(ticket) != nullptr; };
     if (!mu_.AwaitWithTimeout(absl::Condition(&has), kWait)) return std::nullopt;
     return *Find(ticket);
@@ -38,7 +39,7 @@ class Outcomes {
     }
     return nullptr;
   }
-  absl::Mutex mu_;
+  Mutex mu_;
   std::vector<RenderOutcome> outcomes_ ABSL_GUARDED_BY(mu_);
 };
 
@@ -73,7 +74,7 @@ TEST(RenderPool, RendersThroughRenderTileAndEncodesThePixels) {
 }
 
 TEST(RenderPool, CancelStopsARunningTile) {
-  absl::Notification started;
+  Notification started;
   std::atomic<bool> saw_cancel{false};
   Outcomes outcomes;
   RenderPool pool(
@@ -97,7 +98,7 @@ TEST(RenderPool, CancelStopsARunningTile) {
 }
 
 TEST(RenderPool, CancelOfAQueuedTileReportsItWithoutRenderingIt) {
-  absl::Notification started, release;
+  Notification started, release;
   std::atomic<int> renders{0};
   Outcomes outcomes;
   RenderPool pool(

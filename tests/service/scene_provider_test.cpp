@@ -7,6 +7,7 @@
 
 #include "absl/synchronization/mutex.h"
 #include "absl/synchronization/notification.h"
+#include "common/sync/sync.h"
 #include "worker/core/render.h"
 #include "worker/render_pool.h"
 #include "worker/session.h"
@@ -62,7 +63,7 @@ class MiniWorker {
     WorkerSession::Options options;
     options.threads = 1;
     options.max_in_flight = 16;
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     session_.emplace(options, absl::Now());
     session_->Start(absl::Now());
     session_->OnMessage(RegisteredMessage(), absl::Now());
@@ -75,25 +76,25 @@ class MiniWorker {
 
   template <typename F>
   void Feed(F&& f) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     f(*session_);
     ExecuteLocked();
   }
   // Waits until `tiles` tiles of `job_id` were rendered.
   bool AwaitRendered(const std::string& job_id, int tiles) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     const auto done = [&]()
                           ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return rendered_[job_id] >= tiles; };
     return mu_.AwaitWithTimeout(absl::Condition(&done), kWait);
   }
   int rendered(const std::string& job_id) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     return rendered_[job_id];
   }
 
  private:
   void OnRenderDone(RenderOutcome outcome) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (outcome.status.ok()) ++rendered_[job_of_.at(outcome.ticket)];
     session_->OnRenderDone(std::move(outcome), absl::Now());
     ExecuteLocked();
@@ -114,7 +115,7 @@ class MiniWorker {
   }
 
   SceneCache cache_{int64_t(1) << 30};
-  absl::Mutex mu_;
+  Mutex mu_;
   std::optional<WorkerSession> session_ ABSL_GUARDED_BY(mu_);
   std::map<RenderTicket, std::string> job_of_ ABSL_GUARDED_BY(mu_);
   std::map<std::string, int> rendered_ ABSL_GUARDED_BY(mu_);
@@ -123,7 +124,7 @@ class MiniWorker {
 };
 
 TEST(SceneProvider, ASlowBuildOfOneJobDoesNotHoldUpAnotherJobsTiles) {
-  absl::Notification b_building, release_b;
+  Notification b_building, release_b;
   std::atomic<bool> b_built{false};
   MiniWorker worker([&](const SceneRequest& request) -> absl::StatusOr<SceneCache::Built> {
     if (request.job_id == "B") {
@@ -149,7 +150,7 @@ TEST(SceneProvider, ASlowBuildOfOneJobDoesNotHoldUpAnotherJobsTiles) {
 
 TEST(SceneProvider, ReportsAFailedBuildWithItsStatus) {
   SceneCache cache(1 << 20);
-  absl::Notification done;
+  Notification done;
   absl::Status reported;  // Written before done.Notify(), read after it.
   BuildTicket reported_ticket = 0;
   SceneProvider provider(

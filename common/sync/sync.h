@@ -1,5 +1,6 @@
-// The coordinator's locks: absl::Mutex and absl::CondVar, annotated for clang's -Wthread-safety
-// (ABSL_GUARDED_BY and friends work on these types) and made visible to ThreadSanitizer.
+// tilecast's locks (coordinator and worker): absl::Mutex and absl::CondVar, annotated for clang's
+// -Wthread-safety (ABSL_GUARDED_BY and friends work on these types) and made visible to
+// ThreadSanitizer.
 //
 // Why a wrapper: Debian's libabsl is built without -fsanitize=thread, so absl::Mutex::Lock is
 // uninstrumented code that synchronises through raw futexes. A TSAN build of tilecast would see
@@ -25,7 +26,7 @@
 #include <sanitizer/tsan_interface.h>
 #endif
 
-namespace tilecast::server {
+namespace tilecast {
 
 class CondVar;
 
@@ -55,6 +56,40 @@ class ABSL_LOCKABLE Mutex {
     AfterUnlock();
   }
 
+  // absl::Mutex::Await and friends: block until `condition` holds, with the lock held on
+  // return. absl evaluates the condition with the lock held, on this thread or on the thread
+  // that is unlocking; under TSAN each evaluation acquires and releases this lock's clock, so its
+  // reads are ordered with the writers like any other access under the lock.
+  void Await(const absl::Condition& condition) ABSL_EXCLUSIVE_LOCKS_REQUIRED(this) {
+    const Visible visible{this, &condition};
+    BeforeUnlock();
+    AfterUnlock();
+    mu_.Await(visible.condition());
+    BeforeLock();
+    AfterLock();
+  }
+  // True if the condition holds (it may have become true as the time ran out).
+  bool AwaitWithTimeout(const absl::Condition& condition, absl::Duration timeout)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(this) {
+    const Visible visible{this, &condition};
+    BeforeUnlock();
+    AfterUnlock();
+    const bool holds = mu_.AwaitWithTimeout(visible.condition(), timeout);
+    BeforeLock();
+    AfterLock();
+    return holds;
+  }
+  bool AwaitWithDeadline(const absl::Condition& condition, absl::Time deadline)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(this) {
+    const Visible visible{this, &condition};
+    BeforeUnlock();
+    AfterUnlock();
+    const bool holds = mu_.AwaitWithDeadline(visible.condition(), deadline);
+    BeforeLock();
+    AfterLock();
+    return holds;
+  }
+
  private:
   friend class CondVar;
   // absl::CondVar::Wait releases and re-acquires the absl::Mutex inside the library; these
@@ -79,6 +114,23 @@ class ABSL_LOCKABLE Mutex {
     __tsan_mutex_post_unlock(this, 0);
 #endif
   }
+
+  // A condition whose evaluations TSAN sees as made under this lock.
+  struct Visible {
+    Mutex* mutex;
+    const absl::Condition* inner;
+    bool Eval() const {
+#ifdef TILECAST_TSAN
+      __tsan_acquire(mutex);
+      const bool holds = inner->Eval();
+      __tsan_release(mutex);
+      return holds;
+#else
+      return inner->Eval();
+#endif
+    }
+    absl::Condition condition() const { return absl::Condition(this, &Visible::Eval); }
+  };
 
   absl::Mutex mu_;
 };
@@ -120,4 +172,23 @@ class CondVar {
   absl::CondVar cv_;
 };
 
-}  // namespace tilecast::server
+// absl::Notification on the visible Mutex: what happened before Notify() is ordered before what
+// follows a successful wait, for ThreadSanitizer too.
+class Notification {
+ public:
+  void Notify() ABSL_LOCKS_EXCLUDED(mu_) {
+    MutexLock lock(&mu_);
+    notified_ = true;
+  }
+  // True if notified within `timeout`.
+  bool WaitForNotificationWithTimeout(absl::Duration timeout) ABSL_LOCKS_EXCLUDED(mu_) {
+    MutexLock lock(&mu_);
+    return mu_.AwaitWithTimeout(absl::Condition(&notified_), timeout);
+  }
+
+ private:
+  Mutex mu_;
+  bool notified_ ABSL_GUARDED_BY(mu_) = false;
+};
+
+}  // namespace tilecast
