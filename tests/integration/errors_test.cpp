@@ -292,31 +292,43 @@ TEST(Errors, TileSizeLimits) {
                 "tile_size: 4196352 tiles exceed the limit of 4194304 per job");
 }
 
+// A scene whose only object is the mesh file at `mesh_path`, lit by one point light.
+std::string OneMeshScene(const std::string& mesh_path) {
+  return absl::StrCat(
+      "{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 0]},"
+      " \"lights\": [{\"type\": \"point\", \"position\": [0, 3, 3], \"intensity\": 10}],"
+      " \"objects\": [{\"type\": \"mesh\", \"file\": \"",
+      mesh_path, "\"}]}");
+}
+
+// Submits `request` (its files uploaded already), starts one worker and waits for the end.
+v1::JobStatus RunOnOneWorker(Cluster& cluster, const v1::SubmitJobRequest& request) {
+  std::string job_id;
+  EXPECT_TRUE(Submit(cluster.stub(), request, &job_id).ok());
+  cluster.AddWorker(1);
+  auto done = cluster.WaitForJob(job_id, absl::Seconds(30));
+  EXPECT_TRUE(done.ok()) << done.status() << cluster.Logs();
+  return done.ok() ? *done : v1::JobStatus();
+}
+
 // A scene the coordinator accepts (it only stores files) but a worker cannot load: the job
 // fails, with the worker's message naming the file and the cause.
 TEST(Errors, JobThatAWorkerCannotLoadFailsNamingTheCause) {
   Cluster cluster;
   auto& stub = cluster.stub();
-  const std::string scene =
-      "{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 0]},"
-      " \"lights\": [{\"type\": \"point\", \"position\": [0, 3, 3], \"intensity\": 10}],"
-      " \"objects\": [{\"type\": \"mesh\", \"file\": \"meshes/broken.obj\"}]}";
+  const std::string scene = OneMeshScene("meshes/broken.obj");
   const std::string broken_mesh = "this is not an OBJ file\n";
   ASSERT_TRUE(Upload(stub, scene).ok());
   ASSERT_TRUE(Upload(stub, broken_mesh).ok());
   auto request = ValidJob(scene);
   AddFile(&request, "meshes/broken.obj", broken_mesh);
-  std::string job_id;
-  ASSERT_TRUE(Submit(stub, request, &job_id).ok());
-  cluster.AddWorker(1);
-  auto done = cluster.WaitForJob(job_id, absl::Seconds(30));
-  ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
-  EXPECT_EQ(done->state(), v1::JOB_STATE_FAILED) << cluster.Logs();
+  const v1::JobStatus done = RunOnOneWorker(cluster, request);
+  EXPECT_EQ(done.state(), v1::JOB_STATE_FAILED) << cluster.Logs();
   // The prefix is ours (worker, field, file); the rest is assimp's own reason.
   const std::string prefix = "worker w-1: mesh \"meshes/broken.obj\": cannot be read: ";
-  EXPECT_TRUE(absl::StartsWith(done->error(), prefix)) << done->error();
-  EXPECT_GT(done->error().size(), prefix.size()) << "no cause after the file name";
-  EXPECT_EQ(done->tiles_done(), 0);
+  EXPECT_TRUE(absl::StartsWith(done.error(), prefix)) << done.error();
+  EXPECT_GT(done.error().size(), prefix.size()) << "no cause after the file name";
+  EXPECT_EQ(done.tiles_done(), 0);
 }
 
 // A file that changed in the coordinator's store after it was uploaded (disk corruption, an
@@ -325,10 +337,7 @@ TEST(Errors, JobThatAWorkerCannotLoadFailsNamingTheCause) {
 TEST(Errors, AFileCorruptedInTheCoordinatorsStoreFailsTheJob) {
   Cluster cluster;
   auto& stub = cluster.stub();
-  const std::string scene =
-      "{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 0]},"
-      " \"lights\": [{\"type\": \"point\", \"position\": [0, 3, 3], \"intensity\": 10}],"
-      " \"objects\": [{\"type\": \"mesh\", \"file\": \"meshes/tri.obj\"}]}";
+  const std::string scene = OneMeshScene("meshes/tri.obj");
   const std::string mesh = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n";
   ASSERT_TRUE(Upload(stub, scene).ok());
   ASSERT_TRUE(Upload(stub, mesh).ok());
@@ -339,14 +348,10 @@ TEST(Errors, AFileCorruptedInTheCoordinatorsStoreFailsTheJob) {
       << "v -2 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n";
   auto request = ValidJob(scene);
   AddFile(&request, "meshes/tri.obj", mesh);
-  std::string job_id;
-  ASSERT_TRUE(Submit(stub, request, &job_id).ok());
-  cluster.AddWorker(1);
-  auto done = cluster.WaitForJob(job_id, absl::Seconds(30));
-  ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();
-  EXPECT_EQ(done->state(), v1::JOB_STATE_FAILED) << cluster.Logs();
-  EXPECT_EQ(done->error(), "worker w-1: fetching \"meshes/tri.obj\": digest mismatch");
-  EXPECT_EQ(done->tiles_done(), 0);
+  const v1::JobStatus done = RunOnOneWorker(cluster, request);
+  EXPECT_EQ(done.state(), v1::JOB_STATE_FAILED) << cluster.Logs();
+  EXPECT_EQ(done.error(), "worker w-1: fetching \"meshes/tri.obj\": digest mismatch");
+  EXPECT_EQ(done.tiles_done(), 0);
 }
 
 TEST(Quality, PresetFillsWhatTheRequestLeavesUnset) {
