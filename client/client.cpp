@@ -45,7 +45,7 @@ const char* StateName(v1::JobState s) {
 }
 
 double Seconds(const google::protobuf::Timestamp& a, const google::protobuf::Timestamp& b) {
-  return double(b.seconds() - a.seconds()) + double(b.nanos() - a.nanos()) * 1e-9;
+  return absl::ToDoubleSeconds(wire::FromProto(b) - wire::FromProto(a));
 }
 
 Progress ToProgress(const v1::JobStatus& st) {
@@ -57,7 +57,7 @@ Progress ToProgress(const v1::JobStatus& st) {
   p.tiles_total = st.tiles_total();
   p.rays = st.rays().primary_rays() + st.rays().shadow_rays() + st.rays().secondary_rays();
   p.rays_per_second = st.rays_per_second();
-  if (st.has_eta()) p.eta_seconds = double(st.eta().seconds()) + st.eta().nanos() * 1e-9;
+  if (st.has_eta()) p.eta_seconds = absl::ToDoubleSeconds(wire::FromProto(st.eta()));
   if (st.has_start_time()) {
     p.elapsed_seconds = st.has_end_time() ? Seconds(st.start_time(), st.end_time()) : 0;
   }

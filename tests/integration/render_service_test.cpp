@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
 #include "common/types/tile_codec.h"
+#include "common/wire/wire.h"
 #include "tests/integration/harness.h"
 #include "worker/image/image_io.h"
 #include "worker/scene/scene_loader.h"
@@ -407,11 +408,8 @@ TEST(RenderService, TwoJobsBothCompleteHigherPriorityFirst) {
   auto low_done = cluster.WaitForJob(low_id, absl::Seconds(90));
   ASSERT_TRUE(low_done.ok()) << cluster.Logs();
   EXPECT_EQ(low_done->state(), v1::JOB_STATE_COMPLETED);
-  const auto time = [](const google::protobuf::Timestamp& t) {
-    return absl::FromUnixSeconds(t.seconds()) + absl::Nanoseconds(t.nanos());
-  };
-  EXPECT_LE(time(high_done->start_time()), time(low_done->start_time()));
-  EXPECT_LT(time(high_done->end_time()), time(low_done->end_time()));
+  EXPECT_LE(wire::FromProto(high_done->start_time()), wire::FromProto(low_done->start_time()));
+  EXPECT_LT(wire::FromProto(high_done->end_time()), wire::FromProto(low_done->end_time()));
   ExpectSameAsLocal(cluster, high_id, scene);
   ExpectSameAsLocal(cluster, low_id, scene);
 }
