@@ -1,17 +1,17 @@
 #!/usr/bin/env bash
 # Quick start, second command (and what CI runs): install, build, run the whole test suite.
 # Slow tiers carry ctest labels (integration, numerics, containers, ...) and run here too.
-# With TILECAST_WITH_TSAN=1, then the ThreadSanitizer tier: a clang build in build-tsan
-# (-fsanitize=thread, and -Wthread-safety as an error) running the integration and service labels.
-# It is opt-in until it is clean: the integration label still fails under it (see
-# docs/architecture.md, "What the ThreadSanitizer tier can and cannot see").
+# Then the ThreadSanitizer tier: a clang build in build-tsan (-fsanitize=thread, and
+# -Wthread-safety as an error) running the integration and service labels (docs/architecture.md,
+# "What the ThreadSanitizer tier can and cannot see"). TILECAST_WITH_TSAN=0 skips it for a quick
+# local run; CI always runs it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/build.sh
 build_dir=${TILECAST_BUILD_DIR:-build}
 ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)" --timeout 900 "$@"
 
-if [[ "${TILECAST_WITH_TSAN:-0}" != 1 ]]; then
+if [[ "${TILECAST_WITH_TSAN:-1}" == 0 ]]; then
   exit 0
 fi
 tsan_dir=${TILECAST_TSAN_BUILD_DIR:-build-tsan}

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "common/rpc/logging.h"
+#include "common/sync/sync.h"
 #include "worker/worker.h"
 
 int main(int argc, char** argv) {
@@ -65,16 +66,27 @@ int main(int argc, char** argv) {
     std::cerr << "tilecast-worker: " << worker.status().message() << "\n";
     return 1;
   }
-  std::thread([&signals, w = worker->get()] {
+  // The signal thread is never joined (it parks in sigwait), so it may call Drain() only while
+  // the worker exists: main clears `worker_alive` under the same lock before destroying it.
+  tilecast::Mutex worker_lifetime;
+  bool worker_alive = true;  // Guarded by worker_lifetime.
+  std::thread([&, w = worker->get()] {
     int signal = 0;
     sigwait(&signals, &signal);
     spdlog::info("event=signal signal={} action=drain", signal);
-    w->Drain();
+    {
+      tilecast::MutexLock lock(&worker_lifetime);
+      if (worker_alive) w->Drain();
+    }
     sigwait(&signals, &signal);
     spdlog::warn("event=signal signal={} action=exit", signal);
     std::_Exit(130);
   }).detach();
   absl::Status status = (*worker)->Wait();
+  {
+    tilecast::MutexLock lock(&worker_lifetime);
+    worker_alive = false;
+  }
   worker->reset();  // Joins the threads, removes a temporary cache folder.
   if (!status.ok()) {
     std::cerr << "tilecast-worker: " << status.message() << "\n";

@@ -26,9 +26,12 @@ grpc::ChannelArguments ChannelArgumentsFor(const KeepaliveOptions& keepalive) {
   args.SetInt(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
   args.SetInt(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
   // Reconnect quickly after a coordinator restart (the default backoff grows to 2 minutes).
+  // GRPC_ARG_MIN_RECONNECT_BACKOFF_MS is left at its default on purpose: gRPC uses it as the
+  // deadline of one connection attempt (TCP + handshake + HTTP/2 SETTINGS), so a small value makes
+  // a slow or loaded peer, or a TLS handshake, unreachable ("timed out before receiving SETTINGS
+  // frame", grpc/grpc#33423); a refused connection still fails at once and backs off as below.
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 200);
-  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 200);
   return args;
 }
 
