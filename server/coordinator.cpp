@@ -24,6 +24,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Reports from this many different workers that they cannot render a job fail it: one worker's
+// broken disk or memory does not, a scene that no worker can load does.
+constexpr int kWorkerFailuresThatFailAJob = 2;
+
 TileScheduler::Options SchedulerOptions(const CoordinatorOptions& o) {
   TileScheduler::Options s;
   s.tile_lease = o.tile_lease;
@@ -31,6 +35,7 @@ TileScheduler::Options SchedulerOptions(const CoordinatorOptions& o) {
   s.window_target = o.window_target;
   s.max_window = o.max_window;
   s.max_copies = o.duplicates ? 2 : 1;
+  s.bad_tile_limit = o.bad_tile_limit;
   return s;
 }
 
@@ -38,10 +43,11 @@ TileScheduler::Options SchedulerOptions(const CoordinatorOptions& o) {
 std::string CoordinatorOptions::ToString() const {
   return absl::StrFormat(
       "listen=%s data_dir=%s default_tile=%d max_image_pixels=%d max_bundle_bytes=%d "
-      "max_queued_jobs=%d heartbeat_timeout=%s tile_lease=%s duplicates=%s keepalive=%s/%s",
+      "max_queued_jobs=%d heartbeat_timeout=%s tile_lease=%s duplicates=%s bad_tile_limit=%d "
+      "keepalive=%s/%s",
       listen, data_dir.string(), default_tile_size, max_image_pixels, max_bundle_bytes,
       max_unfinished_jobs, absl::FormatDuration(heartbeat_timeout),
-      absl::FormatDuration(tile_lease), duplicates ? "on" : "off",
+      absl::FormatDuration(tile_lease), duplicates ? "on" : "off", bad_tile_limit,
       absl::FormatDuration(keepalive_time), absl::FormatDuration(keepalive_timeout));
 }
 
@@ -202,15 +208,7 @@ void Coordinator::Impl::OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& mes
           PumpLocked(now, &sends);
           break;
         case v1::AttachRequest::kJobFailure:
-          if (JobRecord* job = jobs_.Find(message.job_failure().job_id());
-              job != nullptr && !IsTerminal(job->state)) {
-            spdlog::warn("event=job_failure job={} worker={} code={} error=\"{}\"", job->id,
-                         record.id, message.job_failure().code(), message.job_failure().message());
-            EndJobLocked(*job, JobState::kFailed,
-                         absl::StrCat("worker ", record.id, ": ", message.job_failure().message()),
-                         &sends);
-            PumpLocked(now, &sends);
-          }
+          WorkerFailedJobLocked(record, number, message.job_failure(), now, &sends);
           break;
         case v1::AttachRequest::kDrain:
           record.draining = true;
@@ -313,8 +311,60 @@ void Coordinator::Impl::PumpLocked(absl::Time now, Sends* sends) {
   for (auto& [number, worker] : workers_) AssignLocked(number, worker, now, sends);
 }
 
-// Scheduler bookkeeping only: which results are first (accepted), which are duplicates, who
-// should drop their copy, what the worker gets next. The pixels are moved out of the message.
+// A job failure counts only from a worker that was sent the job. It blocklists that worker for
+// the job (its tiles go to others); the job fails once a second worker reports it too, or when
+// no worker is left that may take it, with the first report as the reason.
+void Coordinator::Impl::WorkerFailedJobLocked(WorkerRecord& worker, WorkerNumber number,
+                                              const v1::JobFailure& failure, absl::Time now,
+                                              Sends* sends) {
+  JobRecord* job = jobs_.Find(failure.job_id());
+  if (job != nullptr && IsTerminal(job->state)) return;
+  if (job == nullptr || !worker.known_jobs.contains(job->number)) {
+    stats_.set_results_rejected(stats_.results_rejected() + 1);
+    spdlog::warn("event=job_failure_rejected worker={} job={} reason=\"never sent that job\"",
+                 worker.id, std::string(failure.job_id()));
+    return;
+  }
+  if (scheduler_.Blocklisted(number, job->number)) return;  // Already counted.
+  spdlog::warn("event=job_failure job={} worker={} code={} error=\"{}\"", job->id, worker.id,
+               failure.code(), failure.message());
+  const std::string reason = absl::StrCat("worker ", worker.id, ": ", failure.message());
+  if (job->worker_failures++ == 0) job->first_worker_failure = reason;
+  scheduler_.Blocklist(number, job->number);
+  stats_.set_workers_blocklisted(stats_.workers_blocklisted() + 1);
+  if (job->worker_failures >= kWorkerFailuresThatFailAJob ||
+      !scheduler_.HasEligibleWorker(job->number)) {
+    EndJobLocked(*job, JobState::kFailed, job->first_worker_failure, sends);
+  }
+  PumpLocked(now, sends);
+}
+
+// The lease holder sent a result it cannot use: that attempt fails and the tile is queued again.
+// Enough of them blocklist the worker for the job; with nobody left to take it, the job fails.
+void Coordinator::Impl::BadTileLocked(WorkerRecord& worker, WorkerNumber number, JobRecord& job,
+                                      int32_t tile, const std::string& problem, Sends* sends) {
+  stats_.set_bad_tiles(stats_.bad_tiles() + 1);
+  spdlog::warn("event=bad_tile worker={} job={} tile={} error=\"{}\"", worker.id, job.id, tile,
+               problem);
+  if (!scheduler_.BadTile(number, TileRef{job.number, tile})) return;
+  stats_.set_workers_blocklisted(stats_.workers_blocklisted() + 1);
+  spdlog::warn("event=worker_blocklisted worker={} job={} bad_tiles={}", worker.id, job.id,
+               options_.bad_tile_limit);
+  v1::AttachResponse drop;  // It holds no more tiles of the job; it may forget the job.
+  drop.mutable_cancel()->add_job_ids(job.id);
+  SendLocked(worker, std::move(drop), sends);
+  if (!scheduler_.HasEligibleWorker(job.number)) {
+    EndJobLocked(job, JobState::kFailed,
+                 absl::StrCat("every worker was blocklisted for bad tiles; last: worker ",
+                              worker.id, " sent a bad tile: ", problem),
+                 sends);
+  }
+}
+
+// Scheduler bookkeeping only: which results are first (accepted), which are duplicates, which
+// are refused, who should drop their copy, what the worker gets next. A result is used only from
+// the worker holding that tile's lease, for the assigned rectangle and with exactly the bytes
+// that rectangle takes, so nothing pasted later can fail. The pixels are moved out of the message.
 void Coordinator::Impl::AcceptResultsLocked(WorkerRecord& worker, WorkerNumber number,
                                             v1::TileResults& results,
                                             std::vector<AcceptedTile>* accepted, Sends* sends) {
@@ -324,11 +374,38 @@ void Coordinator::Impl::AcceptResultsLocked(WorkerRecord& worker, WorkerNumber n
     JobRecord* job = jobs_.Find(r.job_id());
     if (job == nullptr || IsTerminal(job->state)) continue;
     const TileRef ref{job->number, r.tile_index()};
-    auto result = scheduler_.Complete(number, ref, now);
-    if (result.outcome == TileScheduler::CompleteResult::kDuplicate) {
-      stats_.set_duplicate_results(stats_.duplicate_results() + 1);
+    const TileRect rect = wire::FromProto(r.rect());
+    switch (scheduler_.CheckResult(number, ref, rect)) {
+      case TileScheduler::ResultCheck::kUnknownJob:
+        continue;
+      case TileScheduler::ResultCheck::kDone:
+        (void)scheduler_.Complete(number, ref, now);  // Releases its lease, if it still had one.
+        stats_.set_duplicate_results(stats_.duplicate_results() + 1);
+        continue;
+      case TileScheduler::ResultCheck::kNotHeld:
+        stats_.set_results_rejected(stats_.results_rejected() + 1);
+        spdlog::warn("event=result_rejected worker={} job={} tile={} reason=\"no lease\"",
+                     worker.id, job->id, r.tile_index());
+        continue;
+      case TileScheduler::ResultCheck::kWrongRect:
+        BadTileLocked(worker, number, *job, r.tile_index(),
+                      absl::StrCat("rect: [", rect.x0, ",", rect.x1, ") x [", rect.y0, ",", rect.y1,
+                                   ") is not the rectangle assigned for tile ", r.tile_index()),
+                      sends);
+        continue;
+      case TileScheduler::ResultCheck::kHeld:
+        break;
+    }
+    const size_t expected_bytes =
+        size_t(rect.pixel_count()) * TileBytesPerPixel(job->spec.tile_precision);
+    if (r.rgba().size() != expected_bytes) {
+      BadTileLocked(worker, number, *job, r.tile_index(),
+                    absl::StrCat("rgba: ", r.rgba().size(), " bytes, expected ", expected_bytes,
+                                 " for the rect"),
+                    sends);
       continue;
     }
+    auto result = scheduler_.Complete(number, ref, now);
     if (result.outcome != TileScheduler::CompleteResult::kAccepted) continue;
     auto assembler = assemblers_.find(job->number);
     if (assembler == assemblers_.end()) continue;
@@ -336,7 +413,7 @@ void Coordinator::Impl::AcceptResultsLocked(WorkerRecord& worker, WorkerNumber n
     tile.job = job->number;
     tile.worker = number;
     tile.worker_id = worker.id;
-    tile.rect = wire::FromProto(r.rect());
+    tile.rect = rect;
     tile.rgba = std::move(*r.mutable_rgba());
     tile.precision = job->spec.tile_precision;
     tile.rays = wire::FromProto(r.rays());
@@ -382,6 +459,11 @@ void Coordinator::Impl::CountPastedLocked(std::vector<AcceptedTile>& accepted, S
           sends);
       PumpLocked(options_.clock(), sends);
       continue;
+    }
+    // Results come only from lease holders, and assigning a tile starts its job, but the
+    // completion below must hold in every state: no job may stay QUEUED with all tiles done.
+    if (job->state == JobState::kQueued) {
+      (void)jobs_.Transition(*job, JobState::kRunning, options_.clock());
     }
     ++job->tiles_done;
     job->rays += tile.rays;

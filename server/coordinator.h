@@ -37,7 +37,8 @@ struct CoordinatorOptions {
   absl::Duration tile_lease = absl::Seconds(120);
   absl::Duration window_target = absl::Milliseconds(50);
   int max_window = 512;
-  bool duplicates = true;                        // Tail-end speculative duplicates on idle workers.
+  bool duplicates = true;  // Tail-end speculative duplicates on idle workers.
+  int bad_tile_limit = 3;  // Unusable results from one worker in one job before its blocklist.
   absl::Duration tick = absl::Milliseconds(50);  // Expiry checks and progress pushes.
   absl::Duration keepalive_time = absl::Seconds(20);
   absl::Duration keepalive_timeout = absl::Seconds(10);

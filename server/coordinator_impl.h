@@ -18,10 +18,10 @@
 #include <vector>
 
 #include "common/rpc/channel.h"
+#include "common/sync/sync.h"
 #include "server/coordinator.h"
 #include "server/frame_assembler.h"
 #include "server/job_table.h"
-#include "common/sync/sync.h"
 #include "server/tile_scheduler.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
@@ -235,6 +235,11 @@ class Coordinator::Impl {
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void AcceptResultsLocked(WorkerRecord& worker, WorkerNumber number, v1::TileResults& results,
                            std::vector<AcceptedTile>* accepted, Sends* sends)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void BadTileLocked(WorkerRecord& worker, WorkerNumber number, JobRecord& job, int32_t tile,
+                     const std::string& problem, Sends* sends) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void WorkerFailedJobLocked(WorkerRecord& worker, WorkerNumber number,
+                             const v1::JobFailure& failure, absl::Time now, Sends* sends)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   static void PasteTiles(std::vector<AcceptedTile>& accepted);
   void CountPastedLocked(std::vector<AcceptedTile>& accepted, Sends* sends)

@@ -59,7 +59,10 @@ struct JobRecord {
   int64_t tiles_done = 0;
   RenderStats rays;
   std::map<std::string, int64_t> worker_tiles;  // Credited tiles per worker id.
-  std::string image_path;                       // Encoded image, once COMPLETED.
+  // Workers that reported the job failed (each is blocklisted for it), and the first report.
+  int worker_failures = 0;
+  std::string first_worker_failure;
+  std::string image_path;  // Encoded image, once COMPLETED.
   int64_t image_size_bytes = 0;
 };
 

@@ -52,6 +52,12 @@ int main(int argc, char** argv) {
                "Do not re-dispatch straggling tiles to idle "
                "workers at the end of a job")
       ->envname("TILECAST_NO_DUPLICATES");
+  app.add_option("--bad-tile-limit", o.bad_tile_limit,
+                 "Unusable tile results one worker may send in one job before it is "
+                 "blocklisted for that job")
+      ->envname("TILECAST_BAD_TILE_LIMIT")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_option("--drain-timeout", drain_s, "On SIGTERM, seconds to let running jobs finish")
       ->envname("TILECAST_DRAIN_TIMEOUT")
       ->capture_default_str();

@@ -91,14 +91,14 @@ void TileScheduler::Touch(WorkerNumber worker, absl::Time now) {
   if (it != workers_.end()) it->second.last_seen = std::max(it->second.last_seen, now);
 }
 
-TileScheduler::Job* TileScheduler::PickJob(JobNumber* best_number) {
+TileScheduler::Job* TileScheduler::PickJob(const Worker& w, JobNumber* best_number) {
   Job* best = nullptr;
   for (auto& [number, job] : jobs_) {
     while (!job.pending.empty() && job.done[job.pending.front()]) {
       job.queued[job.pending.front()] = 0;
       job.pending.pop_front();
     }
-    if (job.pending.empty()) continue;
+    if (job.pending.empty() || w.blocklist.contains(number)) continue;
     if (best == nullptr ||
         std::make_tuple(-job.priority, job.outstanding.size(), job.seq) <
             std::make_tuple(-best->priority, best->outstanding.size(), best->seq)) {
@@ -119,6 +119,7 @@ bool TileScheduler::PickDuplicate(WorkerNumber worker, const Worker& w, TileRef*
            std::tie(a.second->priority, b.second->seq);
   });
   for (const auto& [number, job] : order) {
+    if (w.blocklist.contains(number)) continue;
     uint64_t best_seq = 0;
     int32_t best_tile = 0;
     for (const auto& [tile, out] : job->outstanding) {
@@ -149,7 +150,7 @@ std::vector<TileScheduler::Assignment> TileScheduler::Assign(WorkerNumber worker
     TileRef ref;
     bool duplicate = false;
     JobNumber number = 0;
-    if (Job* job = PickJob(&number)) {
+    if (Job* job = PickJob(w, &number)) {
       const int32_t tile = job->pending.front();
       job->pending.pop_front();
       job->queued[tile] = 0;
@@ -187,25 +188,42 @@ void TileScheduler::UpdateRate(Worker& w, absl::Time now) {
   w.window = std::clamp(w.threads + int(std::min(ahead, 1e6)), std::min(w.threads + 1, cap), cap);
 }
 
+TileScheduler::ResultCheck TileScheduler::CheckResult(WorkerNumber worker, TileRef ref,
+                                                      const TileRect& rect) const {
+  auto jit = jobs_.find(ref.job);
+  if (jit == jobs_.end() || ref.tile < 0 || ref.tile >= int32_t(jit->second.tiles.size())) {
+    return ResultCheck::kUnknownJob;
+  }
+  if (jit->second.done[ref.tile]) return ResultCheck::kDone;
+  auto wit = workers_.find(worker);
+  if (wit == workers_.end() || !wit->second.leases.contains(ref)) return ResultCheck::kNotHeld;
+  if (rect != jit->second.tiles[ref.tile]) return ResultCheck::kWrongRect;
+  return ResultCheck::kHeld;
+}
+
 TileScheduler::CompleteResult TileScheduler::Complete(WorkerNumber worker, TileRef ref,
                                                       absl::Time now) {
   CompleteResult result;
-  auto wit = workers_.find(worker);
-  if (wit != workers_.end()) {
-    wit->second.last_seen = std::max(wit->second.last_seen, now);
-    wit->second.leases.erase(ref);
-    UpdateRate(wit->second, now);
-  }
   auto jit = jobs_.find(ref.job);
   if (jit == jobs_.end() || ref.tile < 0 || ref.tile >= int32_t(jit->second.tiles.size())) {
     return result;
   }
   Job& job = jit->second;
-  auto oit = job.outstanding.find(ref.tile);
+  auto wit = workers_.find(worker);
+  const bool held = wit != workers_.end() && wit->second.leases.erase(ref) > 0;
+  if (held) {
+    wit->second.last_seen = std::max(wit->second.last_seen, now);
+    UpdateRate(wit->second, now);
+  }
   if (job.done[ref.tile]) {
     result.outcome = CompleteResult::kDuplicate;
     return result;
   }
+  if (!held) {
+    result.outcome = CompleteResult::kNotHeld;
+    return result;
+  }
+  auto oit = job.outstanding.find(ref.tile);
   result.outcome = CompleteResult::kAccepted;
   job.done[ref.tile] = 1;
   ++job.done_count;
@@ -220,6 +238,44 @@ TileScheduler::CompleteResult TileScheduler::Complete(WorkerNumber worker, TileR
   }
   result.job_done = job.done_count == int64_t(job.tiles.size());
   return result;
+}
+
+bool TileScheduler::BadTile(WorkerNumber worker, TileRef ref) {
+  auto wit = workers_.find(worker);
+  if (wit == workers_.end() || !wit->second.leases.erase(ref)) return false;
+  Requeue(ref, worker);
+  if (++wit->second.bad_tiles[ref.job] < options_.bad_tile_limit) return false;
+  Blocklist(worker, ref.job);
+  return true;
+}
+
+void TileScheduler::Blocklist(WorkerNumber worker, JobNumber job) {
+  auto wit = workers_.find(worker);
+  if (wit == workers_.end()) return;
+  Worker& w = wit->second;
+  w.blocklist.insert(job);
+  std::vector<TileRef> held;
+  for (const auto& [ref, lease] : w.leases) {
+    if (ref.job == job) held.push_back(ref);
+  }
+  std::sort(held.begin(), held.end(),
+            [](const TileRef& a, const TileRef& b) { return a.tile > b.tile; });
+  for (const TileRef& ref : held) {
+    w.leases.erase(ref);
+    Requeue(ref, worker);
+  }
+}
+
+bool TileScheduler::Blocklisted(WorkerNumber worker, JobNumber job) const {
+  auto wit = workers_.find(worker);
+  return wit != workers_.end() && wit->second.blocklist.contains(job);
+}
+
+bool TileScheduler::HasEligibleWorker(JobNumber job) const {
+  for (const auto& [number, w] : workers_) {
+    if (!w.draining && !w.blocklist.contains(job)) return true;
+  }
+  return false;
 }
 
 bool TileScheduler::Return(WorkerNumber worker, TileRef ref) {

@@ -11,6 +11,10 @@
 // - Tail: a worker with nothing in flight while no job has queued tiles gets duplicates of tiles
 //   still out (newest assignment first, i.e. the ones most likely still waiting in a slow
 //   worker's queue); the first result wins and the other holders are told to drop the tile.
+// - Leases are the only way in: a result counts only from a worker holding a lease on that
+//   (job, tile), for the rectangle assigned. A holder's unusable result fails that attempt (the
+//   tile is queued again); after `bad_tile_limit` of them in one job the worker is blocklisted
+//   for that job (as Flamenco does), and so is a worker that reports the job failed.
 // Not thread-safe; the coordinator calls it under its lock.
 #pragma once
 
@@ -20,6 +24,7 @@
 #include <vector>
 
 #include "absl/container/flat_hash_map.h"
+#include "absl/container/flat_hash_set.h"
 #include "absl/container/inlined_vector.h"
 #include "absl/time/time.h"
 #include "common/types/image.h"
@@ -50,8 +55,9 @@ class TileScheduler {
     absl::Duration tile_lease = absl::Seconds(120);         // Result deadline per assignment.
     absl::Duration heartbeat_timeout = absl::Seconds(6);    // Silence that marks a worker lost.
     absl::Duration window_target = absl::Milliseconds(50);  // Work queued ahead per worker.
-    int max_window = 512;  // Upper bound on any worker's tiles in flight.
-    int max_copies = 2;    // Holders of one tile at once (1 disables duplicates).
+    int max_window = 512;    // Upper bound on any worker's tiles in flight.
+    int max_copies = 2;      // Holders of one tile at once (1 disables duplicates).
+    int bad_tile_limit = 3;  // Unusable results from one worker in one job before its blocklist.
   };
   struct Assignment {
     TileRef ref;
@@ -59,8 +65,16 @@ class TileScheduler {
     absl::Time deadline;
     bool duplicate = false;
   };
+  // What a result for `ref` from a worker would be, before anything changes.
+  enum class ResultCheck {
+    kHeld,        // The worker holds the current lease and sent the assigned rectangle.
+    kDone,        // The tile is already done (a duplicate's late copy).
+    kNotHeld,     // No lease: never assigned to this worker, expired, or reassigned.
+    kWrongRect,   // Held, but not the rectangle that was assigned.
+    kUnknownJob,  // No such job (finished, cancelled, failed) or no such tile.
+  };
   struct CompleteResult {
-    enum Outcome { kAccepted, kDuplicate, kUnknownJob } outcome = kUnknownJob;
+    enum Outcome { kAccepted, kDuplicate, kUnknownJob, kNotHeld } outcome = kUnknownJob;
     bool job_done = false;                    // This result was the job's last tile.
     std::vector<WorkerNumber> other_holders;  // Should drop the tile (kAccepted only).
   };
@@ -84,7 +98,18 @@ class TileScheduler {
 
   // New tiles for the worker, up to its free window.
   std::vector<Assignment> Assign(WorkerNumber worker, absl::Time now);
+  ResultCheck CheckResult(WorkerNumber worker, TileRef ref, const TileRect& rect) const;
+  // Marks the tile done if the worker holds its lease (kNotHeld otherwise: nothing changes).
   CompleteResult Complete(WorkerNumber worker, TileRef ref, absl::Time now);
+  // The holder of `ref` sent an unusable result: that attempt fails and the tile is queued
+  // again. Returns true when this made the worker reach bad_tile_limit in the job, which
+  // blocklists it there (see Blocklist). False, and nothing changes, if it did not hold the tile.
+  bool BadTile(WorkerNumber worker, TileRef ref);
+  // No more tiles of `job` for `worker`; the tiles of the job it holds are queued again.
+  void Blocklist(WorkerNumber worker, JobNumber job);
+  bool Blocklisted(WorkerNumber worker, JobNumber job) const;
+  // Some registered worker that is not draining may still take tiles of the job.
+  bool HasEligibleWorker(JobNumber job) const;
   // The worker gives a tile back unrendered; false if it did not hold that tile (already done,
   // cancelled or reassigned), in which case nothing changes.
   bool Return(WorkerNumber worker, TileRef ref);
@@ -129,10 +154,12 @@ class TileScheduler {
     absl::flat_hash_map<TileRef, Lease> leases;
     absl::Time rate_start;
     int64_t rate_count = 0;
-    double rate = 0.0;  // Tiles per second, smoothed.
+    double rate = 0.0;                              // Tiles per second, smoothed.
+    absl::flat_hash_map<JobNumber, int> bad_tiles;  // Unusable results sent, per job.
+    absl::flat_hash_set<JobNumber> blocklist;       // Jobs it gets no more tiles of.
   };
 
-  Job* PickJob(JobNumber* number);
+  Job* PickJob(const Worker& w, JobNumber* number);
   bool PickDuplicate(WorkerNumber worker, const Worker& w, TileRef* ref);
   void Requeue(TileRef ref, WorkerNumber holder);  // Drops holder; requeues if none left.
   void UpdateRate(Worker& w, absl::Time now);

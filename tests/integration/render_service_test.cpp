@@ -671,7 +671,7 @@ TEST(Cli, WorkersPrintsEachWorkerAndTheCoordinatorStats) {
 // flags and environment took effect).
 TEST(Cli, CoordinatorStartedLogLineCarriesItsConfig) {
   Cluster cluster({"--default-tile", "24", "--max-queued-jobs", "5", "--no-duplicates",
-                   "--heartbeat-timeout", "3"});
+                   "--heartbeat-timeout", "3", "--bad-tile-limit", "5"});
   std::string line;
   ASSERT_TRUE(WaitFor(
       [&] {
@@ -690,7 +690,7 @@ TEST(Cli, CoordinatorStartedLogLineCarriesItsConfig) {
   EXPECT_NE(line.find(" default_tile=24 "), std::string::npos) << line;
   EXPECT_NE(line.find(" max_queued_jobs=5 heartbeat_timeout=3s tile_lease=2m "), std::string::npos)
       << line;
-  EXPECT_NE(line.find(" duplicates=off keepalive="), std::string::npos) << line;
+  EXPECT_NE(line.find(" duplicates=off bad_tile_limit=5 keepalive="), std::string::npos) << line;
 }
 
 TEST(Cli, QualityPresetSetsTheKnobsItWasNotGiven) {

@@ -11,6 +11,7 @@
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <string>
 #include <thread>
@@ -20,6 +21,8 @@
 #include "absl/time/time.h"
 #include "common/rpc/digest.h"
 #include "common/sync/sync.h"
+#include "common/wire/wire.h"
+#include "server/tile_scheduler.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
 #include "worker/image/image_io.h"
@@ -372,18 +375,159 @@ TEST_F(CoordinatorTest, CancelWhileTilesAreOutTellsTheWorkerAndIgnoresLateResult
   EXPECT_EQ(cancelled.tiles_in_flight(), 0);
 }
 
-TEST_F(CoordinatorTest, BadTileFailsTheJobNamingTheWorker) {
+// Stands in for a forger: registered, but draining, so it is never assigned a tile.
+void DrainAndWait(FakeWorker& worker, const std::function<v1::ListWorkersResponse()>& workers) {
+  v1::AttachRequest drain;
+  drain.mutable_drain();
+  worker.Send(drain);
+  const absl::Time deadline = absl::Now() + kWait;
+  auto drained = [&] {
+    const v1::ListWorkersResponse listed = workers();
+    for (const auto& w : listed.workers()) {
+      if (w.state() == v1::WORKER_STATE_DRAINING) return true;
+    }
+    return false;
+  };
+  while (!drained() && absl::Now() < deadline) worker.Heartbeat();
+  ASSERT_TRUE(drained());
+}
+
+v1::AttachRequest JobFailure(const std::string& job, const std::string& message) {
+  v1::AttachRequest msg;
+  msg.mutable_job_failure()->set_job_id(job);
+  msg.mutable_job_failure()->set_code(int32_t(absl::StatusCode::kInvalidArgument));
+  msg.mutable_job_failure()->set_message(message);
+  return msg;
+}
+
+TEST_F(CoordinatorTest, ResultsAndFailuresWithoutALeaseAreRefusedAndTheJobIsUnharmed) {
+  StartCoordinator(/*duplicates=*/false);
+  FakeWorker forger(channel_, 4);
+  ASSERT_EQ(forger.WaitRegistered(), "w-1");
+  DrainAndWait(forger, [this] { return Workers(); });
+  const std::string job = Submit(16, 8, 8);  // Two tiles.
+  FakeWorker honest(channel_, 4);
+  ASSERT_EQ(honest.WaitRegistered(), "w-2");
+  const auto tiles = honest.WaitAssigned(2);
+  ASSERT_EQ(tiles.size(), 2u);
+  for (const auto& t : tiles) forger.SendResult(t, 1.0f);
+  forger.Send(JobFailure(job, "forged failure"));
+  const absl::Time deadline = absl::Now() + kWait;
+  while (Workers().stats().results_rejected() < 3 && absl::Now() < deadline) forger.Heartbeat();
+  EXPECT_EQ(Workers().stats().results_rejected(), 3);
+  EXPECT_EQ(Workers().stats().duplicate_results(), 0);
+  const v1::JobStatus running = Job(job);
+  EXPECT_EQ(running.state(), v1::JOB_STATE_RUNNING);
+  EXPECT_EQ(running.tiles_done(), 0);
+
+  for (const auto& t : tiles) honest.SendResult(t, 0.5f);
+  const v1::JobStatus done = WaitState(job, v1::JOB_STATE_COMPLETED);
+  ASSERT_EQ(done.state(), v1::JOB_STATE_COMPLETED) << done.error();
+  ASSERT_EQ(done.worker_tiles_size(), 1);
+  EXPECT_EQ(done.worker_tiles(0).worker_id(), "w-2");
+  const Image image = Fetch(job);
+  ASSERT_EQ(image.rgba.size(), size_t(16 * 8 * 4));
+  for (float v : image.rgba) ASSERT_EQ(v, 0.5f);
+}
+
+TEST_F(CoordinatorTest, ResultsForEveryTileOfAQueuedJobAreRefusedAndItCompletesLater) {
+  StartCoordinator(/*duplicates=*/false);
+  FakeWorker forger(channel_, 4);
+  ASSERT_EQ(forger.WaitRegistered(), "w-1");
+  DrainAndWait(forger, [this] { return Workers(); });
+  const std::string job = Submit(16, 8, 8);
+  const std::vector<TileRect> rects = OrderTilesCenterOut(16, 8, 8);
+  for (int i = 0; i < int(rects.size()); ++i) {
+    v1::TileAssignment t;
+    t.set_job_id(job);
+    t.set_tile_index(i);
+    *t.mutable_rect() = wire::ToProto(rects[size_t(i)]);
+    forger.SendResult(t, 1.0f);
+  }
+  const absl::Time deadline = absl::Now() + kWait;
+  while (Workers().stats().results_rejected() < 2 && absl::Now() < deadline) forger.Heartbeat();
+  EXPECT_EQ(Workers().stats().results_rejected(), 2);
+  const v1::JobStatus queued = Job(job);
+  EXPECT_EQ(queued.state(), v1::JOB_STATE_QUEUED);
+  EXPECT_EQ(queued.tiles_done(), 0);
+
+  FakeWorker honest(channel_, 4);
+  ASSERT_EQ(honest.WaitRegistered(), "w-2");
+  const auto tiles = honest.WaitAssigned(2);
+  ASSERT_EQ(tiles.size(), 2u);
+  for (const auto& t : tiles) honest.SendResult(t, 0.5f);
+  const v1::JobStatus done = WaitState(job, v1::JOB_STATE_COMPLETED);
+  ASSERT_EQ(done.state(), v1::JOB_STATE_COMPLETED) << done.error();
+  EXPECT_EQ(done.tiles_done(), 2);
+}
+
+TEST_F(CoordinatorTest, ABadTileFailsThatAttemptNotTheJob) {
   StartCoordinator(/*duplicates=*/false);
   FakeWorker worker(channel_, 4);
   ASSERT_EQ(worker.WaitRegistered(), "w-1");
-  const std::string job = Submit(8, 8, 8);
-  const auto tiles = worker.WaitAssigned(1);
-  ASSERT_EQ(tiles.size(), 1u);
+  const std::string job = Submit(16, 8, 8);
+  const auto tiles = worker.WaitAssigned(2);
+  ASSERT_EQ(tiles.size(), 2u);
   worker.SendResult(tiles[0], 0.5f, /*rgba_bytes=*/12);
+  v1::TileAssignment moved = tiles[1];
+  moved.mutable_rect()->set_x0(tiles[1].rect().x0() + 1);  // Not the rectangle assigned.
+  worker.SendResult(moved, 0.5f);
+  // Both tiles come back to it (the only worker) as new attempts.
+  const auto all = worker.WaitAssigned(4);
+  ASSERT_EQ(all.size(), 4u);
+  EXPECT_EQ(Workers().stats().bad_tiles(), 2);
+  EXPECT_EQ(Workers().stats().workers_blocklisted(), 0);
+  EXPECT_EQ(Job(job).state(), v1::JOB_STATE_RUNNING);
+  worker.SendResult(all[2], 0.5f);
+  worker.SendResult(all[3], 0.5f);
+  const v1::JobStatus done = WaitState(job, v1::JOB_STATE_COMPLETED);
+  ASSERT_EQ(done.state(), v1::JOB_STATE_COMPLETED) << done.error();
+  for (float v : Fetch(job).rgba) ASSERT_EQ(v, 0.5f);
+}
+
+TEST_F(CoordinatorTest, AWorkerThatKeepsSendingBadTilesIsBlocklistedAndTheJobFailsWithNoneLeft) {
+  StartCoordinator(/*duplicates=*/false);
+  FakeWorker worker(channel_, 4);
+  ASSERT_EQ(worker.WaitRegistered(), "w-1");
+  const std::string job = Submit(8, 8, 8);  // One tile, sent again after each bad attempt.
+  for (size_t attempt = 1; attempt <= 3; ++attempt) {
+    const auto tiles = worker.WaitAssigned(attempt);
+    ASSERT_EQ(tiles.size(), attempt);
+    worker.SendResult(tiles.back(), 0.5f, /*rgba_bytes=*/12);
+  }
+  EXPECT_TRUE(worker.WaitJobCancelled(job));  // Told to drop the job.
   const v1::JobStatus failed = WaitState(job, v1::JOB_STATE_FAILED);
   EXPECT_EQ(failed.state(), v1::JOB_STATE_FAILED);
   EXPECT_EQ(failed.error(),
-            "worker w-1 sent a bad tile: rgba: 12 bytes, expected 1024 for the rect");
+            "every worker was blocklisted for bad tiles; last: worker w-1 sent a bad tile: "
+            "rgba: 12 bytes, expected 1024 for the rect");
+  EXPECT_EQ(Workers().stats().bad_tiles(), 3);
+  EXPECT_EQ(Workers().stats().workers_blocklisted(), 1);
+}
+
+TEST_F(CoordinatorTest, AJobFailsWhenASecondWorkerReportsItFailed) {
+  StartCoordinator(/*duplicates=*/false);
+  FakeWorker first(channel_, 4);
+  ASSERT_EQ(first.WaitRegistered(), "w-1");
+  FakeWorker second(channel_, 4);
+  ASSERT_EQ(second.WaitRegistered(), "w-2");
+  const std::string job = Submit(16, 8, 8);  // Both tiles to w-1 (window 4).
+  ASSERT_EQ(first.WaitAssigned(2).size(), 2u);
+  // w-2 was never sent the job: its report is refused.
+  second.Send(JobFailure(job, "not mine to fail"));
+  absl::Time deadline = absl::Now() + kWait;
+  while (Workers().stats().results_rejected() < 1 && absl::Now() < deadline) second.Heartbeat();
+  EXPECT_EQ(Workers().stats().results_rejected(), 1);
+  EXPECT_EQ(Job(job).state(), v1::JOB_STATE_RUNNING);
+  // w-1 cannot load the scene: blocklisted, its tiles go to w-2, the job goes on.
+  first.Send(JobFailure(job, "scene.json: cannot load"));
+  ASSERT_EQ(second.WaitAssigned(2).size(), 2u);
+  EXPECT_EQ(Job(job).state(), v1::JOB_STATE_RUNNING);
+  EXPECT_EQ(Workers().stats().workers_blocklisted(), 1);
+  second.Send(JobFailure(job, "scene.json: cannot load either"));
+  const v1::JobStatus failed = WaitState(job, v1::JOB_STATE_FAILED);
+  EXPECT_EQ(failed.state(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(failed.error(), "worker w-1: scene.json: cannot load");
 }
 
 TEST_F(CoordinatorTest, DrainingWorkerGetsNoNewTilesAndDrainingCoordinatorRejectsJobs) {

@@ -141,7 +141,7 @@ TEST(TileScheduler, RemoveWorkerRequeuesImmediately) {
   EXPECT_EQ(s.Assign(2, kT0).size(), 2u);
 }
 
-TEST(TileScheduler, ExpiredLeaseIsReassignedAndLateResultStillCounts) {
+TEST(TileScheduler, ExpiredLeaseIsReassignedAndTheLateResultIsRefused) {
   TileScheduler s(TestOptions());
   s.AddJob(1, 0, Tiles(1));
   s.AddWorker(1, 1, 1, kT0);
@@ -160,12 +160,123 @@ TEST(TileScheduler, ExpiredLeaseIsReassignedAndLateResultStillCounts) {
   auto b = s.Assign(2, kT0 + absl::Seconds(11));
   ASSERT_EQ(b.size(), 1u);
   EXPECT_FALSE(b[0].duplicate);
-  // The slow worker's result arrives first after all: accepted, worker 2 told to drop it.
-  auto r = s.Complete(1, a[0].ref, kT0 + absl::Seconds(12));
+  // The slow worker's result after its lease ended (it was told to drop the tile) is refused:
+  // only the current holder's counts.
+  EXPECT_EQ(s.CheckResult(1, a[0].ref, a[0].rect), TileScheduler::ResultCheck::kNotHeld);
+  EXPECT_EQ(s.Complete(1, a[0].ref, kT0 + absl::Seconds(12)).outcome,
+            TileScheduler::CompleteResult::kNotHeld);
+  EXPECT_EQ(s.TilesDone(1), 0);
+  EXPECT_EQ(s.InFlight(2), 1);
+  auto r = s.Complete(2, b[0].ref, kT0 + absl::Seconds(12));
   EXPECT_EQ(r.outcome, TileScheduler::CompleteResult::kAccepted);
   EXPECT_TRUE(r.job_done);
-  EXPECT_EQ(r.other_holders, (std::vector<WorkerNumber>{2}));
-  EXPECT_EQ(s.InFlight(2), 0);
+  EXPECT_TRUE(r.other_holders.empty());
+}
+
+TEST(TileScheduler, ResultsCountOnlyFromTheLeaseHolderForTheAssignedRect) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(4));
+  s.AddWorker(1, 1, 2, kT0);  // Window of 2: holds tiles a[0] and a[1].
+  s.AddWorker(2, 1, 1, kT0);
+  s.SetDraining(2);  // Registered, but never assigned anything.
+  auto a = s.Assign(1, kT0);
+  ASSERT_EQ(a.size(), 2u);
+  const TileRef held = a[0].ref;
+  const TileRef unassigned{1, 3};
+  ASSERT_NE(a[1].ref.tile, 3);
+  EXPECT_EQ(s.CheckResult(2, held, a[0].rect), TileScheduler::ResultCheck::kNotHeld);
+  EXPECT_EQ(s.CheckResult(1, unassigned, TileRect{3, 0, 4, 1}),
+            TileScheduler::ResultCheck::kNotHeld);
+  EXPECT_EQ(s.CheckResult(1, held, TileRect{0, 0, 2, 1}), TileScheduler::ResultCheck::kWrongRect);
+  EXPECT_EQ(s.CheckResult(1, held, a[0].rect), TileScheduler::ResultCheck::kHeld);
+  EXPECT_EQ(s.CheckResult(9, held, a[0].rect), TileScheduler::ResultCheck::kNotHeld);
+  EXPECT_EQ(s.CheckResult(1, TileRef{1, 4}, a[0].rect), TileScheduler::ResultCheck::kUnknownJob);
+  EXPECT_EQ(s.CheckResult(1, TileRef{2, 0}, a[0].rect), TileScheduler::ResultCheck::kUnknownJob);
+  // Complete itself refuses a non-holder too, and nothing changes.
+  EXPECT_EQ(s.Complete(2, held, kT0).outcome, TileScheduler::CompleteResult::kNotHeld);
+  EXPECT_EQ(s.Complete(2, unassigned, kT0).outcome, TileScheduler::CompleteResult::kNotHeld);
+  EXPECT_EQ(s.TilesDone(1), 0);
+  EXPECT_EQ(s.InFlight(1), 2);
+  EXPECT_EQ(s.Complete(1, held, kT0).outcome, TileScheduler::CompleteResult::kAccepted);
+  EXPECT_EQ(s.CheckResult(2, held, a[0].rect), TileScheduler::ResultCheck::kDone);
+}
+
+TEST(TileScheduler, NoResultCountsForAJobNoTileOfWhichWasAssigned) {
+  TileScheduler s(TestOptions());
+  s.AddWorker(1, 1, 4, kT0);
+  s.SetDraining(1);
+  s.AddJob(1, 0, Tiles(3));
+  EXPECT_TRUE(s.Assign(1, kT0).empty());
+  for (int32_t tile = 0; tile < 3; ++tile) {
+    const TileRect rect{tile, 0, tile + 1, 1};
+    EXPECT_EQ(s.CheckResult(1, TileRef{1, tile}, rect), TileScheduler::ResultCheck::kNotHeld);
+    EXPECT_EQ(s.Complete(1, TileRef{1, tile}, kT0).outcome,
+              TileScheduler::CompleteResult::kNotHeld);
+  }
+  EXPECT_EQ(s.TilesDone(1), 0);
+  EXPECT_FALSE(s.Started(1));
+  EXPECT_EQ(s.QueuedJobs(), (std::vector<JobNumber>{1}));
+}
+
+TEST(TileScheduler, BadTilesAreRetriedThenTheWorkerIsBlocklistedForThatJobOnly) {
+  auto o = TestOptions();
+  o.bad_tile_limit = 3;
+  TileScheduler s(o);
+  s.AddJob(1, 0, Tiles(6));
+  s.AddWorker(1, 1, 2, kT0);  // Window 2.
+  auto a = s.Assign(1, kT0);
+  ASSERT_EQ(a.size(), 2u);
+  EXPECT_FALSE(s.BadTile(1, a[0].ref));
+  EXPECT_FALSE(s.BadTile(1, a[0].ref)) << "no longer held: not counted twice";
+  EXPECT_FALSE(s.BadTile(2, a[1].ref)) << "worker 2 never held it";
+  EXPECT_EQ(s.InFlight(1), 1);
+  // The failed attempt's tile is first in the queue again.
+  auto b = s.Assign(1, kT0);
+  ASSERT_EQ(b.size(), 1u);
+  EXPECT_EQ(b[0].ref, a[0].ref);
+  EXPECT_FALSE(s.BadTile(1, b[0].ref));
+  EXPECT_TRUE(s.HasEligibleWorker(1));
+  EXPECT_TRUE(s.BadTile(1, a[1].ref)) << "the third bad tile in the job";
+  EXPECT_TRUE(s.Blocklisted(1, 1));
+  EXPECT_EQ(s.InFlight(1), 0);
+  EXPECT_FALSE(s.HasEligibleWorker(1));
+  EXPECT_TRUE(s.Assign(1, kT0).empty()) << "no more tiles of job 1 for worker 1";
+  // Other jobs still go to it; another worker takes job 1, including the failed tiles.
+  s.AddJob(2, 0, Tiles(1));
+  auto c = s.Assign(1, kT0);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].ref.job, 2u);
+  EXPECT_EQ(s.Complete(1, c[0].ref, kT0).outcome, TileScheduler::CompleteResult::kAccepted);
+  s.AddWorker(2, 1, 8, kT0);
+  EXPECT_TRUE(s.HasEligibleWorker(1));
+  std::set<int32_t> tiles;
+  for (int round = 0; round < 10 && s.TilesDone(1) < 6; ++round) {
+    for (auto& d : s.Assign(2, kT0)) {
+      EXPECT_EQ(d.ref.job, 1u);
+      tiles.insert(d.ref.tile);
+      EXPECT_EQ(s.Complete(2, d.ref, kT0).outcome, TileScheduler::CompleteResult::kAccepted);
+    }
+  }
+  EXPECT_EQ(s.TilesDone(1), 6);
+  EXPECT_EQ(tiles.size(), 6u);
+}
+
+TEST(TileScheduler, BlocklistRequeuesHeldTilesAndExcludesDuplicates) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(2));
+  s.AddWorker(1, 1, 2, kT0);
+  ASSERT_EQ(s.Assign(1, kT0).size(), 2u);
+  s.Blocklist(1, 1);
+  EXPECT_EQ(s.InFlight(1), 0);
+  EXPECT_TRUE(s.AnyQueuedTiles());
+  EXPECT_TRUE(s.Assign(1, kT0).empty());
+  s.AddWorker(2, 1, 1, kT0);  // Window of 1 for a 1-thread worker with max_in_flight 1.
+  auto b = s.Assign(2, kT0);
+  ASSERT_EQ(b.size(), 1u);
+  // Worker 1 is idle and the other tile is queued, not out: still nothing for it, and no
+  // speculative copy of worker 2's tile either.
+  EXPECT_TRUE(s.Assign(1, kT0).empty());
+  EXPECT_EQ(s.duplicates_dispatched(), 0);
 }
 
 TEST(TileScheduler, IdleWorkerTakesDuplicateFirstResultWins) {
