@@ -1,7 +1,8 @@
 # tilecast::types: plain values shared by the renderer core, the services and the CLI (pixel
 # rectangles and images, render settings and statistics, image formats, job states, quality
-# presets, the tile pixel codec). No Embree, no gRPC, no Protobuf.
+# presets, the tile pixel codec, the bundle path rule). No Embree, no gRPC, no Protobuf.
 add_library(tilecast_types STATIC
+  bundle_path.cpp
   image.cpp
   image_format.cpp
   job_state.cpp
