@@ -70,8 +70,8 @@ struct BundleFileOnDisk {
   std::string relative;
 };
 
-// The scene and its dependencies, with paths relative to their deepest common folder (so a
-// mesh at "../meshes/x.obj" keeps its place relative to the scene on the worker).
+// The scene and its dependencies, with paths relative to the scene's folder (ListSceneDependencies
+// refuses files outside it, as the worker would).
 absl::StatusOr<std::vector<BundleFileOnDisk>> CollectBundle(const fs::path& scene,
                                                             std::string* scene_relative) {
   std::error_code ec;
@@ -85,12 +85,7 @@ absl::StatusOr<std::vector<BundleFileOnDisk>> CollectBundle(const fs::path& scen
   for (const std::string& d : *deps) {
     files.push_back((scene_abs.parent_path() / d).lexically_normal());
   }
-  fs::path root = scene_abs.parent_path();
-  for (const fs::path& f : files) {
-    while (!root.empty() && f.lexically_relative(root).string().starts_with("..")) {
-      root = root.parent_path();
-    }
-  }
+  const fs::path root = scene_abs.parent_path();
   std::vector<BundleFileOnDisk> out;
   for (const fs::path& f : files) {
     if (!fs::is_regular_file(f, ec)) {

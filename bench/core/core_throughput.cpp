@@ -110,13 +110,15 @@ int main(int argc, char** argv) {
       {"lights", nlohmann::json::array()},
       {"objects",
        {{{"type", "mesh"},
-         {"file", std::filesystem::absolute(mesh).string()},
+         {"file", std::filesystem::path(mesh).filename().string()},
          {"material", "grey"}}}}};
   if (shadows) {
     scene["lights"].push_back(
         {{"type", "directional"}, {"direction", {-1, -1, -1}}, {"intensity", 1.0}});
   }
-  auto desc = tilecast::ParseScene(scene.dump(), std::filesystem::current_path());
+  // Scenes read files inside their folder only: the mesh's folder is this scene's.
+  auto desc = tilecast::ParseScene(
+      scene.dump(), std::filesystem::absolute(std::filesystem::path(mesh)).parent_path());
   if (!desc.ok()) {
     std::cerr << "error: " << desc.status() << "\n";
     return 1;

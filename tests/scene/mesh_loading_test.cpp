@@ -136,8 +136,10 @@ TEST(MeshLoading, InstancingSharesOneMeshData) {
 
 TEST(MeshLoading, FileWithoutMaterialsNeedsOne) {
   json scene = MinimalScene();
-  scene["objects"] = {MeshObject(SpotCowObj().string())};
-  EXPECT_TRUE(IsInvalidAt(scene, "objects[0].material: ", "has no materials of its own"));
+  scene["objects"] = {MeshObject(SpotCowObj().filename().string())};
+  EXPECT_TRUE(HasError(Parse(scene, SpotCowObj().parent_path()).status(),
+                       absl::StatusCode::kInvalidArgument, "objects[0].material: ",
+                       "has no materials of its own"));
 }
 
 TEST(MeshLoading, FileMaterialsAreImportedOnceWhenSomeInstancesOverride) {
@@ -219,7 +221,8 @@ TEST(MeshLoading, GltfNodeTransformsAreApplied) {
   const std::filesystem::path box = KhronosBoxGltf();
   TempDir dir;
   json scene = MinimalScene();
-  scene["objects"] = {MeshObject(box.string(), "white")};
+  dir.Copy(box, "box.gltf");
+  scene["objects"] = {MeshObject("box.gltf", "white")};
   dir.Write("box.json", scene.dump());
   absl::StatusOr<SceneDesc> parsed = LoadSceneFile(dir.path() / "box.json");
   ASSERT_TRUE(parsed.ok()) << parsed.status();
@@ -249,8 +252,8 @@ TEST(MeshLoading, GltfNodeTransformsAreApplied) {
     EXPECT_NEAR(std::abs(normal.x) + std::abs(normal.y) + std::abs(normal.z), 1.0f, 1e-5f);
   }
   // The glTF's material comes along when the scene gives none.
-  scene["objects"] = {MeshObject(box.string())};
-  parsed = Parse(scene);
+  scene["objects"] = {MeshObject("box.gltf")};
+  parsed = Parse(scene, dir.path());
   ASSERT_TRUE(parsed.ok()) << parsed.status();
   EXPECT_EQ(parsed->materials.size(), 2u);
   EXPECT_NEAR(parsed->materials[1].diffuse.r, 0.8f, 1e-6f);  // baseColorFactor

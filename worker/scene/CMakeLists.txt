@@ -1,6 +1,7 @@
 # The scene loader: JSON scene files (docs/scene-format.md) and the meshes they reference
 # (via assimp) into a validated tilecast::SceneDesc.
 add_library(tilecast_scene
+  confined_path.cpp
   json_fields.cpp
   json_text.cpp
   material_light_parser.cpp
@@ -14,5 +15,5 @@ add_library(tilecast_scene
 add_library(tilecast::scene ALIAS tilecast_scene)
 target_link_libraries(tilecast_scene
   PUBLIC tilecast::core absl::status absl::statusor
-  PRIVATE nlohmann_json::nlohmann_json assimp::assimp absl::strings absl::str_format
+  PRIVATE tilecast::types nlohmann_json::nlohmann_json assimp::assimp absl::strings absl::str_format
           tilecast::warnings tilecast::opt)

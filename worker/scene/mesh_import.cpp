@@ -1,5 +1,6 @@
 #include "worker/scene/mesh_import.h"
 
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -8,10 +9,12 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "worker/scene/confined_path.h"
 #include "worker/scene/mesh_validation.h"
 #include "worker/scene/status_macros.h"
 
@@ -22,6 +25,36 @@ namespace {
 // aiProcess_PreTransformVertices: node transforms are applied below, in double precision.
 constexpr unsigned kImportFlags =
     aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_ValidateDataStructure;
+
+// assimp opens the files a mesh pulls in (OBJ mtllib, glTF buffers and images) by itself; this
+// file system lets it open files inside the scene's root only, with symlinks resolved. A file
+// outside looks missing, exactly like one that does not exist.
+class ConfinedIOSystem : public Assimp::DefaultIOSystem {
+ public:
+  explicit ConfinedIOSystem(std::filesystem::path root) : root_(std::move(root)) {}
+
+  bool Exists(const char* file) const override {
+    const std::optional<std::filesystem::path> inside = Inside(file);
+    return inside && DefaultIOSystem::Exists(inside->c_str());
+  }
+  Assimp::IOStream* Open(const char* file, const char* mode) override {
+    const std::optional<std::filesystem::path> inside = Inside(file);
+    return inside ? DefaultIOSystem::Open(inside->c_str(), mode) : nullptr;
+  }
+
+ private:
+  std::optional<std::filesystem::path> Inside(const char* file) const {
+    std::error_code error;
+    std::filesystem::path path = std::filesystem::absolute(file, error).lexically_normal();
+    if (error || !IsWithin(path, root_)) return std::nullopt;
+    absl::StatusOr<ConfinedPath> confined =
+        ResolveInsideRoot(root_, {}, path.lexically_relative(root_).generic_string());
+    if (!confined.ok()) return std::nullopt;
+    return confined->resolved;
+  }
+
+  const std::filesystem::path root_;
+};
 
 glm::dmat4 ToGlm(const aiMatrix4x4& m) {
   // assimp is row-major (a1 a2 a3 a4 is the first row); glm is indexed [column][row].
@@ -135,9 +168,11 @@ absl::Status ImportMaterials(const aiScene& scene, absl::string_view mesh_name,
 }  // namespace
 
 absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolved_path,
-                                            absl::string_view mesh_name) {
+                                            absl::string_view mesh_name,
+                                            const std::filesystem::path& root) {
   const std::string subject = MeshSubject(mesh_name);
   Assimp::Importer importer;
+  importer.SetIOHandler(new ConfinedIOSystem(root));  // The importer owns it.
   const std::string extension = absl::AsciiStrToLower(resolved_path.extension().string());
   if (extension.empty() || !importer.IsExtensionSupported(extension)) {
     return absl::InvalidArgumentError(absl::StrCat(

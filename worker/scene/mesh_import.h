@@ -28,9 +28,12 @@ struct ImportedMesh {
 };
 
 // `mesh_name` is the path as written in the scene; it names the mesh and its materials in
-// messages. The file must exist (the caller reports NOT_FOUND). Errors: INVALID_ARGUMENT for a
-// format assimp does not know, a file it cannot parse, or invalid content.
+// messages. The file must exist (the caller reports NOT_FOUND). The files it pulls in are read
+// only from inside `root` (canonical; see confined_path.h): one outside is treated as missing.
+// Errors: INVALID_ARGUMENT for a format assimp does not know, a file it cannot parse, or invalid
+// content.
 absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolved_path,
-                                            absl::string_view mesh_name);
+                                            absl::string_view mesh_name,
+                                            const std::filesystem::path& root);
 
 }  // namespace tilecast::scene_internal

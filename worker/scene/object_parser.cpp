@@ -178,12 +178,13 @@ absl::StatusOr<uint32_t> ObjectParser::LoadMeshFile(const ObjectReader& object,
                                                     const std::string& file) {
   const std::string file_path = object.PathOf("file");
   if (file.empty()) return InvalidAt(file_path, "must not be empty");
-  const std::filesystem::path written = std::filesystem::path(file).lexically_normal();
-  const std::string mesh_name = written.generic_string();
+  // Before anything on disk is looked at: a path outside the scene's folder gets one message
+  // whether or not its target exists.
+  absl::StatusOr<ConfinedPath> confined = ResolveInsideRoot(root_, {}, file);
+  if (!confined.ok()) return InvalidAt(file_path, confined.status().message());
+  const std::string mesh_name = confined->lexical.generic_string();
+  const std::filesystem::path& resolved = confined->resolved;
   std::error_code error;
-  std::filesystem::path resolved = std::filesystem::absolute(base_dir_ / written, error);
-  if (error) resolved = base_dir_ / written;
-  resolved = resolved.lexically_normal();
 
   const std::filesystem::file_status status = std::filesystem::status(resolved, error);
   if (!std::filesystem::exists(status)) {
@@ -195,12 +196,12 @@ absl::StatusOr<uint32_t> ObjectParser::LoadMeshFile(const ObjectReader& object,
     return InvalidAt(file_path, absl::StrCat(MeshSubject(mesh_name), " is not a regular file (",
                                              resolved.string(), ")"));
   }
-  // Different spellings of one file ("a.obj", "./a.obj", a symlink) share one MeshData.
-  std::filesystem::path key = std::filesystem::weakly_canonical(resolved, error);
-  if (error) key = resolved;
+  // Different spellings of one file ("a.obj", "./a.obj", a symlink) share one MeshData:
+  // `resolved` has every symlink resolved.
+  const std::filesystem::path& key = resolved;
   if (const auto it = mesh_by_file_.find(key); it != mesh_by_file_.end()) return it->second;
 
-  SCENE_ASSIGN_OR_RETURN(ImportedMesh imported, ImportMeshFile(resolved, mesh_name));
+  SCENE_ASSIGN_OR_RETURN(ImportedMesh imported, ImportMeshFile(resolved, mesh_name, root_));
   const uint32_t index = static_cast<uint32_t>(meshes_.size());
   MeshEntry entry;
   entry.mesh = imported.mesh;

@@ -12,6 +12,8 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
+#include "worker/scene/confined_path.h"
+#include "worker/scene/json_fields.h"
 #include "worker/scene/json_text.h"
 #include "worker/scene/mesh_validation.h"
 #include "worker/scene/scene_loader.h"
@@ -24,22 +26,34 @@ namespace {
 namespace fs = std::filesystem;
 using scene_internal::Json;
 
+struct MeshFileField {
+  std::string json_path;  // "objects[2].file", for messages.
+  std::string file;       // As written.
+};
+
 // The "file" of every mesh object, groups included, as written. Malformed parts are skipped:
 // LoadSceneFile reports them; this only needs to find the files.
-void CollectMeshFiles(const Json& objects, int depth, std::vector<std::string>* files) {
+void CollectMeshFiles(const Json& objects, const std::string& path, int depth,
+                      std::vector<MeshFileField>* files) {
   if (!objects.is_array() || depth > scene_internal::kMaxGroupDepth) return;
-  for (const Json& object : objects) {
+  for (size_t i = 0; i < objects.size(); ++i) {
+    const Json& object = objects[i];
+    const std::string object_path = scene_internal::ElementPath(path, i);
     if (!object.is_object()) continue;
     const auto type = object.find("type");
     if (type == object.end() || !type->is_string()) continue;
     if (*type == "mesh") {
       const auto file = object.find("file");
       if (file != object.end() && file->is_string() && !file->get<std::string>().empty()) {
-        files->push_back(file->get<std::string>());
+        files->push_back(
+            {scene_internal::FieldPath(object_path, "file"), file->get<std::string>()});
       }
     } else if (*type == "group") {
       const auto children = object.find("children");
-      if (children != object.end()) CollectMeshFiles(*children, depth + 1, files);
+      if (children != object.end()) {
+        CollectMeshFiles(*children, scene_internal::FieldPath(object_path, "children"), depth + 1,
+                         files);
+      }
     }
   }
 }
@@ -136,36 +150,41 @@ absl::StatusOr<std::vector<std::string>> ListDependencies(const fs::path& scene_
                          scene_internal::ReadWholeFile(scene_path, "scene file"));
   SCENE_ASSIGN_OR_RETURN(const Json root, scene_internal::ParseJsonText(text));
   if (!root.is_object()) return absl::InvalidArgumentError("scene: must be a JSON object");
-  std::vector<std::string> mesh_files;
+  std::vector<MeshFileField> mesh_files;
   if (const auto objects = root.find("objects"); objects != root.end()) {
-    CollectMeshFiles(*objects, 0, &mesh_files);
+    CollectMeshFiles(*objects, "objects", 0, &mesh_files);
   }
 
-  std::error_code error;
-  fs::path scene_dir = fs::absolute(scene_path, error).parent_path();
-  if (error) scene_dir = scene_path.parent_path();
-  scene_dir = scene_dir.lexically_normal();
-  const auto relative_to_scene = [&scene_dir](const fs::path& absolute) {
-    return absolute.lexically_relative(scene_dir).generic_string();
-  };
-
+  // The same confinement as the loader, with the same messages, so that a user learns at
+  // submit time what a worker would refuse.
+  const fs::path scene_root = scene_internal::CanonicalRoot(scene_path.parent_path());
   std::set<std::string> dependencies;  // Sorted and without duplicates.
   std::set<fs::path> scanned_meshes;
-  for (const std::string& file : mesh_files) {
-    const fs::path mesh_path = (scene_dir / fs::path(file)).lexically_normal();
-    if (!fs::is_regular_file(mesh_path, error)) {
-      return absl::NotFoundError(absl::StrCat(
-          scene_internal::MeshSubject(fs::path(file).lexically_normal().generic_string()),
-          ": file not found (resolved to ", mesh_path.string(), ")"));
+  for (const MeshFileField& field : mesh_files) {
+    absl::StatusOr<scene_internal::ConfinedPath> mesh =
+        scene_internal::ResolveInsideRoot(scene_root, {}, field.file);
+    if (!mesh.ok()) return scene_internal::InvalidAt(field.json_path, mesh.status().message());
+    std::error_code error;
+    if (!fs::is_regular_file(mesh->resolved, error)) {
+      return absl::NotFoundError(
+          absl::StrCat(scene_internal::MeshSubject(mesh->lexical.generic_string()),
+                       ": file not found (resolved to ", mesh->resolved.string(), ")"));
     }
-    dependencies.insert(relative_to_scene(mesh_path));
-    if (!scanned_meshes.insert(mesh_path).second) continue;
-    for (const std::string& name : ReferencedFileNames(mesh_path)) {
-      const fs::path referenced = (mesh_path.parent_path() / fs::path(name)).lexically_normal();
+    dependencies.insert(mesh->lexical.generic_string());
+    if (!scanned_meshes.insert(mesh->resolved).second) continue;
+    for (const std::string& name : ReferencedFileNames(mesh->resolved)) {
+      absl::StatusOr<scene_internal::ConfinedPath> referenced =
+          scene_internal::ResolveInsideRoot(scene_root, mesh->lexical.parent_path(), name);
+      if (!referenced.ok()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(scene_internal::MeshSubject(mesh->lexical.generic_string()), ": ",
+                         referenced.status().message()));
+      }
       // A reference to a missing file is left out: the importers go on without it too (an OBJ
       // without its .mtl gets a default material).
-      if (fs::is_regular_file(referenced, error))
-        dependencies.insert(relative_to_scene(referenced));
+      if (fs::is_regular_file(referenced->resolved, error)) {
+        dependencies.insert(referenced->lexical.generic_string());
+      }
     }
   }
   return std::vector<std::string>(dependencies.begin(), dependencies.end());

@@ -14,6 +14,7 @@
 #include "absl/status/statusor.h"
 #include "common/types/render_settings.h"
 #include "worker/core/scene_desc.h"
+#include "worker/scene/confined_path.h"
 #include "worker/scene/json_fields.h"
 #include "worker/scene/mesh_import.h"
 
@@ -38,9 +39,9 @@ absl::StatusOr<LightDesc> ParseLight(const Json& value, const std::string& path)
 class ObjectParser {
  public:
   // `materials` maps the scene's own material names to indices in scene->materials.
-  ObjectParser(std::filesystem::path base_dir, const std::map<std::string, uint32_t>& materials,
-               SceneDesc* scene)
-      : base_dir_(std::move(base_dir)), materials_(materials), scene_(scene) {}
+  ObjectParser(const std::filesystem::path& base_dir,
+               const std::map<std::string, uint32_t>& materials, SceneDesc* scene)
+      : root_(CanonicalRoot(base_dir)), materials_(materials), scene_(scene) {}
 
   absl::Status ParseObjectList(const Json& objects, const std::string& path,
                                const glm::dmat4& parent_to_world, int depth);
@@ -67,7 +68,8 @@ class ObjectParser {
                                            const glm::dmat4& parent_to_world) const;
   absl::StatusOr<uint32_t> MaterialIndex(const ObjectReader& object) const;
 
-  std::filesystem::path base_dir_;
+  // The scene's folder, canonical: every file the scene reads must lie inside it.
+  std::filesystem::path root_;
   const std::map<std::string, uint32_t>& materials_;
   SceneDesc* scene_;
   std::vector<MeshEntry> meshes_;  // Same indices as scene_->meshes will have.
