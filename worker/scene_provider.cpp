@@ -6,9 +6,11 @@
 #include <system_error>
 #include <utility>
 
+#include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "common/rpc/channel.h"
 #include "common/rpc/digest.h"
+#include "common/types/bundle_path.h"
 #include "common/wire/wire.h"
 #include "worker/core/render.h"
 #include "worker/core/render_scene.h"
@@ -18,6 +20,42 @@ namespace tilecast::worker {
 namespace {
 
 namespace fs = std::filesystem;
+
+// The coordinator validated the bundle, but the channel is plaintext and anyone can pretend to
+// be a coordinator: every name that becomes a path in the cache is checked again here, before
+// anything is fetched or written.
+absl::Status CheckJobBundle(const std::string& bundle_digest, const v1::SceneBundle& bundle) {
+  if (!rpc::IsHexDigest(bundle_digest)) {
+    return absl::InvalidArgumentError("JobSpec.bundle_digest: not a lowercase hex SHA-256");
+  }
+  bool scene_listed = false;
+  for (int i = 0; i < bundle.files_size(); ++i) {
+    const v1::BundleFile& f = bundle.files(i);
+    const std::string field = absl::StrCat("JobSpec.bundle.files[", i, "]");
+    if (absl::Status path = CheckBundlePath(f.path()); !path.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ".path: ", path.message()));
+    }
+    if (!rpc::IsHexDigest(f.digest())) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, ".digest: not a lowercase hex SHA-256"));
+    }
+    if (f.size_bytes() < 0) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ".size_bytes: must be >= 0"));
+    }
+    scene_listed = scene_listed || f.path() == bundle.scene_path();
+  }
+  if (!scene_listed) {
+    return absl::InvalidArgumentError(absl::StrCat("JobSpec.bundle.scene_path: \"",
+                                                   absl::CEscape(std::string(bundle.scene_path())),
+                                                   "\" is not one of bundle.files"));
+  }
+  // The digest names the cache folder the files are laid out in: one that does not match the
+  // files would mix two bundles' files in one folder.
+  if (rpc::BundleDigest(bundle) != bundle_digest) {
+    return absl::InvalidArgumentError("JobSpec.bundle_digest: does not match bundle.files");
+  }
+  return absl::OkStatus();
+}
 
 int64_t GeometryBytes(const SceneDesc& desc) {
   int64_t bytes = 0;
@@ -85,7 +123,14 @@ absl::Status BundleSceneBuilder::FetchFile(const v1::BundleFile& file, const fs:
   rpc::Sha256 hash;
   v1::FetchBlobResponse chunk;
   int64_t received = 0;
+  bool oversized = false;
   while (reader->Read(&chunk)) {
+    // More bytes than declared: stop at once, so a sender cannot fill the disk.
+    if (int64_t(chunk.data().size()) > file.size_bytes() - received) {
+      oversized = true;
+      context.TryCancel();
+      break;
+    }
     out.write(chunk.data().data(), std::streamsize(chunk.data().size()));
     hash.Update(chunk.data().data(), chunk.data().size());
     received += int64_t(chunk.data().size());
@@ -93,8 +138,15 @@ absl::Status BundleSceneBuilder::FetchFile(const v1::BundleFile& file, const fs:
   out.close();
   grpc::Status status = reader->Finish();
   const std::string digest = hash.HexDigest();
-  if (!status.ok() || !out || digest != file.digest()) {
+  if (oversized || !status.ok() || !out || received != file.size_bytes() ||
+      digest != file.digest()) {
     fs::remove(temp, ec);
+    if (oversized || (status.ok() && received != file.size_bytes())) {
+      return absl::DataLossError(absl::StrCat(
+          "fetching \"", file.path(), "\": received ",
+          oversized ? absl::StrCat("more than ", file.size_bytes()) : std::to_string(received),
+          " bytes, size_bytes is ", file.size_bytes()));
+    }
     if (!status.ok()) {
       return absl::Status(wire::FromGrpcStatus(status).code(),
                           absl::StrCat("fetching \"", file.path(),
@@ -111,6 +163,7 @@ absl::Status BundleSceneBuilder::FetchFile(const v1::BundleFile& file, const fs:
 
 absl::StatusOr<SceneCache::Built> BundleSceneBuilder::Build(const SceneRequest& request) {
   const absl::Time start = absl::Now();
+  if (absl::Status s = CheckJobBundle(request.digest, request.bundle); !s.ok()) return s;
   const fs::path dir = cache_dir_ / "bundles" / request.digest;
   std::error_code ec;
   for (const v1::BundleFile& f : request.bundle.files()) {

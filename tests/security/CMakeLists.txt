@@ -4,7 +4,8 @@
 add_executable(tilecast_security_tests
   ../integration/harness.cpp
   confinement_bundle_path_test.cpp
-  confinement_scene_test.cpp)
+  confinement_scene_test.cpp
+  confinement_worker_cache_test.cpp)
 target_include_directories(tilecast_security_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(tilecast_security_tests PRIVATE
   tilecast::client_lib tilecast::worker_lib tilecast::rpc tilecast::wire tilecast::proto
