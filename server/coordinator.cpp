@@ -76,8 +76,10 @@ absl::Status Coordinator::Impl::Start() {
   {
     MutexLock lock(&mu_);
     for (const auto& entry : fs::directory_iterator(options_.data_dir / "blobs", ec)) {
-      if (rpc::IsHexDigest(entry.path().filename().string())) {
-        blobs_.insert(entry.path().filename().string());
+      std::error_code size_error;
+      const int64_t size = int64_t(entry.file_size(size_error));
+      if (rpc::IsHexDigest(entry.path().filename().string()) && !size_error) {
+        blobs_.emplace(entry.path().filename().string(), size);
       }
     }
     stats_.set_files_stored(int64_t(blobs_.size()));

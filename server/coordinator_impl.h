@@ -18,10 +18,10 @@
 #include <vector>
 
 #include "common/rpc/channel.h"
+#include "common/sync/sync.h"
 #include "server/coordinator.h"
 #include "server/frame_assembler.h"
 #include "server/job_table.h"
-#include "common/sync/sync.h"
 #include "server/tile_scheduler.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
@@ -275,7 +275,7 @@ class Coordinator::Impl {
   std::map<const WorkerConn*, WorkerNumber> registered_ ABSL_GUARDED_BY(mu_);
   WorkerNumber next_worker_ ABSL_GUARDED_BY(mu_) = 1;
   std::multimap<JobNumber, WatcherEntry> watchers_ ABSL_GUARDED_BY(mu_);
-  std::set<std::string> blobs_ ABSL_GUARDED_BY(mu_);
+  std::map<std::string, int64_t> blobs_ ABSL_GUARDED_BY(mu_);  // Digest -> stored bytes.
   std::deque<JobNumber> to_finish_ ABSL_GUARDED_BY(mu_);
   v1::CoordinatorStats stats_ ABSL_GUARDED_BY(mu_);
   std::thread ticker_;

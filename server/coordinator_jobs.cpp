@@ -8,9 +8,9 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/rpc/digest.h"
+#include "common/types/bundle_path.h"
 #include "common/types/quality_presets.h"
 #include "common/wire/wire.h"
-#include "server/bundle_path.h"
 #include "server/coordinator_impl.h"
 
 namespace tilecast::server {
@@ -81,7 +81,7 @@ absl::Status Coordinator::Impl::CommitUpload(const fs::path& temp, const std::st
   if (*stored) {
     fs::rename(temp, options_.data_dir / "blobs" / digest, ec);
     if (ec) return absl::InternalError(absl::StrCat("storing upload: ", ec.message()));
-    blobs_.insert(digest);
+    blobs_.emplace(digest, actual);
     stats_.set_files_uploaded(stats_.files_uploaded() + 1);
     stats_.set_bytes_uploaded(stats_.bytes_uploaded() + size_bytes);
     stats_.set_files_stored(int64_t(blobs_.size()));
@@ -115,13 +115,11 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
     return absl::InvalidArgumentError("bundle.files: at most 10000 files");
   }
   std::set<std::string> paths;
-  int64_t total_bytes = 0;
   for (int i = 0; i < bundle.files_size(); ++i) {
     const v1::BundleFile& f = bundle.files(i);
     const std::string field = absl::StrCat("bundle.files[", i, "]");
-    if (!IsSafeRelativePath(f.path())) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          field, ".path: \"", f.path(), "\" must be relative, '/'-separated, without '..'"));
+    if (absl::Status path = CheckBundlePath(f.path()); !path.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ".path: ", path.message()));
     }
     if (!paths.insert(f.path()).second) {
       return absl::InvalidArgumentError(
@@ -134,17 +132,11 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
     if (f.size_bytes() < 0) {
       return absl::InvalidArgumentError(absl::StrCat(field, ".size_bytes: must be >= 0"));
     }
-    total_bytes += f.size_bytes();
     spec->files.push_back({f.path(), f.digest(), f.size_bytes()});
   }
   if (!paths.contains(bundle.scene_path())) {
     return absl::InvalidArgumentError(absl::StrCat("bundle.scene_path: \"", bundle.scene_path(),
                                                    "\" is not one of bundle.files"));
-  }
-  if (total_bytes > options_.max_bundle_bytes) {
-    return absl::ResourceExhaustedError(
-        absl::StrCat("bundle: ", total_bytes, " bytes exceeds the coordinator's limit of ",
-                     options_.max_bundle_bytes, " bytes per scene (--max-bundle-mb)"));
   }
   v1::RenderSettings s = request.settings();
   if (!request.quality().empty()) {
@@ -221,12 +213,27 @@ absl::Status Coordinator::Impl::SubmitJob(const v1::SubmitJobRequest& request,
   Sends sends;
   {
     MutexLock lock(&mu_);
+    // The limit counts the stored bytes, never the declared ones: a client that declares 0
+    // must not slip a large bundle past --max-bundle-mb.
+    int64_t total_bytes = 0;
     for (size_t i = 0; i < spec.files.size(); ++i) {
-      if (!blobs_.contains(spec.files[i].digest)) {
+      const auto blob = blobs_.find(spec.files[i].digest);
+      if (blob == blobs_.end()) {
         return absl::FailedPreconditionError(absl::StrCat(
             "bundle.files[", i, "] (\"", spec.files[i].path, "\"): digest ",
             spec.files[i].digest.substr(0, 12), "... was not uploaded; call UploadBlob first"));
       }
+      if (spec.files[i].size_bytes != blob->second) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("bundle.files[", i, "].size_bytes: declared ", spec.files[i].size_bytes,
+                         " bytes, the stored file has ", blob->second));
+      }
+      total_bytes += blob->second;
+    }
+    if (total_bytes > options_.max_bundle_bytes) {
+      return absl::ResourceExhaustedError(
+          absl::StrCat("bundle: ", total_bytes, " bytes exceeds the coordinator's limit of ",
+                       options_.max_bundle_bytes, " bytes per scene (--max-bundle-mb)"));
     }
     if (jobs_.CountUnfinished() >= options_.max_unfinished_jobs) {
       return absl::ResourceExhaustedError(absl::StrCat(

@@ -115,8 +115,8 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
   bad = ValidJob(scene);
   bad.mutable_bundle()->mutable_files(0)->set_path("../escape.json");
   EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT,
-                "bundle.files[0].path: \"../escape.json\" must be relative, '/'-separated, "
-                "without '..'");
+                "bundle.files[0].path: \"../escape.json\" must be a relative path inside the "
+                "bundle (no '..' parts)");
   bad = ValidJob(scene);
   bad.set_tile_size(-3);
   EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT, "tile_size: must be >= 0");
@@ -134,7 +134,8 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
   EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT,
                 "tile_precision: 7 is not a TilePrecision (0 or 1: FLOAT32, 2: FLOAT16)");
 
-  // RESOURCE_EXHAUSTED: image size, scene size, queued jobs.
+  // RESOURCE_EXHAUSTED: image size, upload size, queued jobs (a declared size that is not the
+  // stored one is INVALID_ARGUMENT; the bundle total from real bytes: tests/security).
   bad = ValidJob(scene);
   bad.mutable_settings()->set_width(1000);
   bad.mutable_settings()->set_height(1000);
@@ -146,9 +147,10 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
                 "scene (--max-bundle-mb)");
   bad = ValidJob(scene);
   bad.mutable_bundle()->mutable_files(0)->set_size_bytes(3 << 20);
-  EXPECT_STATUS(Submit(stub, bad), RESOURCE_EXHAUSTED,
-                "bundle: 3145728 bytes exceeds the coordinator's limit of 1048576 bytes per scene "
-                "(--max-bundle-mb)");
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT,
+                absl::StrCat("bundle.files[0].size_bytes: declared 3145728 bytes, the stored file "
+                             "has ",
+                             scene.size()));
 
   // FAILED_PRECONDITION: a file that was never uploaded.
   bad = ValidJob(scene);

@@ -5,6 +5,7 @@ add_executable(tilecast_security_tests
   ../integration/harness.cpp
   confinement_bundle_path_test.cpp
   confinement_scene_test.cpp
+  confinement_submit_test.cpp
   confinement_worker_cache_test.cpp)
 target_include_directories(tilecast_security_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(tilecast_security_tests PRIVATE
