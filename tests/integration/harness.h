@@ -15,8 +15,8 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "common/types/image.h"
-#include "tilecast/v1/render_service.grpc.pb.h"
 #include "common/types/render_settings.h"
+#include "tilecast/v1/render_service.grpc.pb.h"
 
 namespace tilecast::testing {
 
@@ -42,6 +42,10 @@ class Process {
   std::optional<int> status_;
   std::filesystem::path log_;
 };
+
+// `timeout` stretched by TILECAST_TEST_TIMEOUT_SCALE (the ThreadSanitizer tier's instrumented
+// processes run several times slower). WaitFor and the Cluster's waits apply it themselves.
+absl::Duration ScaledTimeout(absl::Duration timeout);
 
 // Polls `done` every 20 ms until it is true or `timeout` passes.
 bool WaitFor(const std::function<bool()>& done, absl::Duration timeout);

@@ -528,16 +528,29 @@ TEST(RenderService, WorkerDrainsOnSigterm) {
   // the worker would finish each batch before the next assignment arrives, queue empty.
   const std::string id = SubmitOrDie(cluster, Job(scene, 128, 96, 8, 64));
   // Holding three tiles or more, having delivered some (so the window is the measured one), a
-  // one-thread worker has tiles waiting in its queue.
-  ASSERT_TRUE(WaitFor(
-      [&] {
-        auto w = cluster.FindWorker("drainer");
-        return w && w->tiles_credited() >= 5 && w->tiles_in_flight() >= 3;
-      },
-      absl::Seconds(30)))
-      << cluster.Logs();
+  // one-thread worker has tiles waiting in its queue. On a loaded machine it could render them
+  // all between that reading and the SIGTERM, so it is stopped (SIGSTOP) for the reading, which
+  // is taken again once results already on the wire have landed, and gets SIGTERM while stopped:
+  // on SIGCONT the drain runs at once, long before the tile being rendered finishes.
+  bool holds_queued_tiles = false;
+  for (int attempt = 0; attempt < 20 && !holds_queued_tiles; ++attempt) {
+    ASSERT_TRUE(WaitFor(
+        [&] {
+          auto w = cluster.FindWorker("drainer");
+          return w && w->tiles_credited() >= 5 && w->tiles_in_flight() >= 3;
+        },
+        absl::Seconds(30)))
+        << cluster.Logs();
+    cluster.worker(0).Signal(SIGSTOP);
+    absl::SleepFor(absl::Milliseconds(200));
+    auto w = cluster.FindWorker("drainer");
+    holds_queued_tiles = w && w->tiles_in_flight() >= 3;
+    if (!holds_queued_tiles) cluster.worker(0).Signal(SIGCONT);
+  }
+  ASSERT_TRUE(holds_queued_tiles) << cluster.Logs();
   const absl::Time sigterm = absl::Now();
   cluster.worker(0).Signal(SIGTERM);
+  cluster.worker(0).Signal(SIGCONT);
   EXPECT_EQ(cluster.worker(0).Wait(absl::Seconds(30)), 0) << cluster.Logs();
   auto done = cluster.WaitForJob(id, absl::Seconds(30));
   ASSERT_TRUE(done.ok()) << done.status() << cluster.Logs();

@@ -1,15 +1,16 @@
 # Security tests: confinement of bundle and scene paths and limits from real bytes
-# (confinement_*.cpp); real processes on 127.0.0.1 through the integration harness where the
-# fault is end to end.
+# (confinement_*.cpp), leases against forged results (leases_test.cpp); real processes on
+# 127.0.0.1 through the integration harness where the fault is end to end.
 add_executable(tilecast_security_tests
   ../integration/harness.cpp
   confinement_bundle_path_test.cpp
   confinement_scene_test.cpp
   confinement_submit_test.cpp
-  confinement_worker_cache_test.cpp)
+  confinement_worker_cache_test.cpp
+  leases_test.cpp)
 target_include_directories(tilecast_security_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(tilecast_security_tests PRIVATE
-  tilecast::client_lib tilecast::worker_lib tilecast::rpc tilecast::wire tilecast::proto
+  tilecast::client_lib tilecast::coordinator_logic tilecast::worker_lib tilecast::rpc tilecast::wire tilecast::proto
   tilecast::core tilecast::scene tilecast::image_io tilecast::types nlohmann_json::nlohmann_json
   GTest::gtest_main tilecast::warnings tilecast::opt)
 target_compile_definitions(tilecast_security_tests PRIVATE
