@@ -298,7 +298,7 @@ namespace {
 std::string JobLine(const v1::JobStatus& st) {
   const Progress p = ToProgress(st);
   std::string line = absl::StrFormat(
-      "%-11s %-9s %5.1f%% %lld/%lld tiles  %dx%d spp=%d tile=%d prio=%d%s  %.1f Mrays/s  %s",
+      "%-36s %-9s %5.1f%% %lld/%lld tiles  %dx%d spp=%d tile=%d prio=%d%s  %.1f Mrays/s  %s",
       st.job_id(), p.state, p.tiles_total ? 100.0 * p.tiles_done / p.tiles_total : 0.0,
       p.tiles_done, p.tiles_total, st.settings().width(), st.settings().height(),
       st.settings().spp(), st.tile_size(), st.priority(),

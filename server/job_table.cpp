@@ -1,5 +1,10 @@
 #include "server/job_table.h"
 
+#include <sys/random.h>
+
+#include <cerrno>
+
+#include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 
@@ -23,10 +28,35 @@ absl::Status CheckTransition(JobState from, JobState to) {
                                                     "; cannot become ", JobStateName(to)));
 }
 
+namespace {
+
+// "job-" + 32 lowercase hex digits of 128 random bits from the kernel's CSPRNG: ids are
+// capabilities on an unauthenticated coordinator and must not be guessable from one another.
+std::string NewJobId() {
+  unsigned char bytes[16];
+  size_t filled = 0;
+  for (int attempt = 0; filled < sizeof bytes && attempt < 100; ++attempt) {
+    const ssize_t n = getrandom(bytes + filled, sizeof bytes - filled, 0);
+    if (n > 0)
+      filled += size_t(n);
+    else if (errno != EINTR)
+      break;
+  }
+  // getrandom(2) never fails on a kernel that has it (>= 3.17) once the pool is seeded;
+  // handing out a predictable id instead would be worse than stopping.
+  if (filled != sizeof bytes) std::abort();
+  return absl::StrCat("job-", absl::BytesToHexString(absl::string_view(
+                                  reinterpret_cast<const char*>(bytes), sizeof bytes)));
+}
+
+}  // namespace
+
 JobRecord& JobTable::Create(JobSpec spec, int64_t tiles_total, absl::Time now) {
   auto job = std::make_unique<JobRecord>();
   job->number = next_number_++;
-  job->id = absl::StrFormat("job-%06d", job->number);
+  do {
+    job->id = NewJobId();
+  } while (by_id_.contains(job->id));
   job->spec = std::move(spec);
   job->create_time = now;
   job->tiles_total = tiles_total;

@@ -48,7 +48,7 @@ struct JobSpec {
 
 struct JobRecord {
   uint64_t number = 0;
-  std::string id;  // "job-000001".
+  std::string id;  // "job-" + 32 random lowercase hex digits (unguessable).
   JobSpec spec;
   JobState state = JobState::kQueued;
   std::string error;  // Set for FAILED.

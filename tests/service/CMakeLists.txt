@@ -11,7 +11,7 @@ add_executable(tilecast_service_tests
   render_pool_test.cpp
   scene_provider_test.cpp)
 target_link_libraries(tilecast_service_tests PRIVATE
-  tilecast::coordinator_logic tilecast::worker_lib tilecast::wire tilecast::core absl::synchronization GTest::gtest_main tilecast::warnings tilecast::opt)
+  tilecast::coordinator_logic tilecast::worker_lib tilecast::wire tilecast::core absl::synchronization GTest::gmock GTest::gtest_main tilecast::warnings tilecast::opt)
 gtest_discover_tests(tilecast_service_tests
   PROPERTIES LABELS service TIMEOUT 60
   DISCOVERY_TIMEOUT 30)

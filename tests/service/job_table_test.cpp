@@ -1,6 +1,9 @@
 #include "server/job_table.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <set>
 
 namespace tilecast::server {
 namespace {
@@ -29,9 +32,10 @@ TEST(JobTable, CreateFindTransition) {
   JobTable table;
   JobRecord& a = table.Create(JobSpec{}, 12, kT0);
   JobRecord& b = table.Create(JobSpec{}, 3, kT0 + absl::Seconds(1));
-  EXPECT_EQ(a.id, "job-000001");
-  EXPECT_EQ(b.id, "job-000002");
-  EXPECT_EQ(table.Find("job-000002"), &b);
+  EXPECT_THAT(a.id, ::testing::MatchesRegex("job-[0-9a-f]{32}"));
+  EXPECT_THAT(b.id, ::testing::MatchesRegex("job-[0-9a-f]{32}"));
+  EXPECT_NE(a.id, b.id);
+  EXPECT_EQ(table.Find(b.id), &b);
   EXPECT_EQ(table.Find("job-9"), nullptr);
   EXPECT_EQ(a.state, JobState::kQueued);
   EXPECT_EQ(table.CountUnfinished(), 2);
@@ -52,6 +56,21 @@ TEST(JobTable, CreateFindTransition) {
   auto list = table.NewestFirst();
   ASSERT_EQ(list.size(), 2u);
   EXPECT_EQ(list[0], &b);
+}
+
+// Ids are 128 random bits: no two of many are alike and none follows from the previous one.
+TEST(JobTable, IdsAreRandomHexAndDistinct) {
+  JobTable table;
+  std::set<std::string> ids;
+  std::set<char> first_digits;
+  for (int i = 0; i < 2000; ++i) {
+    const std::string id = table.Create(JobSpec{}, 1, kT0).id;
+    ASSERT_THAT(id, ::testing::MatchesRegex("job-[0-9a-f]{32}"));
+    ids.insert(id);
+    first_digits.insert(id[4]);
+  }
+  EXPECT_EQ(ids.size(), 2000u);
+  EXPECT_EQ(first_digits.size(), 16u);  // Sequential ids would all start with '0'.
 }
 
 }  // namespace
