@@ -57,10 +57,23 @@ void ShowProgress(const Progress& p) {
 
 struct Common {
   CallOptions call;
+  std::string token_file;
   double rpc_timeout_s = 30, wait_timeout_s = 86400;
-  void Finalize() {
+  absl::Status Finalize() {
     call.rpc_timeout = absl::Seconds(rpc_timeout_s);
     call.wait_timeout = absl::Seconds(wait_timeout_s);
+    if (!token_file.empty()) {
+      absl::StatusOr<std::string> token = rpc::ReadSecretFile(token_file, "--token-file");
+      if (!token.ok()) return token.status();
+      call.security.token = *token;
+    } else if (const char* token = std::getenv("TILECAST_TOKEN"); token != nullptr) {
+      call.security.token = token;
+    }
+    if (call.security.insecure_plaintext && call.security.ca_file.empty()) {
+      spdlog::warn("event=insecure flag=--insecure-plaintext: talking to {} without TLS",
+                   call.coordinator);
+    }
+    return absl::OkStatus();
   }
 };
 
@@ -72,6 +85,9 @@ struct SubmitArgs {
   bool detach = false;
   int threads = 0;
   bool verbose = false;
+  // render --listen: also serve the embedded coordinator on this TCP address.
+  std::string listen;
+  bool insecure_plaintext = false, no_auth = false;
 };
 
 void AddJobFlags(CLI::App* cmd, SubmitArgs* a) {
@@ -166,7 +182,19 @@ int SubmitFlow(const CallOptions& call, SubmitArgs& a, bool summary_on_stdout) {
 int RunRender(SubmitArgs& a, const std::string& log_level) {
   rpc::SetupLogging("tilecast", a.verbose ? "info" : log_level);
   if (absl::Status s = PrepareJob(&a); !s.ok()) return Fail(s);
-  auto service = EmbeddedService::Start(a.threads);
+  if (!a.listen.empty() && !(a.insecure_plaintext && a.no_auth)) {
+    return Fail(absl::InvalidArgumentError(
+        "render --listen: the embedded coordinator serves that port without TLS or "
+        "authentication; add --insecure-plaintext --no-auth to accept that, or run "
+        "tilecast-coordinator with TLS and users (docs/security.md)"));
+  }
+  if (!a.listen.empty()) {
+    spdlog::warn(
+        "event=insecure flag=--insecure-plaintext,--no-auth: render serves {} in the "
+        "clear to anyone who can reach it, who can see and cancel this render",
+        a.listen);
+  }
+  auto service = EmbeddedService::Start(a.threads, {}, a.listen);
   if (!service.ok()) return Fail(service.status());
   return SubmitFlow((*service)->call(), a, /*summary_on_stdout=*/true);
 }
@@ -188,6 +216,15 @@ int RunCli(int argc, char** argv) {
     cmd->add_option("--coordinator", common.call.coordinator, "Coordinator HOST:PORT")
         ->envname("TILECAST_COORDINATOR")
         ->required();
+    cmd->add_option("--tls-ca", common.call.security.ca_file,
+                    "PEM CA that signed the coordinator's certificate (TLS)")
+        ->envname("TILECAST_TLS_CA");
+    cmd->add_flag("--insecure-plaintext", common.call.security.insecure_plaintext,
+                  "Connect without TLS (token, scenes and images in the clear)")
+        ->envname("TILECAST_INSECURE_PLAINTEXT");
+    cmd->add_option("--token-file", common.token_file,
+                    "File holding your bearer token (or env TILECAST_TOKEN)")
+        ->envname("TILECAST_TOKEN_FILE");
     cmd->add_option("--rpc-timeout", common.rpc_timeout_s, "Deadline of each call, seconds")
         ->capture_default_str();
   };
@@ -202,6 +239,13 @@ int RunCli(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   render->add_flag("-v,--verbose", render_args.verbose, "Log the services' events");
+  render->add_option("--listen", render_args.listen,
+                     "Also serve the embedded coordinator on HOST:PORT (plaintext, no "
+                     "authentication: needs --insecure-plaintext --no-auth)");
+  render->add_flag("--insecure-plaintext", render_args.insecure_plaintext,
+                   "With --listen: accept serving without TLS");
+  render->add_flag("--no-auth", render_args.no_auth,
+                   "With --listen: accept serving without authentication");
 
   SubmitArgs submit_args;
   CLI::App* submit = app.add_subcommand("submit",
@@ -238,9 +282,9 @@ int RunCli(int argc, char** argv) {
   add_common(workers);
 
   CLI11_PARSE(app, argc, argv);
-  common.Finalize();
   if (render->parsed()) return RunRender(render_args, log_level);
   rpc::SetupLogging("tilecast", log_level);
+  if (absl::Status s = common.Finalize(); !s.ok()) return Fail(s);
   if (submit->parsed()) {
     if (absl::Status s = PrepareJob(&submit_args); !s.ok()) return Fail(s);
     return SubmitFlow(common.call, submit_args, /*summary_on_stdout=*/false);

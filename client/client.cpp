@@ -20,9 +20,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::unique_ptr<v1::RenderService::Stub> Stub(const CallOptions& call) {
-  return v1::RenderService::NewStub(call.channel != nullptr ? call.channel
-                                                            : rpc::MakeChannel(call.coordinator));
+absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> Stub(const CallOptions& call) {
+  if (call.channel != nullptr) return v1::RenderService::NewStub(call.channel);
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
+      rpc::MakeChannel(call.coordinator, call.security);
+  if (!channel.ok()) return channel.status();
+  return v1::RenderService::NewStub(*channel);
 }
 
 void SetDeadline(grpc::ClientContext* context, absl::Duration timeout) {
@@ -173,7 +176,9 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
     by_digest[*digest] = {f.path, size};
   }
   result.upload.files = bundle->files_size();
-  auto stub = Stub(call);
+  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
+  if (!made.ok()) return made.status();
+  auto stub = *std::move(made);
   v1::FindMissingBlobsRequest find;
   for (const auto& [digest, file] : by_digest) find.add_digests(digest);
   v1::FindMissingBlobsResponse missing;
@@ -221,7 +226,9 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
 
 absl::StatusOr<Progress> Watch(const CallOptions& call, const std::string& job_id,
                                const std::function<void(const Progress&)>& on_progress) {
-  auto stub = Stub(call);
+  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
+  if (!made.ok()) return made.status();
+  auto stub = *std::move(made);
   grpc::ClientContext context;
   SetDeadline(&context, call.wait_timeout);
   v1::WatchJobRequest request;
@@ -243,7 +250,9 @@ absl::StatusOr<Progress> Watch(const CallOptions& call, const std::string& job_i
 }
 
 absl::Status FetchImage(const CallOptions& call, const std::string& job_id, const fs::path& out) {
-  auto stub = Stub(call);
+  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
+  if (!made.ok()) return made.status();
+  auto stub = *std::move(made);
   grpc::ClientContext context;
   SetDeadline(&context, call.rpc_timeout * 10);
   v1::FetchImageRequest request;
@@ -283,7 +292,9 @@ absl::Status FetchImage(const CallOptions& call, const std::string& job_id, cons
 }
 
 absl::StatusOr<Progress> Cancel(const CallOptions& call, const std::string& job_id) {
-  auto stub = Stub(call);
+  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
+  if (!made.ok()) return made.status();
+  auto stub = *std::move(made);
   grpc::ClientContext context;
   SetDeadline(&context, call.rpc_timeout);
   v1::CancelJobRequest request;
@@ -311,7 +322,9 @@ std::string JobLine(const v1::JobStatus& st) {
 }  // namespace
 
 absl::StatusOr<std::string> DescribeJob(const CallOptions& call, const std::string& job_id) {
-  auto stub = Stub(call);
+  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
+  if (!made.ok()) return made.status();
+  auto stub = *std::move(made);
   grpc::ClientContext context;
   SetDeadline(&context, call.rpc_timeout);
   v1::GetJobRequest request;
@@ -328,7 +341,9 @@ absl::StatusOr<std::string> DescribeJob(const CallOptions& call, const std::stri
 }
 
 absl::StatusOr<std::string> ListJobs(const CallOptions& call) {
-  auto stub = Stub(call);
+  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
+  if (!made.ok()) return made.status();
+  auto stub = *std::move(made);
   grpc::ClientContext context;
   SetDeadline(&context, call.rpc_timeout);
   v1::ListJobsResponse response;
@@ -341,7 +356,9 @@ absl::StatusOr<std::string> ListJobs(const CallOptions& call) {
 }
 
 absl::StatusOr<std::string> ListWorkers(const CallOptions& call) {
-  auto stub = Stub(call);
+  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
+  if (!made.ok()) return made.status();
+  auto stub = *std::move(made);
   grpc::ClientContext context;
   SetDeadline(&context, call.rpc_timeout);
   v1::ListWorkersResponse response;

@@ -13,6 +13,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "common/rpc/security.h"
 #include "common/types/tile_codec.h"
 
 namespace grpc {
@@ -61,7 +62,8 @@ struct Progress {
 };
 
 struct CallOptions {
-  std::string coordinator;  // HOST:PORT.
+  std::string coordinator;       // HOST:PORT.
+  rpc::ClientSecurity security;  // TLS roots (or plaintext by name) and the user's token.
   // Optional open channel, used instead of dialling `coordinator` (the embedded default's
   // in-process channel).
   std::shared_ptr<grpc::Channel> channel;

@@ -11,10 +11,15 @@ struct EmbeddedService::Parts {
 };
 
 absl::StatusOr<std::unique_ptr<EmbeddedService>> EmbeddedService::Start(
-    int threads, const std::filesystem::path& data_dir) {
+    int threads, const std::filesystem::path& data_dir, const std::string& listen) {
   auto parts = std::make_unique<Parts>();
   server::CoordinatorOptions co;
-  co.listen = "127.0.0.1:0";  // Also reachable by other local clients (tilecast status ...).
+  // The client and worker reach the coordinator through in-process channels that no other
+  // process can open, so by default there is no TCP port and nothing to authenticate.
+  // The caller (`tilecast render --listen`) has accepted plaintext and no authentication.
+  co.listen = listen;
+  co.tls.insecure_plaintext = true;
+  co.no_auth = true;
   co.data_dir = data_dir;
   auto coordinator = server::Coordinator::Start(co);
   if (!coordinator.ok()) return coordinator.status();

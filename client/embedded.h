@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <string>
 
 #include "absl/status/statusor.h"
 #include "client/client.h"
@@ -15,8 +16,10 @@ class EmbeddedService {
  public:
   // `threads`: render threads of the local worker (0: all cores). `data_dir`: the
   // coordinator's uploads and images (empty: a fresh temp dir).
+  // `listen`: empty (the default) serves no TCP port, so no other process can reach the
+  // coordinator; HOST:PORT also serves it there, plaintext and without authentication.
   static absl::StatusOr<std::unique_ptr<EmbeddedService>> Start(
-      int threads, const std::filesystem::path& data_dir = {});
+      int threads, const std::filesystem::path& data_dir = {}, const std::string& listen = {});
   ~EmbeddedService();  // Drains the worker (idle by then), shuts the coordinator down.
   EmbeddedService(const EmbeddedService&) = delete;
   EmbeddedService& operator=(const EmbeddedService&) = delete;

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Quick start, first command: install, build, and render a sample scene with the embedded
-# default (a coordinator and local workers started for you) to out/business_card.png.
+# default (a coordinator and local workers started for you, connected in-process: no TCP port,
+# so nothing to secure) to out/business_card.png.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/build.sh

@@ -10,10 +10,10 @@ target_link_libraries(tilecast_coordinator_logic
   PRIVATE tilecast::warnings tilecast::opt)
 add_library(tilecast::coordinator_logic ALIAS tilecast_coordinator_logic)
 
-add_library(tilecast_coordinator_lib STATIC coordinator.cpp coordinator_jobs.cpp coordinator_services.cpp)
+add_library(tilecast_coordinator_lib STATIC auth.cpp coordinator.cpp coordinator_jobs.cpp coordinator_services.cpp)
 target_link_libraries(tilecast_coordinator_lib
-  PUBLIC tilecast::coordinator_logic absl::statusor absl::time
-  PRIVATE tilecast::rpc tilecast::wire tilecast::image_io gRPC::grpc++_reflection spdlog::spdlog
+  PUBLIC tilecast::coordinator_logic tilecast::rpc absl::statusor absl::time
+  PRIVATE tilecast::wire tilecast::image_io gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json
           tilecast::warnings tilecast::opt)
 add_library(tilecast::coordinator_lib ALIAS tilecast_coordinator_lib)
 

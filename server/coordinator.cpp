@@ -37,10 +37,13 @@ TileScheduler::Options SchedulerOptions(const CoordinatorOptions& o) {
 }  // namespace
 std::string CoordinatorOptions::ToString() const {
   return absl::StrFormat(
-      "listen=%s data_dir=%s default_tile=%d max_image_pixels=%d max_bundle_bytes=%d "
+      "listen=%s worker_listen=%s tls=%s worker_ca=%s auth=%s data_dir=%s default_tile=%d "
+      "max_image_pixels=%d max_bundle_bytes=%d "
       "max_queued_jobs=%d heartbeat_timeout=%s tile_lease=%s duplicates=%s keepalive=%s/%s",
-      listen, data_dir.string(), default_tile_size, max_image_pixels, max_bundle_bytes,
-      max_unfinished_jobs, absl::FormatDuration(heartbeat_timeout),
+      listen.empty() ? "none" : listen, worker_listen.empty() ? "shared" : worker_listen,
+      tls.cert_file.empty() ? "off" : "on", tls.client_ca_file.empty() ? "none" : "verify",
+      no_auth ? "off" : "tokens", data_dir.string(), default_tile_size, max_image_pixels,
+      max_bundle_bytes, max_unfinished_jobs, absl::FormatDuration(heartbeat_timeout),
       absl::FormatDuration(tile_lease), duplicates ? "on" : "off",
       absl::FormatDuration(keepalive_time), absl::FormatDuration(keepalive_timeout));
 }
@@ -83,19 +86,76 @@ absl::Status Coordinator::Impl::Start() {
     stats_.set_files_stored(int64_t(blobs_.size()));
   }
 
+  if (options_.listen.empty() && !options_.worker_listen.empty()) {
+    return absl::InvalidArgumentError("--worker-listen: needs --listen for the client API");
+  }
+  // TLS first: without it a token would cross the network in the clear anyway.
+  if (!options_.listen.empty()) {
+    if (absl::Status tls = rpc::MakeServerCredentials(options_.tls).status(); !tls.ok()) {
+      return tls;
+    }
+  }
+  absl::StatusOr<std::unique_ptr<Authenticator>> auth =
+      Authenticator::Create({.no_auth = options_.no_auth,
+                             .users_file = options_.users_file,
+                             .worker_token_file = options_.worker_token_file,
+                             .worker_certificates = !options_.tls.client_ca_file.empty()});
+  if (!auth.ok()) return auth.status();
+  auth_ = *std::move(auth);
+  const bool networked = !options_.listen.empty();
+  if (networked && options_.no_auth) {
+    spdlog::warn(
+        "event=insecure flag=--no-auth: every client that reaches {} can see, cancel and "
+        "fetch every job, and anyone can attach as a worker",
+        options_.listen);
+  }
+  if (networked && options_.tls.insecure_plaintext && options_.tls.cert_file.empty()) {
+    spdlog::warn(
+        "event=insecure flag=--insecure-plaintext: serving without TLS; tokens, scenes "
+        "and images cross the network in the clear");
+  }
+
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
-  grpc::ServerBuilder builder;
-  rpc::ConfigureServer(builder, {options_.keepalive_time, options_.keepalive_timeout});
-  builder.AddListeningPort(options_.listen, grpc::InsecureServerCredentials(), &port_);
   render_service_ = std::make_unique<RenderServiceImpl>(this);
   worker_service_ = std::make_unique<WorkerServiceImpl>(this);
+  const bool separate_worker_listener = !options_.worker_listen.empty();
+  grpc::ServerBuilder builder;
+  rpc::ConfigureServer(builder, {options_.keepalive_time, options_.keepalive_timeout});
+  if (networked) {
+    rpc::ServerSecurity client_tls = options_.tls;
+    // On a shared listener clients connect without certificates; on the worker's own
+    // listener a configured worker CA makes them mandatory.
+    client_tls.require_client_cert = false;
+    if (separate_worker_listener) client_tls.client_ca_file.clear();
+    absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
+        rpc::MakeServerCredentials(client_tls);
+    if (!credentials.ok()) return credentials.status();
+    builder.AddListeningPort(options_.listen, *credentials, &port_);
+  }
   builder.RegisterService(render_service_.get());
-  builder.RegisterService(worker_service_.get());
+  if (!separate_worker_listener) builder.RegisterService(worker_service_.get());
   server_ = builder.BuildAndStart();
-  if (server_ == nullptr || port_ == 0) {
+  if (server_ == nullptr || (networked && port_ == 0)) {
     return absl::UnavailableError(
         absl::StrCat("--listen ", options_.listen, ": cannot bind (address in use or invalid)"));
+  }
+  if (separate_worker_listener) {
+    rpc::ServerSecurity worker_tls = options_.tls;
+    worker_tls.require_client_cert = !worker_tls.client_ca_file.empty();
+    absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
+        rpc::MakeServerCredentials(worker_tls);
+    if (!credentials.ok()) return credentials.status();
+    grpc::ServerBuilder worker_builder;
+    rpc::ConfigureServer(worker_builder, {options_.keepalive_time, options_.keepalive_timeout});
+    worker_builder.AddListeningPort(options_.worker_listen, *credentials, &worker_port_);
+    worker_builder.RegisterService(worker_service_.get());
+    worker_server_ = worker_builder.BuildAndStart();
+    if (worker_server_ == nullptr || worker_port_ == 0) {
+      return absl::UnavailableError(absl::StrCat("--worker-listen ", options_.worker_listen,
+                                                 ": cannot bind (address in use or invalid)"));
+    }
+    worker_server_->GetHealthCheckService()->SetServingStatus(true);
   }
   server_->GetHealthCheckService()->SetServingStatus(true);
   ticker_ = std::thread([this] { TickerLoop(); });
@@ -119,6 +179,11 @@ void Coordinator::Impl::Shutdown() {
     server_->Shutdown(rpc::DeadlineAfter(absl::Milliseconds(500)));
     server_->Wait();
   }
+  if (worker_server_ != nullptr) {
+    worker_server_->GetHealthCheckService()->SetServingStatus(false);
+    worker_server_->Shutdown(rpc::DeadlineAfter(absl::Milliseconds(500)));
+    worker_server_->Wait();
+  }
   MutexLock lock(&mu_);
   workers_.clear();
   registered_.clear();
@@ -133,6 +198,7 @@ void Coordinator::Impl::StartDrain() {
     stats_.set_draining(true);
   }
   if (server_ != nullptr) server_->GetHealthCheckService()->SetServingStatus(false);
+  if (worker_server_ != nullptr) worker_server_->GetHealthCheckService()->SetServingStatus(false);
   spdlog::info("event=coordinator_draining");
 }
 
@@ -543,6 +609,7 @@ absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Start(CoordinatorOptio
 Coordinator::Coordinator(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Coordinator::~Coordinator() = default;
 int Coordinator::port() const { return impl_->port(); }
+int Coordinator::worker_port() const { return impl_->worker_port(); }
 std::shared_ptr<grpc::Channel> Coordinator::InProcessChannel() { return impl_->InProcessChannel(); }
 void Coordinator::StartDrain() { impl_->StartDrain(); }
 bool Coordinator::WaitIdle(absl::Duration timeout) { return impl_->WaitIdle(timeout); }

@@ -17,6 +17,7 @@
 #include "absl/status/statusor.h"
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
+#include "common/rpc/security.h"
 
 namespace grpc {
 class Channel;  // Only handed through; this header needs no gRPC include.
@@ -26,8 +27,19 @@ namespace tilecast::server {
 
 struct CoordinatorOptions {
   std::string listen = "127.0.0.1:0";  // HOST:PORT; port 0 picks a free port (see port()).
-  std::filesystem::path data_dir;      // Uploaded files and images; empty: a fresh temp dir.
-  int default_tile_size = 32;          // Pixels, for jobs that leave tile_size at 0.
+                                       // Empty: no TCP port (in-process channels only).
+  // HOST:PORT of WorkerService alone (see worker_port()); `listen` then serves RenderService
+  // alone. Empty: both APIs share `listen`.
+  std::string worker_listen;
+  // TLS of the listeners; tls.client_ca_file (--tls-worker-ca) verifies workers' certificates,
+  // required on worker_listen. Plaintext only with tls.insecure_plaintext.
+  rpc::ServerSecurity tls;
+  // Authentication (server/auth.h): users and worker tokens, or none with no_auth.
+  bool no_auth = false;
+  std::filesystem::path users_file;
+  std::filesystem::path worker_token_file;
+  std::filesystem::path data_dir;  // Uploaded files and images; empty: a fresh temp dir.
+  int default_tile_size = 32;      // Pixels, for jobs that leave tile_size at 0.
   int64_t max_image_pixels = int64_t(1) << 26;  // width * height; RESOURCE_EXHAUSTED above.
   int64_t max_tile_pixels = int64_t(1) << 22;   // One tile must fit one message.
   int64_t max_tiles_per_job = int64_t(1) << 22;
@@ -52,7 +64,8 @@ class Coordinator {
   Coordinator(const Coordinator&) = delete;
   Coordinator& operator=(const Coordinator&) = delete;
 
-  int port() const;
+  int port() const;         // Of `listen`; 0 without one.
+  int worker_port() const;  // Of `worker_listen`; port() when the APIs share a listener.
   // A channel to this coordinator that stays inside the process (no socket, no kernel): the
   // embedded default connects its worker and client through it.
   std::shared_ptr<grpc::Channel> InProcessChannel();

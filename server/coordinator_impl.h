@@ -18,10 +18,11 @@
 #include <vector>
 
 #include "common/rpc/channel.h"
+#include "common/sync/sync.h"
+#include "server/auth.h"
 #include "server/coordinator.h"
 #include "server/frame_assembler.h"
 #include "server/job_table.h"
-#include "common/sync/sync.h"
 #include "server/tile_scheduler.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
@@ -150,40 +151,51 @@ class Coordinator::Impl {
   void StartDrain() ABSL_LOCKS_EXCLUDED(mu_);
   bool WaitIdle(absl::Duration timeout) ABSL_LOCKS_EXCLUDED(mu_);
   int port() const { return port_; }
+  int worker_port() const { return worker_server_ != nullptr ? worker_port_ : port_; }
+  // Who is calling; the first thing every RPC handler asks.
+  absl::StatusOr<Principal> Authenticate(const grpc::CallbackServerContext& context,
+                                         Api api) const {
+    return auth_->Authenticate(context, api);
+  }
   std::shared_ptr<grpc::Channel> InProcessChannel() {
     return server_->InProcessChannel(rpc::ChannelArgumentsFor({}));
   }
 
   // Client-facing operations, each returning the status the RPC finishes with.
-  absl::Status FindMissingBlobs(const v1::FindMissingBlobsRequest& request,
+  // `caller` (server/auth.h) sees only its own jobs (all of them if admin) and its own blobs:
+  // anything else answers as if it did not exist.
+  absl::Status FindMissingBlobs(const Principal& caller, const v1::FindMissingBlobsRequest& request,
                                 v1::FindMissingBlobsResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
-  absl::Status SubmitJob(const v1::SubmitJobRequest& request, v1::SubmitJobResponse* response)
-      ABSL_LOCKS_EXCLUDED(mu_);
-  absl::Status GetJob(const v1::GetJobRequest& request, v1::GetJobResponse* response)
-      ABSL_LOCKS_EXCLUDED(mu_);
-  absl::Status ListJobs(const v1::ListJobsRequest& request, v1::ListJobsResponse* response)
-      ABSL_LOCKS_EXCLUDED(mu_);
-  absl::Status CancelJob(const v1::CancelJobRequest& request, v1::CancelJobResponse* response)
-      ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status SubmitJob(const Principal& caller, const v1::SubmitJobRequest& request,
+                         v1::SubmitJobResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status GetJob(const Principal& caller, const v1::GetJobRequest& request,
+                      v1::GetJobResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status ListJobs(const Principal& caller, const v1::ListJobsRequest& request,
+                        v1::ListJobsResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status CancelJob(const Principal& caller, const v1::CancelJobRequest& request,
+                         v1::CancelJobResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
   absl::Status ListWorkers(v1::ListWorkersResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
   // Validates and resolves the image of a COMPLETED job.
-  absl::StatusOr<std::filesystem::path> ImagePath(const std::string& job_id,
+  absl::StatusOr<std::filesystem::path> ImagePath(const Principal& caller,
+                                                  const std::string& job_id,
                                                   v1::ImageFormat* format) ABSL_LOCKS_EXCLUDED(mu_);
-  absl::StatusOr<std::filesystem::path> BlobPath(const std::string& digest)
+  // A stored file, for the worker on connection `peer` only while it holds a job that uses it.
+  absl::StatusOr<std::filesystem::path> BlobPath(const std::string& digest, const std::string& peer)
       ABSL_LOCKS_EXCLUDED(mu_);
   // Upload bookkeeping. `hash` is the SHA-256 of what was received, computed chunk by chunk
   // as the upload arrived, so committing never re-reads the file.
   absl::Status CheckUpload(const std::string& digest, int64_t size_bytes);
   std::filesystem::path NewUploadPath();
-  absl::Status CommitUpload(const std::filesystem::path& temp, const std::string& digest,
-                            const std::string& hash, int64_t size_bytes, bool* stored)
-      ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status CommitUpload(const Principal& caller, const std::filesystem::path& temp,
+                            const std::string& digest, const std::string& hash, int64_t size_bytes,
+                            bool* stored) ABSL_LOCKS_EXCLUDED(mu_);
   void CountFileServed() ABSL_LOCKS_EXCLUDED(mu_);
 
   // Watchers.
   absl::Status AddWatcher(std::shared_ptr<Watcher> watcher) ABSL_LOCKS_EXCLUDED(mu_);
   void RemoveWatcher(const Watcher* watcher) ABSL_LOCKS_EXCLUDED(mu_);
-  bool HasJob(const std::string& job_id, JobNumber* number) ABSL_LOCKS_EXCLUDED(mu_);
+  bool HasJob(const Principal& caller, const std::string& job_id, JobNumber* number)
+      ABSL_LOCKS_EXCLUDED(mu_);
 
   // Worker stream events (from the conn's reactor callbacks).
   void OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& message) ABSL_LOCKS_EXCLUDED(mu_);
@@ -250,13 +262,23 @@ class Coordinator::Impl {
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void FillStatusLocked(const JobRecord& job, v1::JobStatus* status)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // The job if `caller` may see it (its owner, or an admin); nullptr otherwise, so another
+  // user's job is indistinguishable from one that does not exist.
+  JobRecord* FindVisibleLocked(const Principal& caller, std::string_view job_id)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Whether `caller` uploaded the stored blob (or, with --no-auth, whether it is stored).
+  bool BlobVisibleLocked(const Principal& caller, const std::string& digest)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void TickerLoop() ABSL_LOCKS_EXCLUDED(mu_);
   void FinisherLoop() ABSL_LOCKS_EXCLUDED(mu_);
   absl::Status ValidateSubmit(const v1::SubmitJobRequest& request, JobSpec* spec);
 
   CoordinatorOptions options_;
   bool own_data_dir_ = false;
-  std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<Authenticator> auth_;
+  std::unique_ptr<grpc::Server> server_;         // RenderService (+ WorkerService if shared).
+  std::unique_ptr<grpc::Server> worker_server_;  // WorkerService alone, with --worker-listen.
+  int worker_port_ = 0;
   std::unique_ptr<RenderServiceImpl> render_service_;
   std::unique_ptr<WorkerServiceImpl> worker_service_;
   int port_ = 0;
@@ -276,6 +298,8 @@ class Coordinator::Impl {
   WorkerNumber next_worker_ ABSL_GUARDED_BY(mu_) = 1;
   std::multimap<JobNumber, WatcherEntry> watchers_ ABSL_GUARDED_BY(mu_);
   std::set<std::string> blobs_ ABSL_GUARDED_BY(mu_);
+  // Who uploaded each blob: a blob exists for a user only if that user uploaded it.
+  std::map<std::string, std::set<std::string>> blob_users_ ABSL_GUARDED_BY(mu_);
   std::deque<JobNumber> to_finish_ ABSL_GUARDED_BY(mu_);
   v1::CoordinatorStats stats_ ABSL_GUARDED_BY(mu_);
   std::thread ticker_;

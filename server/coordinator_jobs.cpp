@@ -19,7 +19,15 @@ namespace fs = std::filesystem;
 
 // ---- Blobs -------------------------------------------------------------------------------
 
-absl::Status Coordinator::Impl::FindMissingBlobs(const v1::FindMissingBlobsRequest& request,
+bool Coordinator::Impl::BlobVisibleLocked(const Principal& caller, const std::string& digest) {
+  if (!blobs_.contains(digest)) return false;
+  if (!auth_->enabled()) return true;
+  auto users = blob_users_.find(digest);
+  return users != blob_users_.end() && users->second.contains(caller.name);
+}
+
+absl::Status Coordinator::Impl::FindMissingBlobs(const Principal& caller,
+                                                 const v1::FindMissingBlobsRequest& request,
                                                  v1::FindMissingBlobsResponse* response) {
   if (request.digests_size() > 10000) {
     return absl::InvalidArgumentError("digests: at most 10000 per request");
@@ -32,7 +40,7 @@ absl::Status Coordinator::Impl::FindMissingBlobs(const v1::FindMissingBlobsReque
   }
   MutexLock lock(&mu_);
   for (const auto& d : request.digests()) {
-    if (!blobs_.contains(d)) response->add_missing_digests(d);
+    if (!BlobVisibleLocked(caller, d)) response->add_missing_digests(d);
   }
   return absl::OkStatus();
 }
@@ -61,9 +69,9 @@ fs::path Coordinator::Impl::NewUploadPath() {
   return options_.data_dir / "uploads" / absl::StrCat("upload-", upload_seq_.fetch_add(1));
 }
 
-absl::Status Coordinator::Impl::CommitUpload(const fs::path& temp, const std::string& digest,
-                                             const std::string& hash, int64_t size_bytes,
-                                             bool* stored) {
+absl::Status Coordinator::Impl::CommitUpload(const Principal& caller, const fs::path& temp,
+                                             const std::string& digest, const std::string& hash,
+                                             int64_t size_bytes, bool* stored) {
   std::error_code ec;
   const int64_t actual = int64_t(fs::file_size(temp, ec));
   if (ec || actual != size_bytes) {
@@ -77,8 +85,9 @@ absl::Status Coordinator::Impl::CommitUpload(const fs::path& temp, const std::st
         absl::StrCat("digest: the data hashes to ", hash, ", not ", digest));
   }
   MutexLock lock(&mu_);
-  *stored = !blobs_.contains(digest);
-  if (*stored) {
+  // `stored` answers for this caller: whether another user had the file is not theirs to learn.
+  *stored = !BlobVisibleLocked(caller, digest);
+  if (!blobs_.contains(digest)) {
     fs::rename(temp, options_.data_dir / "blobs" / digest, ec);
     if (ec) return absl::InternalError(absl::StrCat("storing upload: ", ec.message()));
     blobs_.insert(digest);
@@ -88,13 +97,28 @@ absl::Status Coordinator::Impl::CommitUpload(const fs::path& temp, const std::st
   } else {
     fs::remove(temp, ec);
   }
+  blob_users_[digest].insert(caller.name);
   return absl::OkStatus();
 }
 
-absl::StatusOr<fs::path> Coordinator::Impl::BlobPath(const std::string& digest) {
+absl::StatusOr<fs::path> Coordinator::Impl::BlobPath(const std::string& digest,
+                                                     const std::string& peer) {
   MutexLock lock(&mu_);
-  if (!blobs_.contains(digest)) {
-    return absl::NotFoundError(absl::StrCat("digest: no stored file ", digest));
+  bool assigned = !auth_->enabled();
+  // FetchBlob is a call of its own on the worker's channel, which gRPC multiplexes onto the
+  // connection of its Attach stream: the peer address names the registered worker.
+  for (const auto& [number, worker] : workers_) {
+    if (assigned) break;
+    if (worker.conn->peer() != peer) continue;
+    for (JobNumber job_number : worker.known_jobs) {
+      const JobRecord* job = jobs_.Find(job_number);
+      if (job == nullptr) continue;
+      for (const BundleFileRef& file : job->spec.files) assigned |= file.digest == digest;
+    }
+  }
+  if (!blobs_.contains(digest) || !assigned) {
+    return absl::NotFoundError(
+        absl::StrCat("digest: no stored file ", digest, " in a job assigned to this worker"));
   }
   return options_.data_dir / "blobs" / digest;
 }
@@ -209,7 +233,8 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
   return absl::OkStatus();
 }
 
-absl::Status Coordinator::Impl::SubmitJob(const v1::SubmitJobRequest& request,
+absl::Status Coordinator::Impl::SubmitJob(const Principal& caller,
+                                          const v1::SubmitJobRequest& request,
                                           v1::SubmitJobResponse* response) {
   if (draining_) {
     return wire::WithReason(
@@ -222,7 +247,7 @@ absl::Status Coordinator::Impl::SubmitJob(const v1::SubmitJobRequest& request,
   {
     MutexLock lock(&mu_);
     for (size_t i = 0; i < spec.files.size(); ++i) {
-      if (!blobs_.contains(spec.files[i].digest)) {
+      if (!BlobVisibleLocked(caller, spec.files[i].digest)) {
         return absl::FailedPreconditionError(absl::StrCat(
             "bundle.files[", i, "] (\"", spec.files[i].path, "\"): digest ",
             spec.files[i].digest.substr(0, 12), "... was not uploaded; call UploadBlob first"));
@@ -238,13 +263,14 @@ absl::Status Coordinator::Impl::SubmitJob(const v1::SubmitJobRequest& request,
         OrderTilesCenterOut(spec.settings.width, spec.settings.height, spec.tile_size);
     const int width = spec.settings.width, height = spec.settings.height;
     JobRecord& job = jobs_.Create(std::move(spec), int64_t(tiles.size()), now);
+    job.owner = caller.name;
     assemblers_[job.number] = std::make_shared<FrameAssembler>(width, height);
     scheduler_.AddJob(job.number, job.spec.priority, std::move(tiles));
     stats_.set_jobs_submitted(stats_.jobs_submitted() + 1);
     spdlog::info(
-        "event=job_submitted job={} scene={} size={}x{} spp={} depth={} tile={} "
+        "event=job_submitted job={} owner={} scene={} size={}x{} spp={} depth={} tile={} "
         "tiles={} priority={} tile_precision={} bundle={}",
-        job.id, job.spec.scene_path, width, height, job.spec.settings.spp,
+        job.id, job.owner, job.spec.scene_path, width, height, job.spec.settings.spp,
         job.spec.settings.max_depth, job.spec.tile_size, job.tiles_total, job.spec.priority,
         TilePrecisionName(job.spec.tile_precision), job.spec.bundle_digest.substr(0, 12));
     PumpLocked(now, &sends);
@@ -298,10 +324,16 @@ void Coordinator::Impl::FillStatusLocked(const JobRecord& job, v1::JobStatus* st
   st->set_image_size_bytes(job.image_size_bytes);
 }
 
-absl::Status Coordinator::Impl::GetJob(const v1::GetJobRequest& request,
+JobRecord* Coordinator::Impl::FindVisibleLocked(const Principal& caller, std::string_view job_id) {
+  JobRecord* job = jobs_.Find(job_id);
+  if (job == nullptr || (!caller.admin() && job->owner != caller.name)) return nullptr;
+  return job;
+}
+
+absl::Status Coordinator::Impl::GetJob(const Principal& caller, const v1::GetJobRequest& request,
                                        v1::GetJobResponse* response) {
   MutexLock lock(&mu_);
-  JobRecord* job = jobs_.Find(request.job_id());
+  JobRecord* job = FindVisibleLocked(caller, request.job_id());
   if (job == nullptr) {
     return absl::NotFoundError(absl::StrCat("job_id: no job \"", request.job_id(), "\""));
   }
@@ -309,12 +341,14 @@ absl::Status Coordinator::Impl::GetJob(const v1::GetJobRequest& request,
   return absl::OkStatus();
 }
 
-absl::Status Coordinator::Impl::ListJobs(const v1::ListJobsRequest& request,
+absl::Status Coordinator::Impl::ListJobs(const Principal& caller,
+                                         const v1::ListJobsRequest& request,
                                          v1::ListJobsResponse* response) {
   std::set<int> states(request.states().begin(), request.states().end());
   MutexLock lock(&mu_);
   for (const JobRecord* job : jobs_.NewestFirst()) {
     if (!states.empty() && !states.contains(wire::ToProto(job->state))) continue;
+    if (!caller.admin() && job->owner != caller.name) continue;
     FillStatusLocked(*job, response->add_jobs());
   }
   return absl::OkStatus();
@@ -339,12 +373,13 @@ void Coordinator::Impl::EndJobLocked(JobRecord& job, JobState to, std::string er
       absl::ToDoubleSeconds(job.end_time - job.start_time), job.rays.total_rays(), job.error);
 }
 
-absl::Status Coordinator::Impl::CancelJob(const v1::CancelJobRequest& request,
+absl::Status Coordinator::Impl::CancelJob(const Principal& caller,
+                                          const v1::CancelJobRequest& request,
                                           v1::CancelJobResponse* response) {
   Sends sends;
   {
     MutexLock lock(&mu_);
-    JobRecord* job = jobs_.Find(request.job_id());
+    JobRecord* job = FindVisibleLocked(caller, request.job_id());
     if (job == nullptr) {
       return absl::NotFoundError(absl::StrCat("job_id: no job \"", request.job_id(), "\""));
     }
@@ -359,10 +394,11 @@ absl::Status Coordinator::Impl::CancelJob(const v1::CancelJobRequest& request,
   return absl::OkStatus();
 }
 
-absl::StatusOr<fs::path> Coordinator::Impl::ImagePath(const std::string& job_id,
+absl::StatusOr<fs::path> Coordinator::Impl::ImagePath(const Principal& caller,
+                                                      const std::string& job_id,
                                                       v1::ImageFormat* format) {
   MutexLock lock(&mu_);
-  JobRecord* job = jobs_.Find(job_id);
+  JobRecord* job = FindVisibleLocked(caller, job_id);
   if (job == nullptr) return absl::NotFoundError(absl::StrCat("job_id: no job \"", job_id, "\""));
   if (job->state != JobState::kCompleted) {
     return absl::FailedPreconditionError(absl::StrCat("job_id: ", job->id, " is ",
@@ -396,9 +432,10 @@ absl::Status Coordinator::Impl::ListWorkers(v1::ListWorkersResponse* response) {
 
 // ---- Watchers -----------------------------------------------------------------------------
 
-bool Coordinator::Impl::HasJob(const std::string& job_id, JobNumber* number) {
+bool Coordinator::Impl::HasJob(const Principal& caller, const std::string& job_id,
+                               JobNumber* number) {
   MutexLock lock(&mu_);
-  JobRecord* job = jobs_.Find(job_id);
+  JobRecord* job = FindVisibleLocked(caller, job_id);
   if (job != nullptr) *number = job->number;
   return job != nullptr;
 }

@@ -23,6 +23,14 @@ grpc::ServerUnaryReactor* FinishUnary(grpc::CallbackServerContext* context,
   return reactor;
 }
 
+// A stream refused before it began (no or a wrong credential): finishes at once.
+template <typename Reactor>
+class Refused final : public Reactor {
+ public:
+  explicit Refused(const absl::Status& status) { this->Finish(wire::ToGrpcStatus(status)); }
+  void OnDone() override { delete this; }
+};
+
 // Streams a local file in 1 MiB chunks (FetchImage, FetchBlob). `Response` has data and
 // size_bytes; `first` is applied to the first message.
 template <typename Response>
@@ -86,8 +94,8 @@ class FileStreamer final : public grpc::ServerWriteReactor<Response> {
 // reaction); at the end the digest is compared and the file moved into the store.
 class UploadReader final : public grpc::ServerReadReactor<v1::UploadBlobRequest> {
  public:
-  UploadReader(Coordinator::Impl* impl, v1::UploadBlobResponse* response)
-      : impl_(impl), response_(response) {
+  UploadReader(Coordinator::Impl* impl, Principal caller, v1::UploadBlobResponse* response)
+      : impl_(impl), caller_(std::move(caller)), response_(response) {
     StartRead(&in_);
   }
 
@@ -98,7 +106,8 @@ class UploadReader final : public grpc::ServerReadReactor<v1::UploadBlobRequest>
       out_.close();
       bool stored = false;
       // The hash was computed chunk by chunk; committing is a size check and a rename.
-      absl::Status s = impl_->CommitUpload(temp_, digest_, hash_.HexDigest(), size_, &stored);
+      absl::Status s =
+          impl_->CommitUpload(caller_, temp_, digest_, hash_.HexDigest(), size_, &stored);
       temp_.clear();
       response_->set_digest(digest_);
       response_->set_stored(stored);
@@ -141,6 +150,7 @@ class UploadReader final : public grpc::ServerReadReactor<v1::UploadBlobRequest>
   }
 
   Coordinator::Impl* impl_;
+  const Principal caller_;
   v1::UploadBlobResponse* response_;
   v1::UploadBlobRequest in_;
   bool started_ = false;
@@ -335,18 +345,25 @@ void Watcher::OnDone() {
 grpc::ServerUnaryReactor* RenderServiceImpl::FindMissingBlobs(
     grpc::CallbackServerContext* context, const v1::FindMissingBlobsRequest* request,
     v1::FindMissingBlobsResponse* response) {
-  return FinishUnary(context, impl_->FindMissingBlobs(*request, response));
+  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
+  if (!caller.ok()) return FinishUnary(context, caller.status());
+  return FinishUnary(context, impl_->FindMissingBlobs(*caller, *request, response));
 }
 
 grpc::ServerReadReactor<v1::UploadBlobRequest>* RenderServiceImpl::UploadBlob(
-    grpc::CallbackServerContext* /*context*/, v1::UploadBlobResponse* response) {
-  return new UploadReader(impl_, response);
+    grpc::CallbackServerContext* context, v1::UploadBlobResponse* response) {
+  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
+  if (!caller.ok())
+    return new Refused<grpc::ServerReadReactor<v1::UploadBlobRequest>>(caller.status());
+  return new UploadReader(impl_, *std::move(caller), response);
 }
 
 grpc::ServerUnaryReactor* RenderServiceImpl::SubmitJob(grpc::CallbackServerContext* context,
                                                        const v1::SubmitJobRequest* request,
                                                        v1::SubmitJobResponse* response) {
-  absl::Status s = impl_->SubmitJob(*request, response);
+  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
+  if (!caller.ok()) return FinishUnary(context, caller.status());
+  absl::Status s = impl_->SubmitJob(*caller, *request, response);
   if (!s.ok())
     spdlog::info("event=submit_rejected code={} error=\"{}\"", int(s.code()),
                  std::string(s.message()));
@@ -354,9 +371,12 @@ grpc::ServerUnaryReactor* RenderServiceImpl::SubmitJob(grpc::CallbackServerConte
 }
 
 grpc::ServerWriteReactor<v1::WatchJobResponse>* RenderServiceImpl::WatchJob(
-    grpc::CallbackServerContext* /*context*/, const v1::WatchJobRequest* request) {
+    grpc::CallbackServerContext* context, const v1::WatchJobRequest* request) {
+  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
+  if (!caller.ok())
+    return new Refused<grpc::ServerWriteReactor<v1::WatchJobResponse>>(caller.status());
   JobNumber number = 0;
-  const bool found = impl_->HasJob(request->job_id(), &number);
+  const bool found = impl_->HasJob(*caller, request->job_id(), &number);
   const int ms = request->interval_ms() == 0 ? 200 : std::clamp(request->interval_ms(), 20, 10000);
   std::shared_ptr<Watcher> watcher =
       Watcher::Create(impl_, number, request->include_tiles(), absl::Milliseconds(ms));
@@ -372,27 +392,35 @@ grpc::ServerWriteReactor<v1::WatchJobResponse>* RenderServiceImpl::WatchJob(
 grpc::ServerUnaryReactor* RenderServiceImpl::GetJob(grpc::CallbackServerContext* context,
                                                     const v1::GetJobRequest* request,
                                                     v1::GetJobResponse* response) {
-  return FinishUnary(context, impl_->GetJob(*request, response));
+  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
+  if (!caller.ok()) return FinishUnary(context, caller.status());
+  return FinishUnary(context, impl_->GetJob(*caller, *request, response));
 }
 
 grpc::ServerUnaryReactor* RenderServiceImpl::ListJobs(grpc::CallbackServerContext* context,
                                                       const v1::ListJobsRequest* request,
                                                       v1::ListJobsResponse* response) {
-  return FinishUnary(context, impl_->ListJobs(*request, response));
+  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
+  if (!caller.ok()) return FinishUnary(context, caller.status());
+  return FinishUnary(context, impl_->ListJobs(*caller, *request, response));
 }
 
 grpc::ServerUnaryReactor* RenderServiceImpl::CancelJob(grpc::CallbackServerContext* context,
                                                        const v1::CancelJobRequest* request,
                                                        v1::CancelJobResponse* response) {
-  absl::Status s = impl_->CancelJob(*request, response);
+  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
+  if (!caller.ok()) return FinishUnary(context, caller.status());
+  absl::Status s = impl_->CancelJob(*caller, *request, response);
   if (s.ok()) spdlog::info("event=job_cancel_requested job={}", request->job_id());
   return FinishUnary(context, s);
 }
 
 grpc::ServerWriteReactor<v1::FetchImageResponse>* RenderServiceImpl::FetchImage(
-    grpc::CallbackServerContext* /*context*/, const v1::FetchImageRequest* request) {
+    grpc::CallbackServerContext* context, const v1::FetchImageRequest* request) {
+  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
   v1::ImageFormat format = v1::IMAGE_FORMAT_UNSPECIFIED;
-  absl::StatusOr<fs::path> path = impl_->ImagePath(request->job_id(), &format);
+  absl::StatusOr<fs::path> path =
+      caller.ok() ? impl_->ImagePath(*caller, request->job_id(), &format) : caller.status();
   return new FileStreamer<v1::FetchImageResponse>(
       path, [format](v1::FetchImageResponse* r) { r->set_format(format); });
 }
@@ -400,6 +428,8 @@ grpc::ServerWriteReactor<v1::FetchImageResponse>* RenderServiceImpl::FetchImage(
 grpc::ServerUnaryReactor* RenderServiceImpl::ListWorkers(grpc::CallbackServerContext* context,
                                                          const v1::ListWorkersRequest* /*req*/,
                                                          v1::ListWorkersResponse* response) {
+  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
+  if (!caller.ok()) return FinishUnary(context, caller.status());
   return FinishUnary(context, impl_->ListWorkers(response));
 }
 
@@ -407,12 +437,19 @@ grpc::ServerUnaryReactor* RenderServiceImpl::ListWorkers(grpc::CallbackServerCon
 
 grpc::ServerBidiReactor<v1::AttachRequest, v1::AttachResponse>* WorkerServiceImpl::Attach(
     grpc::CallbackServerContext* context) {
+  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kWorker);
+  if (!caller.ok()) {
+    return new Refused<grpc::ServerBidiReactor<v1::AttachRequest, v1::AttachResponse>>(
+        caller.status());
+  }
   return WorkerConn::Start(impl_, context);
 }
 
 grpc::ServerWriteReactor<v1::FetchBlobResponse>* WorkerServiceImpl::FetchBlob(
-    grpc::CallbackServerContext* /*context*/, const v1::FetchBlobRequest* request) {
-  absl::StatusOr<fs::path> path = impl_->BlobPath(request->digest());
+    grpc::CallbackServerContext* context, const v1::FetchBlobRequest* request) {
+  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kWorker);
+  absl::StatusOr<fs::path> path =
+      caller.ok() ? impl_->BlobPath(request->digest(), context->peer()) : caller.status();
   if (path.ok()) impl_->CountFileServed();
   return new FileStreamer<v1::FetchBlobResponse>(path, [](v1::FetchBlobResponse*) {});
 }

@@ -50,6 +50,7 @@ struct JobRecord {
   uint64_t number = 0;
   std::string id;  // "job-" + 32 random lowercase hex digits (unguessable).
   JobSpec spec;
+  std::string owner;  // The authenticated user that submitted it ("" with --no-auth).
   JobState state = JobState::kQueued;
   std::string error;  // Set for FAILED.
   absl::Time create_time = absl::InfinitePast();

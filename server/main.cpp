@@ -13,15 +13,42 @@
 
 int main(int argc, char** argv) {
   tilecast::server::CoordinatorOptions o;
-  std::string port_file, log_level = "info", data_dir;
+  std::string port_file, worker_port_file, log_level = "info", data_dir;
   double heartbeat_s = 6, lease_s = 120, drain_s = 300, max_bundle_mb = 2048;
   bool no_duplicates = false;
   CLI::App app{"tilecast coordinator: schedules render tiles on the workers that attach to it"};
   app.add_option("--listen", o.listen, "HOST:PORT to serve on; port 0 picks a free port")
       ->envname("TILECAST_LISTEN")
       ->capture_default_str();
+  app.add_option("--worker-listen", o.worker_listen,
+                 "HOST:PORT serving the worker API alone (--listen then serves only the client "
+                 "API); default: both APIs on --listen")
+      ->envname("TILECAST_WORKER_LISTEN");
   app.add_option("--port-file", port_file, "Write the bound port to this file once serving")
       ->envname("TILECAST_PORT_FILE");
+  app.add_option("--worker-port-file", worker_port_file,
+                 "Write the bound --worker-listen port to this file once serving")
+      ->envname("TILECAST_WORKER_PORT_FILE");
+  app.add_option("--tls-cert", o.tls.cert_file, "PEM certificate chain served on every listener")
+      ->envname("TILECAST_TLS_CERT");
+  app.add_option("--tls-key", o.tls.key_file, "PEM private key of --tls-cert")
+      ->envname("TILECAST_TLS_KEY");
+  app.add_option("--tls-worker-ca", o.tls.client_ca_file,
+                 "PEM CA of worker client certificates: mutual TLS, a verified certificate is a "
+                 "worker credential (required on --worker-listen)")
+      ->envname("TILECAST_TLS_WORKER_CA");
+  app.add_flag("--insecure-plaintext", o.tls.insecure_plaintext,
+               "Serve without TLS (tokens, scenes and images in the clear)")
+      ->envname("TILECAST_INSECURE_PLAINTEXT");
+  app.add_option("--users-file", o.users_file,
+                 "JSON users: name, role (user|admin), token_sha256 (docs/security.md)")
+      ->envname("TILECAST_USERS_FILE");
+  app.add_option("--worker-token-file", o.worker_token_file,
+                 "SHA-256 hashes of worker join tokens, one per line")
+      ->envname("TILECAST_WORKER_TOKEN_FILE");
+  app.add_flag("--no-auth", o.no_auth,
+               "Accept every client and worker without a credential; every job visible to all")
+      ->envname("TILECAST_NO_AUTH");
   app.add_option("--data-dir", data_dir,
                  "Folder for uploaded scene files and images "
                  "(default: a temporary folder removed at exit)")
@@ -79,12 +106,16 @@ int main(int argc, char** argv) {
     std::cerr << "tilecast-coordinator: " << coordinator.status().message() << "\n";
     return 1;
   }
-  std::cout << "tilecast-coordinator listening port=" << (*coordinator)->port() << std::endl;
-  if (!port_file.empty()) {
-    const std::string tmp = port_file + ".tmp";
-    std::ofstream(tmp) << (*coordinator)->port() << "\n";
-    std::rename(tmp.c_str(), port_file.c_str());  // Readers never see a partial file.
-  }
+  std::cout << "tilecast-coordinator listening port=" << (*coordinator)->port()
+            << " worker_port=" << (*coordinator)->worker_port() << std::endl;
+  auto write_port = [](const std::string& file, int port) {
+    if (file.empty()) return;
+    const std::string tmp = file + ".tmp";
+    std::ofstream(tmp) << port << "\n";
+    std::rename(tmp.c_str(), file.c_str());  // Readers never see a partial file.
+  };
+  write_port(worker_port_file, (*coordinator)->worker_port());
+  write_port(port_file, (*coordinator)->port());
   int signal = 0;
   sigwait(&signals, &signal);
   spdlog::info("event=signal signal={} drain_timeout_s={}", signal, drain_s);

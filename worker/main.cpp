@@ -19,6 +19,21 @@ int main(int argc, char** argv) {
   app.add_option("--coordinator", o.coordinator, "Coordinator HOST:PORT")
       ->envname("TILECAST_COORDINATOR")
       ->required();
+  std::string join_token_file;
+  app.add_option("--tls-ca", o.security.ca_file,
+                 "PEM CA that signed the coordinator's certificate (TLS)")
+      ->envname("TILECAST_TLS_CA");
+  app.add_option("--tls-cert", o.security.cert_file,
+                 "PEM client certificate presented to the coordinator (mutual TLS)")
+      ->envname("TILECAST_TLS_CERT");
+  app.add_option("--tls-key", o.security.key_file, "PEM private key of --tls-cert")
+      ->envname("TILECAST_TLS_KEY");
+  app.add_flag("--insecure-plaintext", o.security.insecure_plaintext,
+               "Connect without TLS (the join token and scenes in the clear)")
+      ->envname("TILECAST_INSECURE_PLAINTEXT");
+  app.add_option("--join-token-file", join_token_file,
+                 "File holding the worker join token (or env TILECAST_JOIN_TOKEN)")
+      ->envname("TILECAST_JOIN_TOKEN_FILE");
   app.add_option("--threads", o.threads, "Render threads (0: one per hardware thread)")
       ->envname("TILECAST_THREADS")
       ->capture_default_str();
@@ -49,6 +64,23 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   tilecast::rpc::SetupLogging("worker", log_level);
+  if (!join_token_file.empty()) {
+    absl::StatusOr<std::string> token =
+        tilecast::rpc::ReadSecretFile(join_token_file, "--join-token-file");
+    if (!token.ok()) {
+      std::cerr << "tilecast-worker: " << token.status().message() << "\n";
+      return 1;
+    }
+    o.security.token = *token;
+  } else if (const char* token = std::getenv("TILECAST_JOIN_TOKEN"); token != nullptr) {
+    o.security.token = token;
+  }
+  if (o.security.insecure_plaintext && o.security.ca_file.empty()) {
+    spdlog::warn(
+        "event=insecure flag=--insecure-plaintext: connecting to {} without TLS; the "
+        "join token and scene files cross the network in the clear",
+        o.coordinator);
+  }
   o.cache_bytes = int64_t(cache_mb * 1024 * 1024);
   o.cache_dir = cache_dir;
   o.reconnect_timeout = absl::Seconds(reconnect_s);

@@ -146,11 +146,15 @@ absl::Status Worker::Impl::Start() {
     }
     health_server_->GetHealthCheckService()->SetServingStatus(true);
   }
-  stub_ = v1::WorkerService::NewStub(
-      options_.channel != nullptr
-          ? options_.channel
-          : rpc::MakeChannel(options_.coordinator,
-                             {options_.keepalive_time, options_.keepalive_timeout}));
+  std::shared_ptr<grpc::Channel> channel = options_.channel;
+  if (channel == nullptr) {
+    absl::StatusOr<std::shared_ptr<grpc::Channel>> dialled =
+        rpc::MakeChannel(options_.coordinator, options_.security,
+                         {options_.keepalive_time, options_.keepalive_timeout});
+    if (!dialled.ok()) return dialled.status();
+    channel = *std::move(dialled);
+  }
+  stub_ = v1::WorkerService::NewStub(channel);
   builder_ =
       std::make_unique<BundleSceneBuilder>(stub_.get(), options_.cache_dir, options_.rpc_timeout);
   pool_ = std::make_unique<RenderPool>(

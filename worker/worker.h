@@ -16,6 +16,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "common/rpc/security.h"
 
 namespace grpc {
 class Channel;  // Only handed through; this header needs no gRPC include.
@@ -24,7 +25,9 @@ class Channel;  // Only handed through; this header needs no gRPC include.
 namespace tilecast::worker {
 
 struct WorkerOptions {
-  std::string coordinator;                 // HOST:PORT of the coordinator.
+  std::string coordinator;  // HOST:PORT of the coordinator.
+  // TLS (or plaintext by name), client certificate and join token for that connection.
+  rpc::ClientSecurity security;
   int threads = 0;                         // Render threads; 0: hardware concurrency.
   int max_in_flight = 512;                 // Most tiles held at once (queued + rendering).
   int64_t cache_bytes = int64_t(4) << 30;  // Scene cache budget (geometry + BVH estimate).

@@ -113,7 +113,7 @@ absl::StatusOr<JobTimes> RunJob(client::CallOptions call, const client::JobReque
   auto last = client::Watch(call, job->job_id, nullptr);
   if (!last.ok()) return last.status();
   auto stub = v1::RenderService::NewStub(
-      call.channel != nullptr ? call.channel : rpc::MakeChannel(call.coordinator));
+      call.channel != nullptr ? call.channel : *rpc::MakeChannel(call.coordinator, call.security));
   grpc::ClientContext context;
   context.set_deadline(rpc::DeadlineAfter(absl::Seconds(10)));
   v1::GetJobRequest r;
@@ -247,18 +247,20 @@ int main(int argc, char** argv) {
   auto coordinator = std::make_unique<Child>(
       TILECAST_COORDINATOR_BIN,
       std::vector<std::string>{"--listen", "127.0.0.1:0", "--port-file", port_file.string(),
-                               "--data-dir", (tmp / "dist").string(), "--log-level", "warn"},
+                               "--data-dir", (tmp / "dist").string(), "--log-level", "warn",
+                               "--insecure-plaintext", "--no-auth"},
       tmp / "coordinator.log");
   client::CallOptions dist_call;
   dist_call.coordinator = "127.0.0.1:" + WaitPortFile(port_file);
+  dist_call.security = rpc::ClientSecurity::Plaintext();  // Loopback, as measured before.
   const std::string& dist_address = dist_call.coordinator;
   const std::string per_worker = std::to_string(std::max(1, threads / 2));
   std::vector<std::unique_ptr<Child>> workers;
   for (int i = 0; i < 2; ++i) {
     workers.push_back(std::make_unique<Child>(
         TILECAST_WORKER_BIN,
-        std::vector<std::string>{"--coordinator", dist_address, "--threads", per_worker,
-                                 "--log-level", "warn", "--cache-dir",
+        std::vector<std::string>{"--coordinator", dist_address, "--insecure-plaintext", "--threads",
+                                 per_worker, "--log-level", "warn", "--cache-dir",
                                  (tmp / absl::StrCat("cache", i)).string()},
         tmp / absl::StrCat("w", i, ".log")));
   }

@@ -1,5 +1,6 @@
 // gRPC channel and server settings shared by the coordinator, the worker and the CLI: message
-// sizes, keepalive, reconnect back-off and deadlines, set once here for every server and channel.
+// sizes, keepalive, reconnect back-off, deadlines, TLS and bearer tokens, set once here for every
+// server and channel.
 #pragma once
 
 #include <grpcpp/grpcpp.h>
@@ -9,7 +10,9 @@
 #include <memory>
 #include <string>
 
+#include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "common/rpc/security.h"
 
 namespace tilecast::rpc {
 
@@ -23,8 +26,15 @@ struct KeepaliveOptions {
 void ConfigureServer(grpc::ServerBuilder& builder, const KeepaliveOptions& keepalive);
 // Message sizes, keepalive and reconnect backoff of every client channel.
 grpc::ChannelArguments ChannelArgumentsFor(const KeepaliveOptions& keepalive);
-std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
-                                           const KeepaliveOptions& keepalive = {});
+// A channel to `address`: TLS verified against security.ca_file (with a client certificate when
+// given), or plaintext with security.insecure_plaintext; security.token rides on every call.
+// INVALID_ARGUMENT naming the flags when neither TLS nor plaintext was chosen or a file is bad.
+absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& address,
+                                                           const ClientSecurity& security,
+                                                           const KeepaliveOptions& keepalive = {});
+// Listener credentials: TLS from security's files, or plaintext only when asked for.
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeServerCredentials(
+    const ServerSecurity& security);
 // Deadline helper: now + timeout.
 std::chrono::system_clock::time_point DeadlineAfter(absl::Duration timeout);
 

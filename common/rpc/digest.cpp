@@ -1,5 +1,6 @@
 #include "common/rpc/digest.h"
 
+#include <openssl/crypto.h>
 #include <openssl/evp.h>
 
 #include <algorithm>
@@ -47,6 +48,10 @@ absl::StatusOr<std::string> Sha256File(const std::filesystem::path& path) {
   }
   if (in.bad()) return absl::DataLossError(absl::StrCat("\"", path.string(), "\": read error"));
   return h.HexDigest();
+}
+
+bool ConstantTimeEquals(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && CRYPTO_memcmp(a.data(), b.data(), a.size()) == 0;
 }
 
 bool IsHexDigest(std::string_view digest) {

@@ -28,6 +28,9 @@ class Sha256 {
 std::string Sha256Hex(std::string_view bytes);
 absl::StatusOr<std::string> Sha256File(const std::filesystem::path& path);
 bool IsHexDigest(std::string_view digest);
+// Equality whose time depends only on the sizes, not on where the bytes first differ (for
+// comparing credential hashes).
+bool ConstantTimeEquals(std::string_view a, std::string_view b);
 
 // The bundle digest: SHA-256 over "scene_path\n" then "path\0digest\0size\n" per file, sorted by
 // path. Independent of the order of `files`.

@@ -6,7 +6,8 @@
 namespace tilecast::rpc {
 
 // Sets the default spdlog logger to one-line key=value records on stderr:
-//   ts=2024-05-01T12:00:00.123 level=info comp=coordinator msg="job submitted" job=job-5f0c9e2a8b7d4136a1e09c3b7d52f8e4
+//   ts=2024-05-01T12:00:00.123 level=info comp=coordinator msg="job submitted"
+//   job=job-5f0c9e2a8b7d4136a1e09c3b7d52f8e4
 void SetupLogging(const std::string& component, const std::string& level);
 
 }  // namespace tilecast::rpc

@@ -222,7 +222,8 @@ TEST(Errors, EveryStatusCodeNamesTheField) {
                   "job_id: no job \"job-999999\"");
   }
   {
-    auto worker_stub = v1::WorkerService::NewStub(rpc::MakeChannel(cluster.address()));
+    auto worker_stub = v1::WorkerService::NewStub(
+        *rpc::MakeChannel(cluster.address(), rpc::ClientSecurity::Plaintext()));
     Call call;
     v1::FetchBlobRequest r;
     r.set_digest(Digest("nothing"));
@@ -253,7 +254,8 @@ TEST(Errors, UploadWhoseDataDoesNotMatchItsDigestIsRejectedAndNotStored) {
       absl::StrCat("bundle.files[0] (\"scene.json\"): digest ", Digest(scene).substr(0, 12),
                    "... was not uploaded; call UploadBlob first"));
   {
-    auto worker_stub = v1::WorkerService::NewStub(rpc::MakeChannel(cluster.address()));
+    auto worker_stub = v1::WorkerService::NewStub(
+        *rpc::MakeChannel(cluster.address(), rpc::ClientSecurity::Plaintext()));
     for (const std::string& digest : {Digest(scene), Digest(corrupted)}) {
       Call call;
       v1::FetchBlobRequest r;
@@ -392,7 +394,8 @@ TEST(Quality, PresetFillsWhatTheRequestLeavesUnset) {
 TEST(Errors, HealthAndUnavailableWhileDraining) {
   Cluster cluster({"--drain-timeout", "20"});
   auto& stub = cluster.stub();
-  auto health = grpc::health::v1::Health::NewStub(rpc::MakeChannel(cluster.address()));
+  auto health = grpc::health::v1::Health::NewStub(
+      *rpc::MakeChannel(cluster.address(), rpc::ClientSecurity::Plaintext()));
   auto serving = [&] {
     Call call;
     grpc::health::v1::HealthCheckRequest r;
@@ -416,6 +419,7 @@ TEST(Errors, HealthAndUnavailableWhileDraining) {
   // Existing jobs are still served: a worker finishes the queued job and the coordinator exits.
   client::CallOptions watch_call;
   watch_call.coordinator = cluster.address();
+  watch_call.security = rpc::ClientSecurity::Plaintext();
   watch_call.wait_timeout = absl::Seconds(20);
   auto watch =
       std::async(std::launch::async, [&] { return client::Watch(watch_call, job_id, nullptr); });
@@ -430,7 +434,7 @@ TEST(Errors, HealthAndUnavailableWhileDraining) {
 // ServerReflectionInfo call with list_services set, over the generic stub.
 TEST(StandardServices, ReflectionListsOurServices) {
   Cluster cluster;
-  grpc::GenericStub generic(rpc::MakeChannel(cluster.address()));
+  grpc::GenericStub generic(*rpc::MakeChannel(cluster.address(), rpc::ClientSecurity::Plaintext()));
   grpc::CompletionQueue cq;
   grpc::ClientContext context;
   context.set_deadline(rpc::DeadlineAfter(absl::Seconds(10)));

@@ -117,13 +117,9 @@ bool WaitFor(const std::function<bool()>& done, absl::Duration timeout) {
   return done();
 }
 
-Cluster::Cluster(std::vector<std::string> coordinator_flags) : dir_(MakeTempDir("cluster")) {
-  const fs::path port_file = dir_ / "coordinator.port";
-  std::vector<std::string> args{"--listen",         "127.0.0.1:0", "--port-file",
-                                port_file.string(), "--data-dir",  (dir_ / "data").string()};
-  args.insert(args.end(), coordinator_flags.begin(), coordinator_flags.end());
-  coordinator_ =
-      std::make_unique<Process>(TILECAST_COORDINATOR_BIN, args, dir_ / "coordinator.log");
+namespace {
+
+std::string ReadPortFile(const fs::path& port_file) {
   std::string port;
   WaitFor(
       [&] {
@@ -131,8 +127,34 @@ Cluster::Cluster(std::vector<std::string> coordinator_flags) : dir_(MakeTempDir(
         return bool(in >> port);
       },
       absl::Seconds(15));
-  address_ = absl::StrCat("127.0.0.1:", port);
-  stub_ = v1::RenderService::NewStub(rpc::MakeChannel(address_));
+  return port;
+}
+
+}  // namespace
+
+Cluster::Cluster(std::vector<std::string> coordinator_flags, ClusterSecurity security)
+    : dir_(MakeTempDir("cluster")), security_(std::move(security)) {
+  const fs::path port_file = dir_ / "coordinator.port";
+  const fs::path worker_port_file = dir_ / "coordinator.worker-port";
+  std::vector<std::string> args{"--listen",         "127.0.0.1:0", "--port-file",
+                                port_file.string(), "--data-dir",  (dir_ / "data").string()};
+  if (security_.separate_worker_port) {
+    args.insert(args.end(), {"--worker-listen", "127.0.0.1:0", "--worker-port-file",
+                             worker_port_file.string()});
+  }
+  args.insert(args.end(), security_.coordinator_flags.begin(), security_.coordinator_flags.end());
+  args.insert(args.end(), coordinator_flags.begin(), coordinator_flags.end());
+  coordinator_ =
+      std::make_unique<Process>(TILECAST_COORDINATOR_BIN, args, dir_ / "coordinator.log");
+  // The coordinator writes the worker port first: once the client port is there, both are.
+  address_ = absl::StrCat("127.0.0.1:", ReadPortFile(port_file));
+  worker_address_ = security_.separate_worker_port
+                        ? absl::StrCat("127.0.0.1:", ReadPortFile(worker_port_file))
+                        : address_;
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
+      rpc::MakeChannel(address_, security_.stub);
+  EXPECT_TRUE(channel.ok()) << channel.status();
+  if (channel.ok()) stub_ = v1::RenderService::NewStub(*channel);
 }
 
 Cluster::~Cluster() {
@@ -145,10 +167,11 @@ Cluster::~Cluster() {
 int Cluster::AddWorker(int threads, std::vector<std::string> flags) {
   const int index = int(workers_.size());
   std::vector<std::string> args{
-      "--coordinator",       address_,
+      "--coordinator",       worker_address_,
       "--threads",           std::to_string(threads),
       "--reconnect-timeout", "10",
       "--cache-dir",         (dir_ / absl::StrCat("worker", index)).string()};
+  args.insert(args.end(), security_.worker_flags.begin(), security_.worker_flags.end());
   args.insert(args.end(), flags.begin(), flags.end());
   workers_.push_back(std::make_unique<Process>(TILECAST_WORKER_BIN, args,
                                                dir_ / absl::StrCat("worker", index, ".log")));
@@ -243,6 +266,7 @@ std::optional<v1::WorkerStatus> Cluster::FindWorker(const std::string& name) {
 int Cluster::RunCli(const std::vector<std::string>& args, std::string* output) {
   std::vector<std::string> with_address = args;
   with_address.insert(with_address.end(), {"--coordinator", address_});
+  with_address.insert(with_address.end(), security_.cli_flags.begin(), security_.cli_flags.end());
   const fs::path log = dir_ / absl::StrCat("cli-", cli_runs_++, ".log");
   Process cli(ClientBinary(), with_address, log);
   const int code = cli.Wait(absl::Seconds(120)).value_or(-1);

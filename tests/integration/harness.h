@@ -14,9 +14,10 @@
 
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "common/rpc/security.h"
 #include "common/types/image.h"
-#include "tilecast/v1/render_service.grpc.pb.h"
 #include "common/types/render_settings.h"
+#include "tilecast/v1/render_service.grpc.pb.h"
 
 namespace tilecast::testing {
 
@@ -46,13 +47,27 @@ class Process {
 // Polls `done` every 20 ms until it is true or `timeout` passes.
 bool WaitFor(const std::function<bool()>& done, absl::Duration timeout);
 
+// How a cluster's processes and the test's own stub connect. The default is what the suites
+// that are not about security use: every process gets the explicit plaintext / no-auth flags.
+struct ClusterSecurity {
+  std::vector<std::string> coordinator_flags{"--insecure-plaintext", "--no-auth"};
+  std::vector<std::string> worker_flags{"--insecure-plaintext"};
+  std::vector<std::string> cli_flags{"--insecure-plaintext"};
+  rpc::ClientSecurity stub = rpc::ClientSecurity::Plaintext();
+  // Serve the worker API on its own port (--worker-listen); workers dial worker_address().
+  bool separate_worker_port = false;
+};
+
 // A coordinator and workers, all real processes.
 class Cluster {
  public:
-  explicit Cluster(std::vector<std::string> coordinator_flags = {});
+  explicit Cluster(std::vector<std::string> coordinator_flags = {}, ClusterSecurity security = {});
   ~Cluster();
 
   const std::string& address() const { return address_; }
+  // Where workers attach: address(), or the --worker-listen port if separate.
+  const std::string& worker_address() const { return worker_address_; }
+  const ClusterSecurity& security() const { return security_; }
   Process& coordinator() { return *coordinator_; }
   // Starts a worker; returns its index in workers().
   int AddWorker(int threads = 1, std::vector<std::string> flags = {});
@@ -76,8 +91,8 @@ class Cluster {
   std::optional<v1::WorkerStatus> FindWorker(const std::string& name);
   const std::filesystem::path& dir() const { return dir_; }
   std::string Logs() const;  // All process logs, for failure messages.
-  // Runs the tilecast CLI with `args` (plus --coordinator for this cluster); returns its exit
-  // code and puts what it printed (stdout and stderr) into `output`.
+  // Runs the tilecast CLI with `args` (plus --coordinator and security().cli_flags); returns its
+  // exit code and puts what it printed (stdout and stderr) into `output`.
   int RunCli(const std::vector<std::string>& args, std::string* output = nullptr);
 
  private:
@@ -85,6 +100,8 @@ class Cluster {
   std::unique_ptr<Process> coordinator_;
   std::vector<std::unique_ptr<Process>> workers_;
   std::string address_;
+  std::string worker_address_;
+  ClusterSecurity security_;
   std::unique_ptr<v1::RenderService::Stub> stub_;
   int cli_runs_ = 0;
 };

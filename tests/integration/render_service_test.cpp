@@ -25,6 +25,7 @@ using client::JobRequest;
 CallOptions Call(const Cluster& cluster) {
   CallOptions call;
   call.coordinator = cluster.address();
+  call.security = cluster.security().stub;
   call.rpc_timeout = absl::Seconds(20);
   call.wait_timeout = absl::Seconds(90);
   return call;
@@ -608,8 +609,8 @@ TEST(Cli, SubmitWritesTheImageAndRenderMatchesTheCore) {
   ASSERT_TRUE(cluster.WaitForWorkers(1));
   const fs::path scene = WriteTestScene(cluster.dir() / "scene");
   const fs::path out = cluster.dir() / "submitted.exr";
-  ASSERT_EQ(RunCli({"submit", scene.string(), "--coordinator", cluster.address(), "-o",
-                    out.string(), "--tile", "16"},
+  ASSERT_EQ(RunCli({"submit", scene.string(), "--coordinator", cluster.address(),
+                    "--insecure-plaintext", "-o", out.string(), "--tile", "16"},
                    cluster.dir() / "cli.log"),
             0);
   auto image = ReadImage(out);
@@ -630,7 +631,8 @@ TEST(Cli, SubmitWritesTheImageAndRenderMatchesTheCore) {
             0);
   EXPECT_NE(RunCli({"render", scene.string(), "--size", "0x5"}, cluster.dir() / "b.log"), 0);
   EXPECT_NE(
-      RunCli({"status", "job-424242", "--coordinator", cluster.address()}, cluster.dir() / "c.log"),
+      RunCli({"status", "job-424242", "--coordinator", cluster.address(), "--insecure-plaintext"},
+             cluster.dir() / "c.log"),
       0);
   EXPECT_EQ(RunCli({"--help"}, cluster.dir() / "e.log"), 0);
 }

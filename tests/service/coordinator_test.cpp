@@ -171,6 +171,8 @@ class CoordinatorTest : public ::testing::Test {
   void StartCoordinator(bool duplicates) {
     CoordinatorOptions options;
     options.listen = "127.0.0.1:0";
+    options.tls.insecure_plaintext = true;  // These tests are about scheduling, not security.
+    options.no_auth = true;
     options.clock = [this] { return clock_.Now(); };
     options.tick = absl::Milliseconds(5);  // Expiry runs often; time itself is the fake clock.
     options.heartbeat_timeout = absl::Seconds(6);
