@@ -117,8 +117,8 @@ absl::StatusOr<fs::path> Coordinator::Impl::BlobPath(const std::string& digest,
     }
   }
   if (!blobs_.contains(digest) || !assigned) {
-    return absl::NotFoundError(
-        absl::StrCat("digest: no stored file ", digest, " in a job assigned to this worker"));
+    // The same answer whether the file is absent or only not this worker's to read.
+    return absl::NotFoundError(absl::StrCat("digest: no stored file ", digest));
   }
   return options_.data_dir / "blobs" / digest;
 }

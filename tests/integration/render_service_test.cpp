@@ -686,7 +686,9 @@ TEST(Cli, CoordinatorStartedLogLineCarriesItsConfig) {
       absl::Seconds(5)))
       << cluster.Logs();
   const std::string port = cluster.address().substr(cluster.address().rfind(':') + 1);
-  EXPECT_NE(line.find(absl::StrCat("port=", port, " listen=127.0.0.1:0 data_dir=")),
+  EXPECT_NE(line.find(absl::StrCat("port=", port,
+                                   " listen=127.0.0.1:0 worker_listen=shared tls=off "
+                                   "worker_ca=none auth=off data_dir=")),
             std::string::npos)
       << line;
   EXPECT_NE(line.find(" default_tile=24 "), std::string::npos) << line;

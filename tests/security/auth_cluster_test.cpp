@@ -233,7 +233,8 @@ TEST(AuthCluster, UsersSeeOnlyTheirOwnJobsAndBlobsAdminSeesAll) {
   ASSERT_TRUE(bobs.ok()) << bobs.status();
   EXPECT_GT(bobs->upload.files_uploaded, 0) << "bob's upload must not reuse alice's silently";
   auto worker_stub = StubFor<v1::WorkerService>(cluster.address(), farm.Client("worker"));
-  EXPECT_CODE(FetchBlob(*worker_stub, scene_digest), NOT_FOUND, "in a job assigned to this worker");
+  EXPECT_CODE(FetchBlob(*worker_stub, scene_digest), NOT_FOUND,
+              "digest: no stored file " + scene_digest);
 
   // With a worker, alice's job completes; only alice and the admin can watch and fetch it.
   cluster.AddWorker(1);
