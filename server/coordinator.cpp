@@ -16,6 +16,7 @@
 #include "common/rpc/channel.h"
 #include "common/rpc/digest.h"
 #include "common/wire/wire.h"
+#include "grpc/health/v1/health.pb.h"
 #include "server/coordinator_impl.h"
 #include "worker/image/image_io.h"
 
@@ -115,6 +116,9 @@ absl::Status Coordinator::Impl::Start() {
         "and images cross the network in the clear");
   }
 
+  // gRPC's default health service lists its name but carries no protobuf descriptor; touching
+  // the generated one links health.proto in, so reflection (grpcurl) can describe and call it.
+  (void)grpc::health::v1::HealthCheckRequest::descriptor();
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   render_service_ = std::make_unique<RenderServiceImpl>(this);
