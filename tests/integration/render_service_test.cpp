@@ -25,6 +25,7 @@ using client::JobRequest;
 CallOptions Call(const Cluster& cluster) {
   CallOptions call;
   call.coordinator = cluster.address();
+  call.security = cluster.security().stub;
   call.rpc_timeout = absl::Seconds(20);
   call.wait_timeout = absl::Seconds(90);
   return call;
@@ -621,8 +622,8 @@ TEST(Cli, SubmitWritesTheImageAndRenderMatchesTheCore) {
   ASSERT_TRUE(cluster.WaitForWorkers(1));
   const fs::path scene = WriteTestScene(cluster.dir() / "scene");
   const fs::path out = cluster.dir() / "submitted.exr";
-  ASSERT_EQ(RunCli({"submit", scene.string(), "--coordinator", cluster.address(), "-o",
-                    out.string(), "--tile", "16"},
+  ASSERT_EQ(RunCli({"submit", scene.string(), "--coordinator", cluster.address(),
+                    "--insecure-plaintext", "-o", out.string(), "--tile", "16"},
                    cluster.dir() / "cli.log"),
             0);
   auto image = ReadImage(out);
@@ -643,7 +644,8 @@ TEST(Cli, SubmitWritesTheImageAndRenderMatchesTheCore) {
             0);
   EXPECT_NE(RunCli({"render", scene.string(), "--size", "0x5"}, cluster.dir() / "b.log"), 0);
   EXPECT_NE(
-      RunCli({"status", "job-424242", "--coordinator", cluster.address()}, cluster.dir() / "c.log"),
+      RunCli({"status", "job-424242", "--coordinator", cluster.address(), "--insecure-plaintext"},
+             cluster.dir() / "c.log"),
       0);
   EXPECT_EQ(RunCli({"--help"}, cluster.dir() / "e.log"), 0);
 }
@@ -697,7 +699,9 @@ TEST(Cli, CoordinatorStartedLogLineCarriesItsConfig) {
       absl::Seconds(5)))
       << cluster.Logs();
   const std::string port = cluster.address().substr(cluster.address().rfind(':') + 1);
-  EXPECT_NE(line.find(absl::StrCat("port=", port, " listen=127.0.0.1:0 data_dir=")),
+  EXPECT_NE(line.find(absl::StrCat("port=", port,
+                                   " listen=127.0.0.1:0 worker_listen=shared tls=off "
+                                   "worker_ca=none auth=off data_dir=")),
             std::string::npos)
       << line;
   EXPECT_NE(line.find(" default_tile=24 "), std::string::npos) << line;

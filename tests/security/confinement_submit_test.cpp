@@ -11,6 +11,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
+#include "absl/strings/str_split.h"
 #include "common/rpc/channel.h"
 #include "common/rpc/digest.h"
 #include "tests/integration/harness.h"
@@ -188,8 +189,13 @@ TEST(ConfinementSubmit, AMeshOutsideTheSceneFailsAlikeWhetherOrNotItExists) {
                 1);
       EXPECT_TRUE(absl::StrContains(output, refusal)) << output;
       if (absl::StartsWith(written, "../")) {
+        // Log lines (timestamped) aside, what the user reads must not depend on the file.
         const auto anonymous = [](const std::string& text) {
-          return absl::StrReplaceAll(text, {{"secret", "NAME"}, {"absent", "NAME"}});
+          std::string said;
+          for (absl::string_view line : absl::StrSplit(text, '\n')) {
+            if (!absl::StartsWith(line, "ts=")) absl::StrAppend(&said, line, "\n");
+          }
+          return absl::StrReplaceAll(said, {{"secret", "NAME"}, {"absent", "NAME"}});
         };
         job_errors[i] = anonymous(done->error());
         cli_outputs[i] = anonymous(output);

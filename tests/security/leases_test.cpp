@@ -27,6 +27,7 @@ namespace fs = std::filesystem;
 client::CallOptions Call(const Cluster& cluster) {
   client::CallOptions call;
   call.coordinator = cluster.address();
+  call.security = cluster.security().stub;
   call.rpc_timeout = absl::Seconds(20);
   call.wait_timeout = absl::Seconds(90);
   return call;
@@ -47,7 +48,8 @@ client::JobRequest Job(const fs::path& scene, int width, int height, int tile) {
 class Impostor {
  public:
   Impostor(const std::string& address, int window)
-      : stub_(v1::WorkerService::NewStub(rpc::MakeChannel(address))) {
+      : stub_(v1::WorkerService::NewStub(
+            *rpc::MakeChannel(address, rpc::ClientSecurity::Plaintext()))) {
     context_.set_deadline(rpc::DeadlineAfter(ScaledTimeout(absl::Seconds(60))));
     stream_ = stub_->Attach(&context_);
     v1::AttachRequest reg;
