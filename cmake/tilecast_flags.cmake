@@ -15,10 +15,17 @@ target_compile_options(tilecast_opt INTERFACE $<$<NOT:$<CONFIG:Debug>>:-O2> -mar
 # -ffp-contract=off: no fused multiply-add, so every build and machine gives the same bits.
 add_library(tilecast::opt ALIAS tilecast_opt)
 
-option(TILECAST_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-if(TILECAST_SANITIZE)
-  target_compile_options(tilecast_opt INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
-  target_link_options(tilecast_opt INTERFACE -fsanitize=address,undefined)
+# AddressSanitizer + UndefinedBehaviorSanitizer tier (deploy/run-tests.sh builds build-asan with
+# clang and this on): every UB report is fatal, so a test or fuzz input that hits one fails. With
+# clang, fuzzer-no-link adds libFuzzer's coverage instrumentation to every library, so the fuzz
+# targets of tests/fuzz are guided by tilecast's own branches.
+option(TILECAST_ASAN "Build with AddressSanitizer and UndefinedBehaviorSanitizer (and fuzz targets)" OFF)
+if(TILECAST_ASAN)
+  target_compile_options(tilecast_opt INTERFACE -fsanitize=address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+    $<$<CXX_COMPILER_ID:Clang>:-fsanitize=fuzzer-no-link>)
+  target_link_options(tilecast_opt INTERFACE -fsanitize=address,undefined
+    -fno-sanitize-recover=undefined)
 endif()
 
 # ThreadSanitizer tier (deploy/run-tests.sh builds build-tsan with clang and this on). Debian's
@@ -26,8 +33,8 @@ endif()
 # server/sync.h makes the coordinator's absl::Mutex visible to TSAN.
 option(TILECAST_TSAN "Build with ThreadSanitizer" OFF)
 if(TILECAST_TSAN)
-  if(TILECAST_SANITIZE)
-    message(FATAL_ERROR "TILECAST_TSAN and TILECAST_SANITIZE (ASan) cannot be combined")
+  if(TILECAST_ASAN)
+    message(FATAL_ERROR "TILECAST_TSAN and TILECAST_ASAN cannot be combined")
   endif()
   target_compile_options(tilecast_opt INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
   target_link_options(tilecast_opt INTERFACE -fsanitize=thread)

@@ -1,0 +1,26 @@
+// Fuzzes the coordinator's bundle path rule (server/bundle_path.h, IsSafeRelativePath). The
+// property is the one the rule exists for: a path it accepts, joined to a bundle folder and
+// normalised lexically, stays inside that folder.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include "server/bundle_path.h"
+#include "tests/fuzz/fuzz_support.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string path(reinterpret_cast<const char*>(data), size);
+  if (!tilecast::server::IsSafeRelativePath(path)) return 0;
+  const std::filesystem::path relative = std::filesystem::path(path).lexically_normal();
+  TILECAST_FUZZ_CHECK(relative.is_relative(), "accepted \"%s\" is absolute", path.c_str());
+  TILECAST_FUZZ_CHECK(relative.empty() || *relative.begin() != "..",
+                      "accepted \"%s\" normalises to \"%s\", outside the bundle", path.c_str(),
+                      relative.c_str());
+  const std::filesystem::path bundle("/bundle");
+  const std::filesystem::path joined = (bundle / path).lexically_normal();
+  const std::filesystem::path inside = joined.lexically_relative(bundle);
+  TILECAST_FUZZ_CHECK(!inside.empty() && *inside.begin() != "..",
+                      "accepted \"%s\" resolves to \"%s\", outside /bundle", path.c_str(),
+                      joined.c_str());
+  return 0;
+}
