@@ -12,8 +12,9 @@ build_packages=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev libssl-dev
   libgtest-dev libgmock-dev
   libcli11-dev nlohmann-json3-dev libspdlog-dev libassimp-dev
-  # The ThreadSanitizer tier of deploy/run-tests.sh: clang-14 (with -Wthread-safety) and its
-  # TSAN runtime, which Debian ships in libclang-rt-14-dev.
+  # The sanitizer tiers of deploy/run-tests.sh: clang-14 (with -Wthread-safety) and its
+  # runtimes, which Debian ships in libclang-rt-14-dev: TSAN, ASan, UBSan and libFuzzer
+  # (-fsanitize=fuzzer links its libclang_rt.fuzzer, so no separate libfuzzer-14-dev is needed).
   clang libclang-rt-14-dev
 )
 # Tools for the benchmarks and development: Embree's own viewer (side-by-side benchmark),

@@ -5,19 +5,41 @@
 # (-fsanitize=thread, and -Wthread-safety as an error) running the integration and service labels.
 # It is opt-in until it is clean: the integration label still fails under it (see
 # docs/architecture.md, "What the ThreadSanitizer tier can and cannot see").
+# By default (TILECAST_WITH_ASAN=0 skips it), the ASan/UBSan tier: a clang build in build-asan
+# (TILECAST_ASAN=ON) that runs every libFuzzer target of tests/fuzz for TILECAST_FUZZ_SECONDS
+# with its seed corpus and kept regressions (label fuzz), and the core, scene and service labels
+# under AddressSanitizer and UndefinedBehaviorSanitizer (docs/testing.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/build.sh
 build_dir=${TILECAST_BUILD_DIR:-build}
 ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)" --timeout 900 "$@"
 
+launcher=()
+if command -v ccache >/dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+
+if [[ "${TILECAST_WITH_ASAN:-1}" == 1 ]]; then
+  asan_dir=${TILECAST_ASAN_BUILD_DIR:-build-asan}
+  start=$(date +%s)
+  CC=clang CXX=clang++ cmake -S . -B "$asan_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DTILECAST_ASAN=ON -DTILECAST_BUILD_BENCH=OFF \
+    -DTILECAST_FUZZ_SECONDS="${TILECAST_FUZZ_SECONDS:-20}" "${launcher[@]}"
+  # Only what the fuzz, core, scene and service labels run.
+  cmake --build "$asan_dir" -j "$(nproc)" --target tilecast_fuzzers core_tests scene_tests \
+    tilecast_service_tests tilecast_coordinator_tests
+  # Any report fails the test that hit it; nothing is suppressed.
+  export ASAN_OPTIONS="detect_leaks=1 abort_on_error=1 strict_string_checks=1"
+  export UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1"
+  ctest --test-dir "$asan_dir" --output-on-failure -j "$(nproc)" --timeout 900 \
+    -L '^(fuzz|core|scene|service)$'
+  echo "run-tests: ASan/UBSan tier took $(($(date +%s) - start)) s (build + fuzz + tests)"
+fi
+
 if [[ "${TILECAST_WITH_TSAN:-0}" != 1 ]]; then
   exit 0
 fi
 tsan_dir=${TILECAST_TSAN_BUILD_DIR:-build-tsan}
 start=$(date +%s)
-launcher=()
-if command -v ccache >/dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
 CC=clang CXX=clang++ cmake -S . -B "$tsan_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DTILECAST_TSAN=ON -DTILECAST_BUILD_BENCH=OFF "${launcher[@]}"
 # Only what the integration and service labels run (the binaries the integration tests start).
