@@ -38,7 +38,8 @@ absl::StatusOr<TilePrecision> ParseTilePrecision(std::string_view name, std::str
 std::string EncodeTilePixels(std::span<const float> rgba, TilePrecision precision) {
   std::string bytes(rgba.size() * BytesPerChannel(precision), '\0');
   if (precision == TilePrecision::kFloat32) {
-    std::memcpy(bytes.data(), rgba.data(), bytes.size());
+    // An empty span may have a null data(); memcpy from null is undefined even for 0 bytes.
+    if (!bytes.empty()) std::memcpy(bytes.data(), rgba.data(), bytes.size());
     return bytes;
   }
   char* out = bytes.data();
@@ -61,7 +62,8 @@ absl::Status DecodeTilePixels(std::string_view bytes, TilePrecision precision,
   }
   // `bytes` may be unaligned (a protobuf bytes field), hence memcpy.
   if (precision == TilePrecision::kFloat32) {
-    std::memcpy(rgba_out.data(), bytes.data(), bytes.size());
+    // Both may be empty with null data(), which memcpy must not get (found by tests/fuzz).
+    if (!bytes.empty()) std::memcpy(rgba_out.data(), bytes.data(), bytes.size());
     return absl::OkStatus();
   }
   const char* in = bytes.data();

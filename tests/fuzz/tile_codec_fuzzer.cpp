@@ -45,7 +45,7 @@ void CheckDecodeAnyBytes(std::string_view bytes, TilePrecision precision, size_t
 
 void CheckRoundTrip(std::string_view bytes, TilePrecision precision) {
   std::vector<float> rgba(bytes.size() / sizeof(float));
-  std::memcpy(rgba.data(), bytes.data(), rgba.size() * sizeof(float));
+  if (!rgba.empty()) std::memcpy(rgba.data(), bytes.data(), rgba.size() * sizeof(float));
   const std::string encoded = tilecast::EncodeTilePixels(rgba, precision);
   TILECAST_FUZZ_CHECK(encoded.size() == rgba.size() * tilecast::TileBytesPerPixel(precision) / 4,
                       "encoded %zu channels into %zu bytes", rgba.size(), encoded.size());
