@@ -1,6 +1,9 @@
 #include "common/wire/wire.h"
 
+#include <algorithm>
+
 #include "absl/strings/cord.h"
+#include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "absl/types/optional.h"
 #include "tilecast/v1/errors.pb.h"
@@ -39,7 +42,13 @@ grpc::Status ToGrpcStatus(const absl::Status& status) {
   if (!payload.has_value()) return grpc::Status(code, message);
   v1::RpcStatus details;
   details.set_code(int(status.code()));
-  details.set_message(message);
+  // RpcStatus.message is a proto3 string: protobuf refuses to parse details whose string is not
+  // UTF-8, and the reason would be lost with them (found by tests/fuzz/wire). Messages may quote
+  // file contents or paths, so a non-ASCII one is escaped here; the grpc::Status message above
+  // still carries it unchanged.
+  const bool ascii = std::all_of(message.begin(), message.end(),
+                                 [](char c) { return static_cast<unsigned char>(c) < 0x80; });
+  details.set_message(ascii ? message : absl::CHexEscape(message));
   google::protobuf::Any* any = details.add_details();
   any->set_type_url(kErrorInfoType);
   any->set_value(std::string(*payload));

@@ -31,7 +31,9 @@ int32_t TakeInt(std::string_view* bytes) {
 }
 
 void FuzzStatus(std::string_view bytes) {
-  const int code = TakeInt(&bytes);
+  // gRPC hands the application only codes 0..16 (unknown ones arrive as UNKNOWN), and
+  // grpc::StatusCode may not hold anything else.
+  const int code = int(uint32_t(TakeInt(&bytes)) % 17);
   const size_t message_size = bytes.empty() ? 0 : uint8_t(bytes[0]) % (bytes.size());
   if (!bytes.empty()) bytes.remove_prefix(1);
   const std::string message(bytes.substr(0, message_size));
