@@ -27,8 +27,10 @@ if [[ "${TILECAST_WITH_ASAN:-1}" == 1 ]]; then
   # Only what the fuzz, core, scene and service labels run.
   cmake --build "$asan_dir" -j "$(nproc)" --target tilecast_fuzzers core_tests scene_tests \
     tilecast_service_tests tilecast_coordinator_tests
-  # Any report fails the test that hit it; nothing is suppressed.
+  # Any report fails the test that hit it. tests/lsan.supp names Debian libraries only (assimp's
+  # own leaks on malformed files); nothing in tilecast is suppressed.
   export ASAN_OPTIONS="detect_leaks=1 abort_on_error=1 strict_string_checks=1"
+  export LSAN_OPTIONS="suppressions=$PWD/tests/lsan.supp"
   export UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1"
   ctest --test-dir "$asan_dir" --output-on-failure -j "$(nproc)" --timeout 900 \
     -L '^(fuzz|core|scene|service)$'

@@ -6,9 +6,12 @@
 
 #include <assimp/Importer.hpp>
 #include <cmath>
+#include <cstring>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <set>
+#include <system_error>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
@@ -132,6 +135,46 @@ absl::Status ImportMaterials(const aiScene& scene, absl::string_view mesh_name,
   return absl::OkStatus();
 }
 
+// Debian's assimp 5.2 trusts two header fields it should not (found by tests/fuzz): a GLB chunk
+// length is allocated before it is compared with the file (0xffffffff asks for 4 GiB), and a PLY
+// header without an end_header line makes it loop forever. Both are checked here first.
+absl::Status CheckHeaderBeforeAssimp(const std::filesystem::path& path,
+                                     const std::string& extension, absl::string_view subject) {
+  if (extension != ".glb" && extension != ".ply") return absl::OkStatus();
+  std::error_code error;
+  const uintmax_t file_size = std::filesystem::file_size(path, error);
+  if (error) {
+    return absl::InvalidArgumentError(absl::StrCat(subject, ": cannot be read: ", error.message()));
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (extension == ".glb") {
+    unsigned char header[20] = {};
+    in.read(reinterpret_cast<char*>(header), sizeof(header));
+    if (in.gcount() < std::streamsize(sizeof(header)))
+      return absl::OkStatus();  // assimp rejects it.
+    uint32_t total_length = 0, json_length = 0;
+    std::memcpy(&total_length, header + 8, sizeof(total_length));  // Little-endian, as the file.
+    std::memcpy(&json_length, header + 12, sizeof(json_length));
+    if (total_length > file_size || json_length > file_size - sizeof(header)) {
+      return absl::InvalidArgumentError(absl::StrCat(subject, ": GLB header gives lengths ",
+                                                     total_length, " and ", json_length,
+                                                     " for a file of ", file_size, " bytes"));
+    }
+    return absl::OkStatus();
+  }
+  // PLY: the header is text and ends with an "end_header" line.
+  constexpr size_t kMaxPlyHeader = size_t(1) << 20;
+  std::string header(std::min<uintmax_t>(file_size, kMaxPlyHeader), '\0');
+  in.read(header.data(), std::streamsize(header.size()));
+  header.resize(size_t(in.gcount()));
+  const size_t end = header.find("end_header");
+  if (end == std::string::npos || (end > 0 && header[end - 1] != '\n' && header[end - 1] != '\r')) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(subject, ": PLY header has no end_header line in its first 1 MiB"));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolved_path,
@@ -144,6 +187,7 @@ absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolve
         subject, ": unknown mesh format \"", extension,
         "\": assimp cannot read it (supported formats include .obj, .ply, .gltf, .glb, .stl)"));
   }
+  SCENE_RETURN_IF_ERROR(CheckHeaderBeforeAssimp(resolved_path, extension, subject));
   const aiScene* scene = importer.ReadFile(resolved_path.string(), kImportFlags);
   if (scene == nullptr) {
     return absl::InvalidArgumentError(
