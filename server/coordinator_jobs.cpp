@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <limits>
 #include <set>
 #include <system_error>
 
@@ -134,7 +135,10 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
     if (f.size_bytes() < 0) {
       return absl::InvalidArgumentError(absl::StrCat(field, ".size_bytes: must be >= 0"));
     }
-    total_bytes += f.size_bytes();
+    // Saturating, since each size may be near INT64_MAX and the sum must not overflow.
+    total_bytes = f.size_bytes() > std::numeric_limits<int64_t>::max() - total_bytes
+                      ? std::numeric_limits<int64_t>::max()
+                      : total_bytes + f.size_bytes();
     spec->files.push_back({f.path(), f.digest(), f.size_bytes()});
   }
   if (!paths.contains(bundle.scene_path())) {
@@ -183,8 +187,9 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
         absl::StrCat("tile_size: tiles of ", tile_pixels, " pixels exceed the limit of ",
                      options_.max_tile_pixels, " pixels per tile message"));
   }
-  const int64_t tiles = int64_t((s.width() + spec->tile_size - 1) / spec->tile_size) *
-                        ((s.height() + spec->tile_size - 1) / spec->tile_size);
+  // In 64 bits: a tile_size near INT32_MAX must not overflow the rounding up.
+  const int64_t tiles = ((int64_t(s.width()) + spec->tile_size - 1) / spec->tile_size) *
+                        ((int64_t(s.height()) + spec->tile_size - 1) / spec->tile_size);
   if (tiles > options_.max_tiles_per_job) {
     return absl::ResourceExhaustedError(absl::StrCat("tile_size: ", tiles,
                                                      " tiles exceed the limit of ",
