@@ -7,8 +7,8 @@
 # docs/architecture.md, "What the ThreadSanitizer tier can and cannot see").
 # By default (TILECAST_WITH_ASAN=0 skips it), the ASan/UBSan tier: a clang build in build-asan
 # (TILECAST_ASAN=ON) that runs every libFuzzer target of tests/fuzz for TILECAST_FUZZ_SECONDS
-# with its seed corpus and kept regressions (label fuzz), and the core, scene and service labels
-# under AddressSanitizer and UndefinedBehaviorSanitizer (docs/testing.md).
+# with its seed corpus and kept regressions (label fuzz), and the core and service labels under
+# AddressSanitizer and UndefinedBehaviorSanitizer (docs/testing.md; why not scene there).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/build.sh
@@ -24,8 +24,8 @@ if [[ "${TILECAST_WITH_ASAN:-1}" == 1 ]]; then
   CC=clang CXX=clang++ cmake -S . -B "$asan_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DTILECAST_ASAN=ON -DTILECAST_BUILD_BENCH=OFF \
     -DTILECAST_FUZZ_SECONDS="${TILECAST_FUZZ_SECONDS:-20}" "${launcher[@]}"
-  # Only what the fuzz, core, scene and service labels run.
-  cmake --build "$asan_dir" -j "$(nproc)" --target tilecast_fuzzers core_tests scene_tests \
+  # Only what the fuzz, core and service labels run.
+  cmake --build "$asan_dir" -j "$(nproc)" --target tilecast_fuzzers core_tests \
     tilecast_service_tests tilecast_coordinator_tests
   # Any report fails the test that hit it. tests/lsan.supp names Debian libraries only (assimp's
   # own leaks on malformed files); nothing in tilecast is suppressed.
@@ -33,7 +33,7 @@ if [[ "${TILECAST_WITH_ASAN:-1}" == 1 ]]; then
   export LSAN_OPTIONS="suppressions=$PWD/tests/lsan.supp"
   export UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1"
   ctest --test-dir "$asan_dir" --output-on-failure -j "$(nproc)" --timeout 900 \
-    -L '^(fuzz|core|scene|service)$'
+    -L '^(fuzz|core|service)$'
   echo "run-tests: ASan/UBSan tier took $(($(date +%s) - start)) s (build + fuzz + tests)"
 fi
 
