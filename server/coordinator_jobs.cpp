@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <limits>
 #include <set>
 #include <system_error>
 
@@ -199,8 +200,9 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
         absl::StrCat("tile_size: tiles of ", tile_pixels, " pixels exceed the limit of ",
                      options_.max_tile_pixels, " pixels per tile message"));
   }
-  const int64_t tiles = int64_t((s.width() + spec->tile_size - 1) / spec->tile_size) *
-                        ((s.height() + spec->tile_size - 1) / spec->tile_size);
+  // In 64 bits: a tile_size near INT32_MAX must not overflow the rounding up.
+  const int64_t tiles = ((int64_t(s.width()) + spec->tile_size - 1) / spec->tile_size) *
+                        ((int64_t(s.height()) + spec->tile_size - 1) / spec->tile_size);
   if (tiles > options_.max_tiles_per_job) {
     return absl::ResourceExhaustedError(absl::StrCat("tile_size: ", tiles,
                                                      " tiles exceed the limit of ",
