@@ -164,7 +164,7 @@ void WorkerSession::FailJob(Job& job, const absl::Status& status) {
   v1::AttachRequest m;
   m.mutable_job_failure()->set_job_id(job.id);
   m.mutable_job_failure()->set_code(int32_t(status.code()));
-  m.mutable_job_failure()->set_message(std::string(status.message()));
+  m.mutable_job_failure()->set_message(wire::ProtoSafeText(status.message()));
   control_out_.push_back(std::move(m));
 }
 

@@ -1,11 +1,10 @@
 #include "common/wire/wire.h"
 
-#include <algorithm>
-
 #include "absl/strings/cord.h"
 #include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "absl/types/optional.h"
+#include "google/protobuf/stubs/common.h"
 #include "tilecast/v1/errors.pb.h"
 
 namespace tilecast::wire {
@@ -34,6 +33,13 @@ std::string ErrorReason(const absl::Status& status) {
   return info.reason();
 }
 
+std::string ProtoSafeText(absl::string_view text) {
+  if (google::protobuf::internal::IsStructurallyValidUTF8(text.data(), int(text.size()))) {
+    return std::string(text);
+  }
+  return absl::CHexEscape(text);
+}
+
 grpc::Status ToGrpcStatus(const absl::Status& status) {
   if (status.ok()) return grpc::Status::OK;
   const auto code = static_cast<grpc::StatusCode>(status.code());
@@ -42,13 +48,10 @@ grpc::Status ToGrpcStatus(const absl::Status& status) {
   if (!payload.has_value()) return grpc::Status(code, message);
   v1::RpcStatus details;
   details.set_code(int(status.code()));
-  // RpcStatus.message is a proto3 string: protobuf refuses to parse details whose string is not
-  // UTF-8, and the reason would be lost with them (found by tests/fuzz/wire). Messages may quote
-  // file contents or paths, so a non-ASCII one is escaped here; the grpc::Status message above
-  // still carries it unchanged.
-  const bool ascii = std::all_of(message.begin(), message.end(),
-                                 [](char c) { return static_cast<unsigned char>(c) < 0x80; });
-  details.set_message(ascii ? message : absl::CHexEscape(message));
+  // RpcStatus.message is a proto3 string: details holding invalid UTF-8 would not parse and the
+  // reason would be lost with them (found by tests/fuzz/wire). The grpc::Status message above
+  // still carries the text unchanged.
+  details.set_message(ProtoSafeText(message));
   google::protobuf::Any* any = details.add_details();
   any->set_type_url(kErrorInfoType);
   any->set_value(std::string(*payload));

@@ -11,6 +11,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "absl/time/time.h"
 #include "common/types/image.h"
 #include "common/types/image_format.h"
@@ -32,6 +33,12 @@ inline constexpr std::string_view kReasonDraining = "DRAINING";
 absl::Status WithReason(absl::Status status, std::string_view reason);
 // The reason attached to `status`, or "" when there is none.
 std::string ErrorReason(const absl::Status& status);
+
+// Text for a proto3 `string` field: protobuf refuses to parse a message whose string field is
+// not UTF-8, so one such field would lose the whole message (a worker's job failure quoting a
+// mesh file's bytes would break its stream). Valid UTF-8 is kept as is; anything else is
+// C-escaped ("\xff").
+std::string ProtoSafeText(absl::string_view text);
 
 // The one place an absl::Status becomes a grpc::Status (the codes share numbering); a reason
 // travels in the status details.

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "tilecast/v1/errors.pb.h"
+#include "tilecast/v1/worker_service.pb.h"
 
 namespace tilecast::wire {
 namespace {
@@ -152,6 +153,23 @@ TEST(Wire, ReasonTravelsAsStandardErrorInfoDetails) {
   EXPECT_EQ(ErrorReason(FromGrpcStatus(
                 grpc::Status(grpc::StatusCode::UNAVAILABLE, "the word draining in the text"))),
             "");
+}
+
+TEST(Wire, TextThatIsNotUtf8IsEscapedSoTheMessageStillParses) {
+  EXPECT_EQ(ProtoSafeText("scene.json: ok"), "scene.json: ok");
+  EXPECT_EQ(ProtoSafeText("caf\xc3\xa9.obj"), "caf\xc3\xa9.obj");  // UTF-8 stays readable.
+  EXPECT_EQ(ProtoSafeText("bad byte \xff here"), "bad byte \\xff here");
+  // A worker's failure report quoting raw file bytes still reaches the coordinator whole.
+  v1::AttachRequest report;
+  report.mutable_job_failure()->set_job_id("job-1");
+  report.mutable_job_failure()->set_message(ProtoSafeText("mesh.ply: unexpected \x80\xfe"));
+  v1::AttachRequest parsed;
+  ASSERT_TRUE(parsed.ParseFromString(report.SerializeAsString()));
+  EXPECT_EQ(parsed.job_failure().message(), "mesh.ply: unexpected \\x80\\xfe");
+  // The same text in a reason-carrying status keeps its details parseable.
+  const grpc::Status edge =
+      ToGrpcStatus(WithReason(absl::UnavailableError("\xff draining"), kReasonDraining));
+  EXPECT_EQ(ErrorReason(FromGrpcStatus(edge)), "DRAINING");
 }
 
 }  // namespace
