@@ -65,10 +65,11 @@ foreach(format obj ply gltf glb stl)
     endif()
   endforeach()
 endforeach()
-# Debian's assimp 5.2 aborts (ai_assert in TriangulateProcess.cpp:238) on some malformed PLY
-# files within a second of fuzzing; tilecast cannot catch an abort, and the fix belongs in assimp
-# (bench/results/fuzz.md). The target still builds and replays; its bounded run is disabled so
-# the tier reports it as not run instead of failing on every run.
+# Debian's assimp 5.2 PLY reader itself reads out of bounds (SEGV inside Importer::ReadFile) on
+# some malformed binary PLY files within ~100 executions; tilecast cannot guard a crash inside
+# the library, and the fix is a PLY reader of tilecast's own (bench/results/fuzz.md). Two aborts
+# it found are fixed and replayed from regressions/mesh_ply; the SEGV input is kept in
+# open/mesh_ply. The target still builds and replays; its bounded run is disabled until then.
 if(TEST fuzz.mesh_ply)
   set_tests_properties(fuzz.mesh_ply PROPERTIES DISABLED TRUE)
 endif()

@@ -17,6 +17,7 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "worker/scene/confined_path.h"
 #include "worker/scene/mesh_validation.h"
 #include "worker/scene/status_macros.h"
@@ -205,6 +206,26 @@ absl::Status CheckHeaderBeforeAssimp(const std::filesystem::path& path,
     return absl::InvalidArgumentError(
         absl::StrCat(subject, ": PLY header has no end_header line in its first 1 MiB"));
   }
+  // Positions need x, y and z. Without one of them assimp 5.2 hits an internal assertion in
+  // its triangulation step and aborts the whole process (found by tests/fuzz/mesh_ply).
+  bool in_vertex = false;
+  std::set<std::string> axes;
+  for (absl::string_view line : absl::StrSplit(absl::string_view(header).substr(0, end), '\n')) {
+    std::vector<absl::string_view> words =
+        absl::StrSplit(absl::StripAsciiWhitespace(line), ' ', absl::SkipEmpty());
+    if (words.empty()) continue;
+    if (words[0] == "element") in_vertex = words.size() >= 2 && words[1] == "vertex";
+    if (in_vertex && words[0] == "property" && words.size() >= 3) {
+      axes.insert(std::string(words.back()));
+    }
+  }
+  for (const char* axis : {"x", "y", "z"}) {
+    if (!axes.contains(axis)) {
+      return absl::InvalidArgumentError(absl::StrCat(subject,
+                                                     ": PLY header declares no vertex property \"",
+                                                     axis, "\" (positions need x, y, z)"));
+    }
+  }
   return absl::OkStatus();
 }
 
@@ -223,7 +244,29 @@ absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolve
         "\": assimp cannot read it (supported formats include .obj, .ply, .gltf, .glb, .stl)"));
   }
   SCENE_RETURN_IF_ERROR(CheckHeaderBeforeAssimp(resolved_path, extension, subject));
-  const aiScene* scene = importer.ReadFile(resolved_path.string(), kImportFlags);
+  // Two passes: read and validate, then post-process. assimp 5.2's triangulation asserts, and
+  // aborts the whole process, when a mesh claims polygons (mPrimitiveTypes) that none of its
+  // faces has, which its PLY reader leaves behind on malformed files (found by
+  // tests/fuzz/mesh_ply); the claim is recomputed from the faces in between.
+  const aiScene* read = importer.ReadFile(resolved_path.string(), aiProcess_ValidateDataStructure);
+  if (read == nullptr) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(subject, ": cannot be read: ", importer.GetErrorString()));
+  }
+  for (unsigned m = 0; m < read->mNumMeshes; ++m) {
+    aiMesh* mesh =
+        read->mMeshes[m];  // The importer owns the scene; ReadFile only hands it out const.
+    unsigned types = 0;
+    for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+      const unsigned n = mesh->mFaces[f].mNumIndices;
+      types |= n == 1   ? aiPrimitiveType_POINT
+               : n == 2 ? aiPrimitiveType_LINE
+               : n == 3 ? aiPrimitiveType_TRIANGLE
+                        : aiPrimitiveType_POLYGON;
+    }
+    mesh->mPrimitiveTypes = types;
+  }
+  const aiScene* scene = importer.ApplyPostProcessing(kImportFlags);
   if (scene == nullptr) {
     return absl::InvalidArgumentError(
         absl::StrCat(subject, ": cannot be read: ", importer.GetErrorString()));
