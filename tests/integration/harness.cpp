@@ -19,6 +19,7 @@
 #include "common/rpc/channel.h"
 #include "common/wire/wire.h"
 #include "worker/core/render.h"
+#include "worker/image/image_io.h"
 #include "worker/scene/scene_loader.h"
 
 namespace tilecast::testing {
@@ -352,6 +353,31 @@ fs::path WriteTestScene(const fs::path& dir) {
   ]
 })";
   return dir / "scene.json";
+}
+
+client::CallOptions Call(const Cluster& cluster) {
+  client::CallOptions call;
+  call.coordinator = cluster.address();
+  call.security = cluster.security().stub;
+  call.rpc_timeout = absl::Seconds(20);
+  call.wait_timeout = absl::Seconds(90);
+  return call;
+}
+
+void ExpectSameAsLocal(Cluster& cluster, const std::string& job_id,
+                       const std::filesystem::path& scene) {
+  auto status = cluster.GetJob(job_id);
+  ASSERT_TRUE(status.ok()) << status.status();
+  ASSERT_EQ(status->state(), v1::JOB_STATE_COMPLETED) << status->error() << cluster.Logs();
+  const std::filesystem::path out = cluster.dir() / absl::StrCat(job_id, ".exr");
+  ASSERT_TRUE(client::FetchImage(Call(cluster), job_id, out).ok());
+  auto image = ReadImage(out);
+  ASSERT_TRUE(image.ok()) << image.status();
+  const v1::RenderSettings& s = status->settings();
+  auto local = RenderLocally(scene, s.width(), s.height(), s.spp(), s.max_depth(),
+                             s.light_samples(), s.seed());
+  ASSERT_TRUE(local.ok()) << local.status();
+  EXPECT_EQ(CompareBits(*local, *image), "") << job_id << " " << scene;
 }
 
 }  // namespace tilecast::testing

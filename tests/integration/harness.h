@@ -14,6 +14,7 @@
 
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "client/client.h"
 #include "common/rpc/security.h"
 #include "common/types/image.h"
 #include "common/types/render_settings.h"
@@ -117,6 +118,12 @@ absl::StatusOr<Image> RenderLocally(const std::filesystem::path& scene, int widt
                                     uint32_t seed = 0, RenderStats* stats = nullptr);
 // Bitwise comparison; empty string when equal, else a description of the first difference.
 std::string CompareBits(const Image& expected, const Image& actual);
+// CLI-library call options for the cluster's coordinator, with its default security.
+client::CallOptions Call(const Cluster& cluster);
+// Asserts the job COMPLETED, fetches its EXR and compares it bit for bit with the local render of
+// the settings the job reports.
+void ExpectSameAsLocal(Cluster& cluster, const std::string& job_id,
+                       const std::filesystem::path& scene);
 // Writes a small self-contained scene (spheres, a mesh file, point + area light) into `dir`.
 std::filesystem::path WriteTestScene(const std::filesystem::path& dir);
 std::filesystem::path SourceDir();

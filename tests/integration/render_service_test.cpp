@@ -22,15 +22,6 @@ namespace fs = std::filesystem;
 using client::CallOptions;
 using client::JobRequest;
 
-CallOptions Call(const Cluster& cluster) {
-  CallOptions call;
-  call.coordinator = cluster.address();
-  call.security = cluster.security().stub;
-  call.rpc_timeout = absl::Seconds(20);
-  call.wait_timeout = absl::Seconds(90);
-  return call;
-}
-
 JobRequest Job(const fs::path& scene, int w, int h, int tile, int spp = 0, int depth = -1) {
   JobRequest r;
   r.scene = scene;
@@ -41,23 +32,6 @@ JobRequest Job(const fs::path& scene, int w, int h, int tile, int spp = 0, int d
   if (depth >= 0) r.max_depth = depth;
   r.format = "exr";
   return r;
-}
-
-// Fetches the job's EXR and compares it with the local render of the settings the job reports
-// (seed and light samples included).
-void ExpectSameAsLocal(Cluster& cluster, const std::string& job_id, const fs::path& scene) {
-  auto st = cluster.GetJob(job_id);
-  ASSERT_TRUE(st.ok()) << st.status();
-  ASSERT_EQ(st->state(), v1::JOB_STATE_COMPLETED) << st->error() << cluster.Logs();
-  const fs::path out = cluster.dir() / absl::StrCat(job_id, ".exr");
-  ASSERT_TRUE(client::FetchImage(Call(cluster), job_id, out).ok());
-  auto image = ReadImage(out);
-  ASSERT_TRUE(image.ok()) << image.status();
-  const v1::RenderSettings& s = st->settings();
-  auto local = RenderLocally(scene, s.width(), s.height(), s.spp(), s.max_depth(),
-                             s.light_samples(), s.seed());
-  ASSERT_TRUE(local.ok()) << local.status();
-  EXPECT_EQ(CompareBits(*local, *image), "") << job_id << " " << scene;
 }
 
 std::string SubmitOrDie(Cluster& cluster, const JobRequest& request) {

@@ -24,15 +24,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-client::CallOptions Call(const Cluster& cluster) {
-  client::CallOptions call;
-  call.coordinator = cluster.address();
-  call.security = cluster.security().stub;
-  call.rpc_timeout = absl::Seconds(20);
-  call.wait_timeout = absl::Seconds(90);
-  return call;
-}
-
 client::JobRequest Job(const fs::path& scene, int width, int height, int tile) {
   client::JobRequest r;
   r.scene = scene;
@@ -106,21 +97,6 @@ class Impostor {
   std::unique_ptr<grpc::ClientReaderWriter<v1::AttachRequest, v1::AttachResponse>> stream_;
 };
 
-void ExpectCleanBits(Cluster& cluster, const std::string& job_id, const fs::path& scene) {
-  auto status = cluster.GetJob(job_id);
-  ASSERT_TRUE(status.ok()) << status.status();
-  ASSERT_EQ(status->state(), v1::JOB_STATE_COMPLETED) << status->error() << cluster.Logs();
-  const fs::path out = cluster.dir() / absl::StrCat(job_id, ".exr");
-  ASSERT_TRUE(client::FetchImage(Call(cluster), job_id, out).ok());
-  auto image = ReadImage(out);
-  ASSERT_TRUE(image.ok()) << image.status();
-  const v1::RenderSettings& s = status->settings();
-  auto local = RenderLocally(scene, s.width(), s.height(), s.spp(), s.max_depth(),
-                             s.light_samples(), s.seed());
-  ASSERT_TRUE(local.ok()) << local.status();
-  EXPECT_EQ(CompareBits(*local, *image), "") << job_id;
-}
-
 TEST(Leases, ForgedResultsAndFailuresForAQueuedJobAreRefusedAndItCompletesWithCleanBits) {
   Cluster cluster;
   const fs::path scene = WriteTestScene(cluster.dir() / "scene");
@@ -152,7 +128,7 @@ TEST(Leases, ForgedResultsAndFailuresForAQueuedJobAreRefusedAndItCompletesWithCl
   cluster.AddWorker(1, {"--name", "honest"});
   auto done = cluster.WaitForJob(job->job_id);
   ASSERT_TRUE(done.ok()) << done.status();
-  ExpectCleanBits(cluster, job->job_id, scene);
+  ExpectSameAsLocal(cluster, job->job_id, scene);
   ASSERT_EQ(done->worker_tiles_size(), 1);
   auto honest = cluster.FindWorker("honest");
   ASSERT_TRUE(honest.has_value());
@@ -186,7 +162,7 @@ TEST(Leases, AWorkerSendingBadTilesIsBlocklistedAndTheJobCompletesElsewhereWithC
   EXPECT_EQ(bad_sent, 3);
   auto done = cluster.WaitForJob(job->job_id);
   ASSERT_TRUE(done.ok()) << done.status();
-  ExpectCleanBits(cluster, job->job_id, scene);
+  ExpectSameAsLocal(cluster, job->job_id, scene);
   const v1::CoordinatorStats stats = cluster.Stats();
   EXPECT_EQ(stats.bad_tiles(), 3);
   EXPECT_EQ(stats.workers_blocklisted(), 1);
