@@ -3,6 +3,7 @@
 // refusals to start without TLS or authentication.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <regex>
 
 #include "client/client.h"
@@ -227,6 +228,23 @@ TEST(AuthCluster, UsersSeeOnlyTheirOwnJobsAndBlobsAdminSeesAll) {
     Context c2;
     ASSERT_TRUE(alice_stub->FindMissingBlobs(&c2.context, r, &as_alice).ok());
     EXPECT_EQ(as_alice.missing_digests_size(), 0);
+    // Nor can bob name alice's file in a job without uploading it himself.
+    Context c3;
+    v1::SubmitJobRequest job;
+    v1::BundleFile* file = job.mutable_bundle()->add_files();
+    file->set_path("scene.json");
+    file->set_digest(scene_digest);
+    file->set_size_bytes(int64_t(std::filesystem::file_size(scene)));
+    job.mutable_bundle()->set_scene_path("scene.json");
+    job.mutable_settings()->set_width(8);
+    job.mutable_settings()->set_height(8);
+    job.mutable_settings()->set_spp(1);
+    job.mutable_settings()->set_max_depth(1);
+    job.set_format(v1::IMAGE_FORMAT_EXR);
+    v1::SubmitJobResponse submitted;
+    EXPECT_CODE(bob_stub->SubmitJob(&c3.context, job, &submitted), FAILED_PRECONDITION,
+                "bundle.files[0] (\"scene.json\"): digest " + scene_digest.substr(0, 12) +
+                    "... was not uploaded; call UploadBlob first");
   }
   absl::StatusOr<client::Submitted> bobs =
       client::Submit(CallAs(cluster, farm, "bob"), SmallJob(scene));
