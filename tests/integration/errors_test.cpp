@@ -28,21 +28,6 @@ struct Call {
   Call() { context.set_deadline(rpc::DeadlineAfter(absl::Seconds(10))); }
 };
 
-// Uploads `text` as one blob.
-grpc::Status Upload(v1::RenderService::Stub& stub, const std::string& text,
-                    int64_t declared_size = -1) {
-  Call call;
-  v1::UploadBlobResponse response;
-  auto writer = stub.UploadBlob(&call.context, &response);
-  v1::UploadBlobRequest chunk;
-  chunk.set_digest(Digest(text));
-  chunk.set_size_bytes(declared_size >= 0 ? declared_size : int64_t(text.size()));
-  chunk.set_data(text);
-  writer->Write(chunk);
-  writer->WritesDone();
-  return writer->Finish();
-}
-
 v1::SubmitJobRequest ValidJob(const std::string& scene_text) {
   v1::SubmitJobRequest r;
   r.mutable_bundle()->set_scene_path("scene.json");
@@ -57,15 +42,6 @@ v1::SubmitJobRequest ValidJob(const std::string& scene_text) {
   r.set_tile_size(16);
   r.set_format(v1::IMAGE_FORMAT_EXR);
   return r;
-}
-
-grpc::Status Submit(v1::RenderService::Stub& stub, const v1::SubmitJobRequest& r,
-                    std::string* job_id = nullptr) {
-  Call call;
-  v1::SubmitJobResponse response;
-  grpc::Status s = stub.SubmitJob(&call.context, r, &response);
-  if (job_id != nullptr) *job_id = response.job_id();
-  return s;
 }
 
 // The whole message is compared: it must name the field first, then say what is wrong with it.

@@ -17,6 +17,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "common/rpc/channel.h"
+#include "common/rpc/digest.h"
 #include "common/wire/wire.h"
 #include "worker/core/render.h"
 #include "worker/image/image_io.h"
@@ -353,6 +354,30 @@ fs::path WriteTestScene(const fs::path& dir) {
   ]
 })";
   return dir / "scene.json";
+}
+
+grpc::Status Upload(v1::RenderService::Stub& stub, const std::string& data, int64_t declared_size) {
+  grpc::ClientContext context;
+  context.set_deadline(rpc::DeadlineAfter(absl::Seconds(10)));
+  v1::UploadBlobResponse response;
+  auto writer = stub.UploadBlob(&context, &response);
+  v1::UploadBlobRequest chunk;
+  chunk.set_digest(rpc::Sha256Hex(data));
+  chunk.set_size_bytes(declared_size >= 0 ? declared_size : int64_t(data.size()));
+  chunk.set_data(data);
+  writer->Write(chunk);
+  writer->WritesDone();
+  return writer->Finish();
+}
+
+grpc::Status Submit(v1::RenderService::Stub& stub, const v1::SubmitJobRequest& request,
+                    std::string* job_id) {
+  grpc::ClientContext context;
+  context.set_deadline(rpc::DeadlineAfter(absl::Seconds(10)));
+  v1::SubmitJobResponse response;
+  const grpc::Status status = stub.SubmitJob(&context, request, &response);
+  if (job_id != nullptr) *job_id = response.job_id();
+  return status;
 }
 
 client::CallOptions Call(const Cluster& cluster) {

@@ -118,6 +118,13 @@ absl::StatusOr<Image> RenderLocally(const std::filesystem::path& scene, int widt
                                     uint32_t seed = 0, RenderStats* stats = nullptr);
 // Bitwise comparison; empty string when equal, else a description of the first difference.
 std::string CompareBits(const Image& expected, const Image& actual);
+// One raw UploadBlob of `data` under its own digest, declaring `declared_size` bytes (default:
+// the real size), with a 10 s deadline.
+grpc::Status Upload(v1::RenderService::Stub& stub, const std::string& data,
+                    int64_t declared_size = -1);
+// One raw SubmitJob with a 10 s deadline; `job_id`, when given, receives the job's id.
+grpc::Status Submit(v1::RenderService::Stub& stub, const v1::SubmitJobRequest& request,
+                    std::string* job_id = nullptr);
 // CLI-library call options for the cluster's coordinator, with its default security.
 client::CallOptions Call(const Cluster& cluster);
 // Asserts the job COMPLETED, fetches its EXR and compares it bit for bit with the local render of

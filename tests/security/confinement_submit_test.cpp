@@ -21,30 +21,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-grpc::Status Upload(v1::RenderService::Stub& stub, const std::string& data) {
-  grpc::ClientContext context;
-  context.set_deadline(rpc::DeadlineAfter(absl::Seconds(10)));
-  v1::UploadBlobResponse response;
-  auto writer = stub.UploadBlob(&context, &response);
-  v1::UploadBlobRequest chunk;
-  chunk.set_digest(rpc::Sha256Hex(data));
-  chunk.set_size_bytes(int64_t(data.size()));
-  chunk.set_data(data);
-  writer->Write(chunk);
-  writer->WritesDone();
-  return writer->Finish();
-}
-
-grpc::Status Submit(v1::RenderService::Stub& stub, const v1::SubmitJobRequest& request,
-                    std::string* job_id = nullptr) {
-  grpc::ClientContext context;
-  context.set_deadline(rpc::DeadlineAfter(absl::Seconds(10)));
-  v1::SubmitJobResponse response;
-  const grpc::Status status = stub.SubmitJob(&context, request, &response);
-  if (job_id != nullptr) *job_id = response.job_id();
-  return status;
-}
-
 void AddFile(v1::SubmitJobRequest* r, const std::string& path, const std::string& data,
              int64_t declared_size) {
   v1::BundleFile* f = r->mutable_bundle()->add_files();
