@@ -334,6 +334,8 @@ TEST(AuthCluster, ProgramsRefuseToRunWithoutTlsOrAuthenticationUnlessTold) {
   EXPECT_NE(log.find("level=warn"), std::string::npos) << log;
   EXPECT_NE(log.find("flag=--no-auth"), std::string::npos) << log;
   EXPECT_NE(log.find("flag=--insecure-plaintext"), std::string::npos) << log;
+  std::error_code error;
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir, error);
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <system_error>
+#include <vector>
 
 #include "common/rpc/digest.h"
 #include "server/auth.h"
@@ -15,10 +17,27 @@ const std::string kAliceHash = rpc::Sha256Hex("alice-token");
 const std::string kRootHash = rpc::Sha256Hex("root-token");
 const std::string kJoinHash = rpc::Sha256Hex("join-token");
 
+std::vector<std::filesystem::path>& WrittenFiles() {
+  static std::vector<std::filesystem::path> files;
+  return files;
+}
+
+// Every file a test wrote is removed when the test process ends.
+class RemoveWrittenFiles : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code error;
+    for (const auto& path : WrittenFiles()) std::filesystem::remove(path, error);
+  }
+};
+::testing::Environment* const kRemoveWrittenFiles =
+    ::testing::AddGlobalTestEnvironment(new RemoveWrittenFiles);
+
 std::filesystem::path WriteFile(const std::string& name, const std::string& text) {
   const auto path = std::filesystem::temp_directory_path() /
                     ("tilecast-auth-" + std::to_string(getpid()) + "-" + name);
   std::ofstream(path) << text;
+  WrittenFiles().push_back(path);
   return path;
 }
 

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <system_error>
 
 #include "absl/strings/str_cat.h"
 #include "common/rpc/channel.h"
@@ -25,6 +26,14 @@ struct SecureFarm {
     return dir / (user + ".token");
   }
   std::string token(const std::string& user) const { return user + "-secret-token"; }
+
+  SecureFarm(const SecureFarm&) = delete;
+  SecureFarm& operator=(const SecureFarm&) = delete;
+  // Kept when a test failed, like the Cluster's folder, for its logs.
+  ~SecureFarm() {
+    std::error_code error;
+    if (!::testing::Test::HasFailure()) std::filesystem::remove_all(dir, error);
+  }
 
   explicit SecureFarm(const std::string& name) : dir(MakeTempDir(name)) {
     const std::string command =
