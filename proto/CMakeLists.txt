@@ -8,6 +8,7 @@ set(tilecast_protos
   tilecast/v1/render_service.proto
   tilecast/v1/worker_service.proto
   tilecast/v1/errors.proto
+  tilecast/store/v1/stored_job.proto
   grpc/health/v1/health.proto)
 
 add_library(tilecast_proto STATIC)

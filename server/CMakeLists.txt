@@ -1,7 +1,9 @@
-# Coordinator: pure scheduling/job/assembly logic (no gRPC), the gRPC services, the binary.
+# Coordinator: pure scheduling/job/assembly logic (no gRPC), the gRPC services and job store,
+# the binary.
+find_package(SQLite3 REQUIRED)
 add_library(tilecast_coordinator_logic STATIC
   tile_scheduler.cpp
-  frame_assembler.cpp
+  band_assembler.cpp
   job_table.cpp)
 target_include_directories(tilecast_coordinator_logic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(tilecast_coordinator_logic
@@ -10,10 +12,12 @@ target_link_libraries(tilecast_coordinator_logic
   PRIVATE tilecast::warnings tilecast::opt)
 add_library(tilecast::coordinator_logic ALIAS tilecast_coordinator_logic)
 
-add_library(tilecast_coordinator_lib STATIC auth.cpp coordinator.cpp coordinator_jobs.cpp coordinator_services.cpp)
+add_library(tilecast_coordinator_lib STATIC auth.cpp coordinator.cpp coordinator_jobs.cpp
+  coordinator_services.cpp sqlite_job_store.cpp)
 target_link_libraries(tilecast_coordinator_lib
   PUBLIC tilecast::coordinator_logic tilecast::rpc absl::statusor absl::time
   PRIVATE tilecast::wire tilecast::image_io gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json
+          SQLite::SQLite3
           tilecast::warnings tilecast::opt)
 add_library(tilecast::coordinator_lib ALIAS tilecast_coordinator_lib)
 

@@ -17,6 +17,7 @@
 #include "common/rpc/digest.h"
 #include "common/wire/wire.h"
 #include "grpc/health/v1/health.pb.h"
+#include "server/band_assembler.h"
 #include "server/coordinator_impl.h"
 #include "worker/image/image_io.h"
 
@@ -44,14 +45,17 @@ TileScheduler::Options SchedulerOptions(const CoordinatorOptions& o) {
 std::string CoordinatorOptions::ToString() const {
   return absl::StrFormat(
       "listen=%s worker_listen=%s tls=%s worker_ca=%s auth=%s data_dir=%s default_tile=%d "
-      "max_image_pixels=%d max_bundle_bytes=%d max_queued_jobs=%d heartbeat_timeout=%s "
+      "max_image_pixels=%d max_bundle_bytes=%d max_queued_jobs=%d memory_budget_bytes=%d "
+      "retain_jobs=%d retain_age=%s store_sync=%s heartbeat_timeout=%s "
       "tile_lease=%s duplicates=%s bad_tile_limit=%d keepalive=%s/%s",
       listen.empty() ? "none" : listen, worker_listen.empty() ? "shared" : worker_listen,
       tls.cert_file.empty() ? "off" : "on", tls.client_ca_file.empty() ? "none" : "verify",
       no_auth ? "off" : "tokens", data_dir.string(), default_tile_size, max_image_pixels,
-      max_bundle_bytes, max_unfinished_jobs, absl::FormatDuration(heartbeat_timeout),
-      absl::FormatDuration(tile_lease), duplicates ? "on" : "off", bad_tile_limit,
-      absl::FormatDuration(keepalive_time), absl::FormatDuration(keepalive_timeout));
+      max_bundle_bytes, max_unfinished_jobs, memory_budget_bytes, retain_jobs,
+      absl::FormatDuration(retain_age), store_sync_full ? "full" : "normal",
+      absl::FormatDuration(heartbeat_timeout), absl::FormatDuration(tile_lease),
+      duplicates ? "on" : "off", bad_tile_limit, absl::FormatDuration(keepalive_time),
+      absl::FormatDuration(keepalive_timeout));
 }
 
 Coordinator::Impl::Impl(CoordinatorOptions options)
@@ -80,8 +84,18 @@ absl::Status Coordinator::Impl::Start() {
     return absl::FailedPreconditionError(
         absl::StrCat("--data-dir \"", options_.data_dir.string(), "\": ", ec.message()));
   }
-  // Files uploaded before a restart stay usable. (No other thread runs yet; the lock is for
-  // the analysis, which cannot know that.)
+  // Uploads cut off by a stop never complete: their partial files are of no use.
+  for (const auto& entry : fs::directory_iterator(options_.data_dir / "uploads", ec)) {
+    std::error_code remove_error;
+    fs::remove(entry.path(), remove_error);
+  }
+  absl::StatusOr<std::unique_ptr<JobStore>> store =
+      OpenSqliteJobStore(options_.data_dir / "jobs.db",
+                         options_.store_sync_full ? StoreSync::kFull : StoreSync::kNormal);
+  if (!store.ok()) return store.status();
+  store_ = *std::move(store);
+  // Files uploaded before a restart stay usable, and jobs go on. (No other thread runs yet;
+  // the lock is for the analysis, which cannot know that.)
   {
     MutexLock lock(&mu_);
     for (const auto& entry : fs::directory_iterator(options_.data_dir / "blobs", ec)) {
@@ -92,6 +106,7 @@ absl::Status Coordinator::Impl::Start() {
       }
     }
     stats_.set_files_stored(int64_t(blobs_.size()));
+    if (absl::Status recovered = RecoverLocked(); !recovered.ok()) return recovered;
   }
 
   if (options_.listen.empty() && !options_.worker_listen.empty()) {
@@ -172,6 +187,50 @@ absl::Status Coordinator::Impl::Start() {
   ticker_ = std::thread([this] { TickerLoop(); });
   finisher_ = std::thread([this] { FinisherLoop(); });
   spdlog::info("event=coordinator_started port={} {}", port_, options_.ToString());
+  return absl::OkStatus();
+}
+
+absl::Status Coordinator::Impl::RecoverLocked() {
+  const absl::Time start = absl::Now();
+  absl::StatusOr<std::vector<std::pair<std::string, std::string>>> users = store_->LoadBlobUsers();
+  if (!users.ok()) return users.status();
+  for (auto& [digest, user] : *users) blob_users_[digest].insert(std::move(user));
+  absl::StatusOr<std::vector<RecoveredJob>> jobs = store_->LoadJobs();
+  if (!jobs.ok()) return jobs.status();
+  int64_t unfinished = 0, tiles = 0;
+  for (RecoveredJob& recovered : *jobs) {
+    JobRecord& job = jobs_.Insert(std::move(recovered.record));
+    if (IsTerminal(job.state)) continue;
+    ++unfinished;
+    tiles += int64_t(recovered.stored_tiles.size());
+    memory_reserved_ += JobMemoryBytes(job.spec, job.tiles_total);
+    std::vector<TileRect> rects =
+        OrderTilesCenterOut(job.spec.settings.width, job.spec.settings.height, job.spec.tile_size);
+    if (int64_t(rects.size()) != job.tiles_total) {
+      // Not a record this coordinator wrote; nothing sensible can be resumed from it.
+      (void)jobs_.Transition(job, JobState::kFailed, options_.clock(),
+                             "job store: the stored tile count does not match the job's size");
+      PersistLocked(job);
+      memory_reserved_ -= JobMemoryBytes(job.spec, job.tiles_total);
+      continue;
+    }
+    if (job.state == JobState::kQueued && job.tiles_done > 0) {
+      (void)jobs_.Transition(job, JobState::kRunning, options_.clock());
+      PersistLocked(job);
+    }
+    if (job.tiles_done == job.tiles_total) {
+      to_finish_.push_back(job.number);  // Stopped while its image was being written.
+    } else {
+      scheduler_.AddJob(job.number, job.spec.priority, std::move(rects), recovered.stored_tiles);
+    }
+    spdlog::info("event=job_recovered job={} state={} tiles_stored={}/{}", job.id,
+                 JobStateName(job.state), job.tiles_done, job.tiles_total);
+  }
+  stats_.set_jobs_recovered(unfinished);
+  stats_.set_tiles_recovered(tiles);
+  spdlog::info("event=store_opened file={} jobs={} unfinished={} tiles_recovered={} seconds={:.3f}",
+               (options_.data_dir / "jobs.db").string(), jobs_.size(), unfinished, tiles,
+               absl::ToDoubleSeconds(absl::Now() - start));
   return absl::OkStatus();
 }
 
@@ -295,10 +354,10 @@ void Coordinator::Impl::OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& mes
   // New assignments go out before the pasting, so the worker stays busy meanwhile.
   sends.Flush();
   if (accepted.empty()) return;
-  PasteTiles(accepted);
+  StoreTiles(accepted);
   {
     MutexLock lock(&mu_);
-    CountPastedLocked(accepted, &sends);
+    CountStoredLocked(accepted, &sends);
   }
   sends.Flush();
 }
@@ -319,7 +378,17 @@ void Coordinator::Impl::RegisterLocked(WorkerConn* conn, const v1::RegisterWorke
     return;
   }
   const absl::Time now = options_.clock();
-  const WorkerNumber number = next_worker_++;
+  // Numbers (and so worker ids) continue across restarts: job records name their renderers.
+  absl::StatusOr<uint64_t> next = store_->NextWorkerNumber();
+  if (!next.ok()) {
+    spdlog::error("event=store_error op=number_worker error=\"{}\"",
+                  std::string(next.status().message()));
+    sends->closes.emplace_back(
+        conn->shared_from_this(),
+        grpc::Status(grpc::StatusCode::UNAVAILABLE, std::string(next.status().message())));
+    return;
+  }
+  const WorkerNumber number = *next;
   registered_[conn] = number;
   WorkerRecord& record = workers_[number];
   record.conn = conn->shared_from_this();
@@ -350,6 +419,7 @@ void Coordinator::Impl::AssignLocked(WorkerNumber number, WorkerRecord& worker, 
     if (job == nullptr) continue;
     if (job->state == JobState::kQueued) {
       (void)jobs_.Transition(*job, JobState::kRunning, now);
+      PersistLocked(*job);
       spdlog::info("event=job_started job={} queued_seconds={:.3f}", job->id,
                    absl::ToDoubleSeconds(now - job->create_time));
     }
@@ -478,17 +548,14 @@ void Coordinator::Impl::AcceptResultsLocked(WorkerRecord& worker, WorkerNumber n
     }
     auto result = scheduler_.Complete(number, ref, now);
     if (result.outcome != TileScheduler::CompleteResult::kAccepted) continue;
-    auto assembler = assemblers_.find(job->number);
-    if (assembler == assemblers_.end()) continue;
     AcceptedTile& tile = accepted->emplace_back();
     tile.job = job->number;
+    tile.index = r.tile_index();
     tile.worker = number;
     tile.worker_id = worker.id;
     tile.rect = rect;
     tile.rgba = std::move(*r.mutable_rgba());
-    tile.precision = job->spec.tile_precision;
     tile.rays = wire::FromProto(r.rays());
-    tile.assembler = assembler->second;
     auto [wb, we] = watchers_.equal_range(job->number);
     for (auto it = wb; it != we; ++it) {
       if (it->second.watcher->include_tiles) tile.preview_watchers.push_back(it->second.watcher);
@@ -508,26 +575,41 @@ void Coordinator::Impl::AcceptResultsLocked(WorkerRecord& worker, WorkerNumber n
   AssignLocked(number, worker, now, sends);
 }
 
-// The heavy part, without mu_: decode, copy into the framebuffer (under the job's assembler's
-// own lock), copy for preview watchers. A job cancelled meanwhile still owns its assembler
-// through the shared_ptr; the paste lands in a framebuffer nobody reads.
-void Coordinator::Impl::PasteTiles(std::vector<AcceptedTile>& accepted) {
+// The heavy part, without mu_: store the tiles (one transaction per job and message), copy them
+// for preview watchers. A tile counts as done only once it is stored: a coordinator killed
+// before that renders it again after its restart.
+void Coordinator::Impl::StoreTiles(std::vector<AcceptedTile>& accepted) {
+  std::vector<StoredTile> batch;
+  for (size_t begin = 0; begin < accepted.size();) {
+    size_t end = begin;
+    batch.clear();
+    for (; end < accepted.size() && accepted[end].job == accepted[begin].job; ++end) {
+      const AcceptedTile& t = accepted[end];
+      batch.push_back({t.index, t.rect, t.worker_id, t.rays, t.rgba});
+    }
+    const absl::Status stored = store_->PutTiles(accepted[begin].job, batch);
+    for (size_t i = begin; i < end; ++i) accepted[i].stored = stored;
+    begin = end;
+  }
   for (AcceptedTile& tile : accepted) {
-    tile.pasted = tile.assembler->PasteBytes(tile.rect, tile.rgba, tile.precision);
-    if (!tile.pasted.ok()) continue;
+    if (!tile.stored.ok()) continue;
     for (const auto& watcher : tile.preview_watchers) watcher->AddTile(tile.rect, tile.rgba);
   }
 }
 
-void Coordinator::Impl::CountPastedLocked(std::vector<AcceptedTile>& accepted, Sends* sends) {
+void Coordinator::Impl::CountStoredLocked(std::vector<AcceptedTile>& accepted, Sends* sends) {
   for (AcceptedTile& tile : accepted) {
     JobRecord* job = jobs_.Find(tile.job);
-    if (job == nullptr || IsTerminal(job->state)) continue;  // Cancelled or failed meanwhile.
-    if (!tile.pasted.ok()) {
-      EndJobLocked(
-          *job, JobState::kFailed,
-          absl::StrCat("worker ", tile.worker_id, " sent a bad tile: ", tile.pasted.message()),
-          sends);
+    if (job == nullptr || IsTerminal(job->state)) {
+      // Cancelled or failed meanwhile: its tiles may have been dropped before these landed.
+      if (tile.stored.ok()) to_purge_.push_back({tile.job, false, {}});
+      continue;
+    }
+    if (!tile.stored.ok()) {
+      spdlog::error("event=store_error op=put_tiles job={} error=\"{}\"", job->id,
+                    std::string(tile.stored.message()));
+      EndJobLocked(*job, JobState::kFailed, absl::StrCat("storing tiles: ", tile.stored.message()),
+                   sends);
       PumpLocked(options_.clock(), sends);
       continue;
     }
@@ -535,6 +617,7 @@ void Coordinator::Impl::CountPastedLocked(std::vector<AcceptedTile>& accepted, S
     // completion below must hold in every state: no job may stay QUEUED with all tiles done.
     if (job->state == JobState::kQueued) {
       (void)jobs_.Transition(*job, JobState::kRunning, options_.clock());
+      PersistLocked(*job);
     }
     ++job->tiles_done;
     job->rays += tile.rays;
@@ -542,12 +625,13 @@ void Coordinator::Impl::CountPastedLocked(std::vector<AcceptedTile>& accepted, S
     if (auto worker = workers_.find(tile.worker); worker != workers_.end()) {
       ++worker->second.tiles_credited;
     }
-    // Each tile is accepted once, so the count reaches the total only after the last paste.
+    // Each tile is accepted once, so the count reaches the total only after the last store.
     if (job->tiles_done == job->tiles_total) {
       to_finish_.push_back(job->number);
       cv_.SignalAll();
     }
   }
+  if (!to_purge_.empty()) cv_.SignalAll();
 }
 
 void Coordinator::Impl::RemoveWorkerLocked(WorkerNumber number, bool lost, const char* reason) {
@@ -616,6 +700,10 @@ void Coordinator::Impl::TickerLoop() {
       SendLocked(wit->second, std::move(msg), &sends);
     }
     PumpLocked(now, &sends);
+    if (now >= next_retention_check_) {
+      next_retention_check_ = now + absl::Seconds(1);
+      ExpireJobsLocked(now);
+    }
     // Progress for watchers that are due (or whose job just ended).
     std::vector<std::tuple<std::shared_ptr<Watcher>, v1::JobStatus, bool>> offers;
     for (auto& [number, entry] : watchers_) {
@@ -637,32 +725,115 @@ void Coordinator::Impl::TickerLoop() {
   mu_.Unlock();
 }
 
+void Coordinator::Impl::ExpireJobsLocked(absl::Time now) {
+  const std::vector<const JobRecord*> finished = jobs_.FinishedOldestFirst();
+  const size_t over_count = finished.size() > size_t(options_.retain_jobs)
+                                ? finished.size() - size_t(options_.retain_jobs)
+                                : 0;
+  int64_t expired = 0;
+  for (size_t i = 0; i < finished.size(); ++i) {
+    const JobRecord& job = *finished[i];
+    if (i >= over_count && now - job.end_time < options_.retain_age) break;
+    // A client still watching it gets its final state from the watcher's last message.
+    to_purge_.push_back({job.number, true, job.image_path});
+    jobs_.Erase(job.number);
+    ++expired;
+  }
+  if (expired == 0) return;
+  stats_.set_jobs_expired(stats_.jobs_expired() + expired);
+  cv_.SignalAll();
+}
+
+void Coordinator::Impl::RunPurge(const Purge& purge) {
+  const absl::Status dropped =
+      purge.whole_job ? store_->DeleteJob(purge.job) : store_->DeleteTiles(purge.job);
+  if (!dropped.ok()) {
+    spdlog::error("event=store_error op=purge job_number={} error=\"{}\"", purge.job,
+                  std::string(dropped.message()));
+  }
+  if (!purge.image_path.empty()) {
+    std::error_code ec;
+    fs::remove(purge.image_path, ec);
+  }
+}
+
+absl::Status Coordinator::Impl::AssembleImage(JobNumber number, const JobSpec& spec,
+                                              const fs::path& path) {
+  // Written beside its final name and renamed: a coordinator stopped half-way leaves no image
+  // that looks finished, and the job (still RUNNING in the store) is assembled again.
+  const fs::path partial = path.string() + ".part";
+  absl::StatusOr<std::unique_ptr<ImageBandWriter>> writer =
+      ImageBandWriter::Open(partial, spec.format, spec.settings.width, spec.settings.height);
+  if (!writer.ok()) return writer.status();
+  BandAssembler bands(spec.settings.width, spec.settings.height, spec.tile_size,
+                      spec.tile_precision, [&](int y, int rows, std::span<const float> rgba) {
+                        return (*writer)->WriteRows(y, rows, rgba);
+                      });
+  absl::Status status = store_->ReadTiles(
+      number,
+      [&](const TileRect& rect, std::string_view pixels) { return bands.Add(rect, pixels); });
+  if (status.ok()) status = bands.Finish();
+  const absl::Status closed = (*writer)->Close();
+  if (status.ok()) status = closed;
+  std::error_code ec;
+  if (status.ok()) {
+    fs::rename(partial, path, ec);
+    if (ec)
+      status = absl::InternalError(absl::StrCat("renaming ", partial.string(), ": ", ec.message()));
+  }
+  if (!status.ok()) fs::remove(partial, ec);
+  return status;
+}
+
 void Coordinator::Impl::FinisherLoop() {
   mu_.Lock();
+  int64_t purged_since_compact = 0;
   while (true) {
-    while (!stopping_ && to_finish_.empty()) cv_.Wait(&mu_);
+    while (!stopping_ && to_finish_.empty() && to_purge_.empty()) {
+      if (purged_since_compact > 0) {
+        // Idle: give the space of what was dropped back to the file system.
+        purged_since_compact = 0;
+        mu_.Unlock();
+        if (absl::Status s = store_->Compact(); !s.ok()) {
+          spdlog::warn("event=store_error op=compact error=\"{}\"", std::string(s.message()));
+        }
+        mu_.Lock();
+        continue;
+      }
+      cv_.Wait(&mu_);
+    }
     if (stopping_) break;
+    if (to_finish_.empty()) {
+      const Purge purge = std::move(to_purge_.front());
+      to_purge_.pop_front();
+      mu_.Unlock();
+      RunPurge(purge);
+      ++purged_since_compact;
+      mu_.Lock();
+      continue;
+    }
     const JobNumber number = to_finish_.front();
     to_finish_.pop_front();
     JobRecord* job = jobs_.Find(number);
-    auto ait = assemblers_.find(number);
-    if (job == nullptr || job->state != JobState::kRunning || ait == assemblers_.end()) continue;
-    std::shared_ptr<FrameAssembler> assembler = std::move(ait->second);
-    assemblers_.erase(ait);
-    const ImageFormat format = job->spec.format;
+    if (job == nullptr || job->state != JobState::kRunning) continue;
+    const JobSpec spec = job->spec;
     const fs::path path =
-        options_.data_dir / "images" / absl::StrCat(job->id, ImageFormatExtension(format));
+        options_.data_dir / "images" / absl::StrCat(job->id, ImageFormatExtension(spec.format));
     mu_.Unlock();
-    // Encoding a large image takes a while; no RPC waits on it and mu_ is free meanwhile.
-    // Every accepted tile was pasted before the job was queued here.
-    const Image image = assembler->TakeImage();
-    assembler.reset();
-    absl::Status written = WriteImage(image, path, format);
+    // Assembling and encoding a large image takes a while; no RPC waits on it and mu_ is free
+    // meanwhile. Every accepted tile was stored before the job was queued here.
+    const absl::Time start = absl::Now();
+    absl::Status written = AssembleImage(number, spec, path);
     std::error_code ec;
     const int64_t size = written.ok() ? int64_t(fs::file_size(path, ec)) : 0;
     mu_.Lock();
     job = jobs_.Find(number);
-    if (job == nullptr || job->state != JobState::kRunning) continue;  // Cancelled meanwhile.
+    if (job == nullptr || job->state != JobState::kRunning) {  // Cancelled meanwhile.
+      fs::remove(path, ec);
+      continue;
+    }
+    spdlog::info("event=image_written job={} bytes={} seconds={:.3f} error=\"{}\"", job->id, size,
+                 absl::ToDoubleSeconds(absl::Now() - start), std::string(written.message()));
     Sends sends;
     if (written.ok()) {
       job->image_path = path.string();
@@ -687,6 +858,13 @@ absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Start(CoordinatorOptio
   }
   if (options.max_unfinished_jobs < 1) {
     return absl::InvalidArgumentError("--max-queued-jobs: must be >= 1");
+  }
+  if (options.memory_budget_bytes < 1) {
+    return absl::InvalidArgumentError("--memory-budget-mb: must be >= 1");
+  }
+  if (options.retain_jobs < 0) return absl::InvalidArgumentError("--retain-jobs: must be >= 0");
+  if (options.retain_age < absl::ZeroDuration()) {
+    return absl::InvalidArgumentError("--retain-hours: must be >= 0");
   }
   auto impl = std::make_unique<Impl>(std::move(options));
   if (absl::Status s = impl->Start(); !s.ok()) return s;

@@ -38,13 +38,22 @@ struct CoordinatorOptions {
   bool no_auth = false;
   std::filesystem::path users_file;
   std::filesystem::path worker_token_file;
-  std::filesystem::path data_dir;  // Uploaded files and images; empty: a fresh temp dir.
-  int default_tile_size = 32;      // Pixels, for jobs that leave tile_size at 0.
-  int64_t max_image_pixels = int64_t(1) << 26;  // width * height; RESOURCE_EXHAUSTED above.
+  // Uploaded files, the job store (jobs.db) and images; a coordinator started again on the same
+  // folder resumes its jobs. Empty: a fresh temp dir, removed at exit.
+  std::filesystem::path data_dir;
+  bool store_sync_full = false;  // Each store commit waits for the disk (--store-sync full).
+  int default_tile_size = 32;    // Pixels, for jobs that leave tile_size at 0.
+  int64_t max_image_pixels = int64_t(1) << 28;  // width * height; RESOURCE_EXHAUSTED above.
   int64_t max_tile_pixels = int64_t(1) << 22;   // One tile must fit one message.
   int64_t max_tiles_per_job = int64_t(1) << 22;
   int64_t max_bundle_bytes = int64_t(2) << 30;  // Per file and per bundle.
   int max_unfinished_jobs = 64;                 // QUEUED + RUNNING; RESOURCE_EXHAUSTED above.
+  // Memory held for unfinished jobs (scheduler state, the band of an image being assembled);
+  // a job that does not fit is refused with RESOURCE_EXHAUSTED naming the budget.
+  int64_t memory_budget_bytes = int64_t(2) << 30;
+  // Retention of finished jobs and their images: at most this many, none older than this.
+  int retain_jobs = 1000;
+  absl::Duration retain_age = absl::Hours(24 * 7);
   absl::Duration heartbeat_timeout = absl::Seconds(6);
   absl::Duration tile_lease = absl::Seconds(120);
   absl::Duration window_target = absl::Milliseconds(50);

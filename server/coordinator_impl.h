@@ -1,9 +1,10 @@
 // Internal to the coordinator: the state behind Coordinator and the gRPC reactors that drive it.
 // Locking: Impl::mu_ guards all job/scheduler/worker state and is held only for bookkeeping.
-// Reactors have their own small mutex for their write queue and each job's FrameAssembler has
-// its own for its framebuffer; the order is always mu_ before those, and no gRPC Start*/Finish
-// call, tile decode, paste or preview copy happens while mu_ is held (sends are collected and
-// flushed after unlocking; tiles are pasted between two short critical sections).
+// Reactors have their own small mutex for their write queue and the job store has its own; the
+// order is always mu_ before those, and no gRPC Start*/Finish call, tile store, image assembly
+// or preview copy happens while mu_ is held (sends are collected and flushed after unlocking;
+// tiles are stored between two short critical sections). Under mu_ the store only takes small
+// writes: a new job, a state change, an upload's owner.
 #pragma once
 
 #include <grpcpp/grpcpp.h>
@@ -21,7 +22,7 @@
 #include "common/sync/sync.h"
 #include "server/auth.h"
 #include "server/coordinator.h"
-#include "server/frame_assembler.h"
+#include "server/job_store.h"
 #include "server/job_table.h"
 #include "server/tile_scheduler.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
@@ -228,19 +229,24 @@ class Coordinator::Impl {
     std::vector<std::pair<std::shared_ptr<WorkerConn>, grpc::Status>> closes;
     void Flush();
   };
-  // A tile the scheduler accepted, on its way into the job's framebuffer. Collected under mu_,
-  // pasted (and copied to the job's preview watchers) without it, then counted under mu_.
+  // A tile the scheduler accepted, on its way into the job store. Collected under mu_, stored
+  // (and copied to the job's preview watchers) without it, then counted under mu_.
   struct AcceptedTile {
     JobNumber job = 0;
+    int32_t index = 0;
     WorkerNumber worker = 0;
     std::string worker_id;
     TileRect rect;
     std::string rgba;
-    TilePrecision precision = TilePrecision::kFloat32;
     RenderStats rays;
-    std::shared_ptr<FrameAssembler> assembler;
     std::vector<std::shared_ptr<Watcher>> preview_watchers;
-    absl::Status pasted;
+    absl::Status stored;
+  };
+  // Store work for the finisher thread, off every RPC's path.
+  struct Purge {
+    JobNumber job = 0;
+    bool whole_job = false;  // Retention: the record and image too, not only the tiles.
+    std::string image_path;
   };
 
   void RegisterLocked(WorkerConn* conn, const v1::RegisterWorker& reg, Sends* sends)
@@ -253,9 +259,22 @@ class Coordinator::Impl {
   void WorkerFailedJobLocked(WorkerRecord& worker, WorkerNumber number,
                              const v1::JobFailure& failure, absl::Time now, Sends* sends)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
-  static void PasteTiles(std::vector<AcceptedTile>& accepted);
-  void CountPastedLocked(std::vector<AcceptedTile>& accepted, Sends* sends)
+  void StoreTiles(std::vector<AcceptedTile>& accepted);
+  void CountStoredLocked(std::vector<AcceptedTile>& accepted, Sends* sends)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Writes the job's record to the store; a failure is logged (the job goes on in memory, and
+  // after a restart resumes from the last record that was written).
+  void PersistLocked(const JobRecord& job) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Memory the coordinator holds for an unfinished job (docs/operations.md, memory budget).
+  static int64_t JobMemoryBytes(const JobSpec& spec, int64_t tiles);
+  // Takes over the store's jobs at start: unfinished ones are scheduled again without their
+  // stored tiles.
+  absl::Status RecoverLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Retention: removes finished jobs past --retain-jobs or --retain-hours.
+  void ExpireJobsLocked(absl::Time now) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // The finisher's work for one job: stored tiles -> image file, band by band.
+  absl::Status AssembleImage(JobNumber job, const JobSpec& spec, const std::filesystem::path& path);
+  void RunPurge(const Purge& purge);
   void AssignLocked(WorkerNumber number, WorkerRecord& worker, absl::Time now, Sends* sends)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void PumpLocked(absl::Time now, Sends* sends) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
@@ -295,17 +314,21 @@ class Coordinator::Impl {
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   JobTable jobs_ ABSL_GUARDED_BY(mu_);
   TileScheduler scheduler_ ABSL_GUARDED_BY(mu_);
-  std::map<JobNumber, std::shared_ptr<FrameAssembler>> assemblers_ ABSL_GUARDED_BY(mu_);
   std::map<WorkerNumber, WorkerRecord> workers_ ABSL_GUARDED_BY(mu_);
   // Every conn that registered, until its stream is done; a number missing from workers_ was
   // removed (lost or closed) and its stragglers are ignored.
   std::map<const WorkerConn*, WorkerNumber> registered_ ABSL_GUARDED_BY(mu_);
-  WorkerNumber next_worker_ ABSL_GUARDED_BY(mu_) = 1;
   std::multimap<JobNumber, WatcherEntry> watchers_ ABSL_GUARDED_BY(mu_);
   std::map<std::string, int64_t> blobs_ ABSL_GUARDED_BY(mu_);  // Digest -> stored bytes.
   // Who uploaded each blob: a blob exists for a user only if that user uploaded it.
   std::map<std::string, std::set<std::string>> blob_users_ ABSL_GUARDED_BY(mu_);
   std::deque<JobNumber> to_finish_ ABSL_GUARDED_BY(mu_);
+  std::deque<Purge> to_purge_ ABSL_GUARDED_BY(mu_);
+  // Sum of JobMemoryBytes over unfinished jobs, against options_.memory_budget_bytes.
+  int64_t memory_reserved_ ABSL_GUARDED_BY(mu_) = 0;
+  absl::Time next_retention_check_ ABSL_GUARDED_BY(mu_) = absl::InfinitePast();
+  // Thread-safe on its own; set in Start before any other thread runs.
+  std::unique_ptr<JobStore> store_;
   v1::CoordinatorStats stats_ ABSL_GUARDED_BY(mu_);
   std::thread ticker_;
   std::thread finisher_;

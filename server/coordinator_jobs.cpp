@@ -7,11 +7,16 @@
 #include <set>
 #include <system_error>
 
+#include "absl/strings/ascii.h"
+#include "absl/strings/escaping.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "common/rpc/digest.h"
 #include "common/types/bundle_path.h"
 #include "common/types/quality_presets.h"
 #include "common/wire/wire.h"
+#include "server/band_assembler.h"
 #include "server/coordinator_impl.h"
 
 namespace tilecast::server {
@@ -98,7 +103,13 @@ absl::Status Coordinator::Impl::CommitUpload(const Principal& caller, const fs::
   } else {
     fs::remove(temp, ec);
   }
-  blob_users_[digest].insert(caller.name);
+  if (auth_->enabled() && blob_users_[digest].insert(caller.name).second) {
+    // Who may use the file must survive a restart like the file itself.
+    if (absl::Status owner = store_->AddBlobUser(digest, caller.name); !owner.ok()) {
+      blob_users_[digest].erase(caller.name);
+      return owner;
+    }
+  }
   return absl::OkStatus();
 }
 
@@ -200,9 +211,7 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
         absl::StrCat("tile_size: tiles of ", tile_pixels, " pixels exceed the limit of ",
                      options_.max_tile_pixels, " pixels per tile message"));
   }
-  // In 64 bits: a tile_size near INT32_MAX must not overflow the rounding up.
-  const int64_t tiles = ((int64_t(s.width()) + spec->tile_size - 1) / spec->tile_size) *
-                        ((int64_t(s.height()) + spec->tile_size - 1) / spec->tile_size);
+  const int64_t tiles = TileCount(s.width(), s.height(), spec->tile_size);
   if (tiles > options_.max_tiles_per_job) {
     return absl::ResourceExhaustedError(absl::StrCat("tile_size: ", tiles,
                                                      " tiles exceed the limit of ",
@@ -222,6 +231,13 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
     return absl::InvalidArgumentError("label: at most 256 bytes");
   }
   spec->label = request.label();
+  if (request.request_id().size() > 64 ||
+      !std::all_of(request.request_id().begin(), request.request_id().end(), [](char c) {
+        return absl::ascii_isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' ||
+               c == '.';
+      })) {
+    return absl::InvalidArgumentError("request_id: 1..64 characters of [A-Za-z0-9_.-], or empty");
+  }
   spec->scene_path = bundle.scene_path();
   spec->bundle_digest = rpc::BundleDigest(bundle);
   return absl::OkStatus();
@@ -240,6 +256,15 @@ absl::Status Coordinator::Impl::SubmitJob(const Principal& caller,
   Sends sends;
   {
     MutexLock lock(&mu_);
+    // A retry of a submission that was accepted (its reply lost to a restart or a broken
+    // connection) gets the job the first one created, whatever has changed since.
+    if (!request.request_id().empty()) {
+      if (JobRecord* existing = jobs_.FindByRequest(caller.name, request.request_id())) {
+        response->set_job_id(existing->id);
+        FillStatusLocked(*existing, response->mutable_status());
+        return absl::OkStatus();
+      }
+    }
     // The limit counts the stored bytes, never the declared ones: a client that declares 0
     // must not slip a large bundle past --max-bundle-mb.
     int64_t total_bytes = 0;
@@ -267,27 +292,79 @@ absl::Status Coordinator::Impl::SubmitJob(const Principal& caller,
           "jobs: ", options_.max_unfinished_jobs,
           " queued or running jobs is the coordinator's limit (--max-queued-jobs); retry later"));
     }
+    const int64_t tiles_total =
+        TileCount(spec.settings.width, spec.settings.height, spec.tile_size);
+    const int64_t memory = JobMemoryBytes(spec, tiles_total);
+    constexpr int64_t kMiB = int64_t(1) << 20;
+    if (memory > options_.memory_budget_bytes - memory_reserved_) {
+      stats_.set_jobs_refused_memory(stats_.jobs_refused_memory() + 1);
+      const bool never = memory > options_.memory_budget_bytes;
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "memory: the job needs ", (memory + kMiB - 1) / kMiB, " MiB of coordinator memory (",
+          tiles_total, " tiles, ", spec.settings.width, "-pixel bands), ",
+          never ? "more than the whole"
+                : absl::StrCat((options_.memory_budget_bytes - memory_reserved_) / kMiB,
+                               " MiB left of the"),
+          " memory budget of ", options_.memory_budget_bytes / kMiB, " MiB (--memory-budget-mb)",
+          never ? "; use larger tiles or a larger budget" : "; retry later"));
+    }
     const absl::Time now = options_.clock();
+    // The big allocation comes first, so that running out of memory leaves nothing behind.
     std::vector<TileRect> tiles =
         OrderTilesCenterOut(spec.settings.width, spec.settings.height, spec.tile_size);
-    const int width = spec.settings.width, height = spec.settings.height;
-    JobRecord& job = jobs_.Create(std::move(spec), int64_t(tiles.size()), now);
-    job.owner = caller.name;
-    assemblers_[job.number] = std::make_shared<FrameAssembler>(width, height);
+    JobRecord record = jobs_.NewRecord(std::move(spec), tiles_total, now);
+    record.owner = caller.name;
+    record.request_id = request.request_id();
+    // Stored before anything in memory changes: a job is accepted once it is durable, and a
+    // store that refuses it leaves nothing behind.
+    absl::StatusOr<uint64_t> number = store_->InsertJob(record);
+    if (!number.ok()) {
+      spdlog::error("event=store_error op=insert_job error=\"{}\"",
+                    std::string(number.status().message()));
+      if (number.status().code() == absl::StatusCode::kAlreadyExists) return number.status();
+      return absl::Status(number.status().code() == absl::StatusCode::kResourceExhausted
+                              ? absl::StatusCode::kResourceExhausted
+                              : absl::StatusCode::kUnavailable,
+                          absl::StrCat("job store: ", number.status().message()));
+    }
+    record.number = *number;
+    JobRecord& job = jobs_.Insert(std::move(record));
+    memory_reserved_ += memory;
     scheduler_.AddJob(job.number, job.spec.priority, std::move(tiles));
     stats_.set_jobs_submitted(stats_.jobs_submitted() + 1);
     spdlog::info(
         "event=job_submitted job={} owner={} scene={} size={}x{} spp={} depth={} tile={} "
-        "tiles={} priority={} tile_precision={} bundle={}",
-        job.id, job.owner, job.spec.scene_path, width, height, job.spec.settings.spp,
-        job.spec.settings.max_depth, job.spec.tile_size, job.tiles_total, job.spec.priority,
-        TilePrecisionName(job.spec.tile_precision), job.spec.bundle_digest.substr(0, 12));
+        "tiles={} priority={} tile_precision={} bundle={} memory_bytes={}",
+        job.id, job.owner, job.spec.scene_path, job.spec.settings.width, job.spec.settings.height,
+        job.spec.settings.spp, job.spec.settings.max_depth, job.spec.tile_size, job.tiles_total,
+        job.spec.priority, TilePrecisionName(job.spec.tile_precision),
+        job.spec.bundle_digest.substr(0, 12), memory);
     PumpLocked(now, &sends);
     response->set_job_id(job.id);
     FillStatusLocked(job, response->mutable_status());
   }
   sends.Flush();
   return absl::OkStatus();
+}
+
+int64_t Coordinator::Impl::JobMemoryBytes(const JobSpec& spec, int64_t tiles) {
+  // Measured shape of the scheduler's per-tile state (rectangle, done and queued flags, queue
+  // entry, plus slack for the outstanding map), the band the finisher fills when the job's image
+  // is assembled, one decoded tile, and the record itself.
+  constexpr int64_t kSchedulerBytesPerTile = 48;
+  constexpr int64_t kRecordBytes = 16 << 10;
+  const int64_t tile_pixels = int64_t(std::min(spec.tile_size, spec.settings.width)) *
+                              std::min(spec.tile_size, spec.settings.height);
+  return kRecordBytes + tiles * kSchedulerBytesPerTile +
+         BandAssembler::BandBytes(spec.settings.width, spec.settings.height, spec.tile_size) +
+         tile_pixels * 4 * int64_t(sizeof(float));
+}
+
+void Coordinator::Impl::PersistLocked(const JobRecord& job) {
+  if (absl::Status s = store_->UpdateJob(job); !s.ok()) {
+    spdlog::error("event=store_error op=update_job job={} error=\"{}\"", job.id,
+                  std::string(s.message()));
+  }
 }
 
 void Coordinator::Impl::FillStatusLocked(const JobRecord& job, v1::JobStatus* st) {
@@ -350,24 +427,69 @@ absl::Status Coordinator::Impl::GetJob(const Principal& caller, const v1::GetJob
   return absl::OkStatus();
 }
 
+namespace {
+
+// Page tokens name the first job number of the next page and the state filter they were issued
+// for; a token used with another filter, or not made here, is refused rather than guessed at.
+std::string PageToken(uint64_t below, uint32_t state_mask) {
+  return absl::WebSafeBase64Escape(absl::StrCat("jobs:", below, ":", state_mask));
+}
+
+bool ParsePageToken(const std::string& token, uint32_t state_mask, uint64_t* below) {
+  std::string text;
+  if (!absl::WebSafeBase64Unescape(token, &text)) return false;
+  std::vector<std::string> parts = absl::StrSplit(text, ':');
+  uint32_t mask = 0;
+  return parts.size() == 3 && parts[0] == "jobs" && absl::SimpleAtoi(parts[1], below) &&
+         absl::SimpleAtoi(parts[2], &mask) && mask == state_mask && *below > 0;
+}
+
+}  // namespace
+
 absl::Status Coordinator::Impl::ListJobs(const Principal& caller,
                                          const v1::ListJobsRequest& request,
                                          v1::ListJobsResponse* response) {
-  std::set<int> states(request.states().begin(), request.states().end());
-  MutexLock lock(&mu_);
-  for (const JobRecord* job : jobs_.NewestFirst()) {
-    if (!states.empty() && !states.contains(wire::ToProto(job->state))) continue;
-    if (!caller.admin() && job->owner != caller.name) continue;
-    FillStatusLocked(*job, response->add_jobs());
+  uint32_t state_mask = 0;
+  for (int state : request.states()) {
+    if (state < 0 || state >= 32) {
+      return absl::InvalidArgumentError(absl::StrCat("states: ", state, " is not a JobState"));
+    }
+    state_mask |= uint32_t(1) << state;
   }
+  if (request.page_size() < 0 || request.page_size() > 1000) {
+    return absl::InvalidArgumentError("page_size: must be in [0, 1000] (0: 100)");
+  }
+  const int page_size = request.page_size() == 0 ? 100 : request.page_size();
+  uint64_t below = std::numeric_limits<uint64_t>::max();
+  if (!request.page_token().empty() && !ParsePageToken(request.page_token(), state_mask, &below)) {
+    return absl::InvalidArgumentError(
+        "page_token: not a next_page_token of ListJobs with the same states");
+  }
+  MutexLock lock(&mu_);
+  jobs_.VisitNewestFirst(below, [&](const JobRecord& job) {
+    if (state_mask != 0 && (state_mask & (uint32_t(1) << wire::ToProto(job.state))) == 0) {
+      return true;
+    }
+    if (!caller.admin() && job.owner != caller.name) return true;
+    if (response->jobs_size() == page_size) {
+      // One more matches: the next page starts with it.
+      response->set_next_page_token(PageToken(job.number + 1, state_mask));
+      return false;
+    }
+    FillStatusLocked(job, response->add_jobs());
+    return true;
+  });
   return absl::OkStatus();
 }
 
 void Coordinator::Impl::EndJobLocked(JobRecord& job, JobState to, std::string error, Sends* sends) {
   const absl::Time now = options_.clock();
   if (!jobs_.Transition(job, to, now, std::move(error)).ok()) return;
+  PersistLocked(job);
   scheduler_.RemoveJob(job.number);
-  assemblers_.erase(job.number);
+  memory_reserved_ -= JobMemoryBytes(job.spec, job.tiles_total);
+  // Its tiles are of no more use (a COMPLETED job's are in its image); the finisher drops them.
+  to_purge_.push_back({job.number, false, {}});
   // Every worker that saw the job drops what it still holds of it and forgets it.
   for (auto& [n, worker] : workers_) {
     if (worker.known_jobs.erase(job.number) == 0) continue;

@@ -363,7 +363,16 @@ grpc::ServerUnaryReactor* RenderServiceImpl::SubmitJob(grpc::CallbackServerConte
                                                        v1::SubmitJobResponse* response) {
   absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
   if (!caller.ok()) return FinishUnary(context, caller.status());
-  absl::Status s = impl_->SubmitJob(*caller, *request, response);
+  absl::Status s;
+  try {
+    s = impl_->SubmitJob(*caller, *request, response);
+  } catch (const std::bad_alloc&) {
+    // gRPC would answer an escaped exception with UNKNOWN/UNIMPLEMENTED and no message.
+    response->Clear();
+    s = absl::ResourceExhaustedError(
+        "memory: the coordinator ran out of memory accepting the job; lower "
+        "--memory-budget-mb below the memory it may use");
+  }
   if (!s.ok())
     spdlog::info("event=submit_rejected code={} error=\"{}\"", int(s.code()),
                  std::string(s.message()));

@@ -2,7 +2,9 @@
 
 #include <sys/random.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <iterator>
 
 #include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
@@ -51,19 +53,45 @@ std::string NewJobId() {
 
 }  // namespace
 
-JobRecord& JobTable::Create(JobSpec spec, int64_t tiles_total, absl::Time now) {
-  auto job = std::make_unique<JobRecord>();
-  job->number = next_number_++;
+JobRecord JobTable::NewRecord(JobSpec spec, int64_t tiles_total, absl::Time now) const {
+  JobRecord job;
   do {
-    job->id = NewJobId();
-  } while (by_id_.contains(job->id));
-  job->spec = std::move(spec);
-  job->create_time = now;
-  job->tiles_total = tiles_total;
+    job.id = NewJobId();
+  } while (by_id_.contains(job.id));
+  job.spec = std::move(spec);
+  job.create_time = now;
+  job.tiles_total = tiles_total;
+  return job;
+}
+
+JobRecord& JobTable::Insert(JobRecord record) {
+  auto job = std::make_unique<JobRecord>(std::move(record));
   JobRecord& ref = *job;
   by_id_[job->id] = job->number;
+  if (!job->request_id.empty()) by_request_[{job->owner, job->request_id}] = job->number;
   jobs_[job->number] = std::move(job);
   return ref;
+}
+
+JobRecord& JobTable::Create(JobSpec spec, int64_t tiles_total, absl::Time now) {
+  JobRecord job = NewRecord(std::move(spec), tiles_total, now);
+  job.number = jobs_.empty() ? 1 : jobs_.rbegin()->first + 1;
+  return Insert(std::move(job));
+}
+
+void JobTable::Erase(uint64_t number) {
+  auto it = jobs_.find(number);
+  if (it == jobs_.end()) return;
+  by_id_.erase(it->second->id);
+  if (!it->second->request_id.empty()) {
+    by_request_.erase({it->second->owner, it->second->request_id});
+  }
+  jobs_.erase(it);
+}
+
+JobRecord* JobTable::FindByRequest(std::string_view owner, std::string_view request_id) {
+  auto it = by_request_.find(std::pair<std::string, std::string>(owner, request_id));
+  return it == by_request_.end() ? nullptr : Find(it->second);
 }
 
 JobRecord* JobTable::Find(std::string_view id) {
@@ -92,6 +120,24 @@ int64_t JobTable::CountUnfinished() const {
   int64_t n = 0;
   for (const auto& [number, job] : jobs_) n += IsTerminal(job->state) ? 0 : 1;
   return n;
+}
+
+void JobTable::VisitNewestFirst(uint64_t below,
+                                const std::function<bool(const JobRecord&)>& visit) const {
+  for (auto it = std::make_reverse_iterator(jobs_.lower_bound(below)); it != jobs_.rend(); ++it) {
+    if (!visit(*it->second)) return;
+  }
+}
+
+std::vector<const JobRecord*> JobTable::FinishedOldestFirst() const {
+  std::vector<const JobRecord*> out;
+  for (const auto& [number, job] : jobs_) {
+    if (IsTerminal(job->state)) out.push_back(job.get());
+  }
+  std::stable_sort(out.begin(), out.end(), [](const JobRecord* a, const JobRecord* b) {
+    return a->end_time < b->end_time;
+  });
+  return out;
 }
 
 std::vector<const JobRecord*> JobTable::NewestFirst() const {

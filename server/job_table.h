@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -50,7 +51,8 @@ struct JobRecord {
   uint64_t number = 0;
   std::string id;  // "job-" + 32 random lowercase hex digits (unguessable).
   JobSpec spec;
-  std::string owner;  // The authenticated user that submitted it ("" with --no-auth).
+  std::string owner;       // The authenticated user that submitted it ("" with --no-auth).
+  std::string request_id;  // The client's idempotency key (SubmitJobRequest.request_id) or "".
   JobState state = JobState::kQueued;
   std::string error;  // Set for FAILED.
   absl::Time create_time = absl::InfinitePast();
@@ -69,19 +71,32 @@ struct JobRecord {
 
 class JobTable {
  public:
+  // A new QUEUED record with a fresh id, not yet in the table and without a number (the job
+  // store hands out numbers, so that none is reused after a restart).
+  JobRecord NewRecord(JobSpec spec, int64_t tiles_total, absl::Time now) const;
+  // Adds a record whose number is not in the table yet (a new job or one from the store).
+  JobRecord& Insert(JobRecord record);
+  // NewRecord + Insert with the next number after the largest in the table (tests).
   JobRecord& Create(JobSpec spec, int64_t tiles_total, absl::Time now);
+  void Erase(uint64_t number);
   JobRecord* Find(std::string_view id);
   JobRecord* Find(uint64_t number);
+  JobRecord* FindByRequest(std::string_view owner, std::string_view request_id);
   // Moves the job along the life cycle, stamping start/end times. FAILED_PRECONDITION (and no
   // change) for an edge that does not exist.
   absl::Status Transition(JobRecord& job, JobState to, absl::Time now, std::string error = {});
   int64_t CountUnfinished() const;  // QUEUED + RUNNING.
+  size_t size() const { return jobs_.size(); }
   std::vector<const JobRecord*> NewestFirst() const;
+  // Jobs with a number below `below`, newest first, until `visit` returns false.
+  void VisitNewestFirst(uint64_t below, const std::function<bool(const JobRecord&)>& visit) const;
+  // Finished jobs (COMPLETED, FAILED, CANCELLED), oldest end first.
+  std::vector<const JobRecord*> FinishedOldestFirst() const;
 
  private:
-  uint64_t next_number_ = 1;
   std::map<uint64_t, std::unique_ptr<JobRecord>> jobs_;
   std::map<std::string, uint64_t, std::less<>> by_id_;
+  std::map<std::pair<std::string, std::string>, uint64_t, std::less<>> by_request_;
 };
 
 }  // namespace tilecast::server

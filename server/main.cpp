@@ -15,6 +15,8 @@ int main(int argc, char** argv) {
   tilecast::server::CoordinatorOptions o;
   std::string port_file, worker_port_file, log_level = "info", data_dir;
   double heartbeat_s = 6, lease_s = 120, drain_s = 300, max_bundle_mb = 2048;
+  double memory_budget_mb = 2048, retain_hours = 24 * 7;
+  std::string store_sync = "normal";
   bool no_duplicates = false;
   CLI::App app{"tilecast coordinator: schedules render tiles on the workers that attach to it"};
   app.add_option("--listen", o.listen, "HOST:PORT to serve on; port 0 picks a free port")
@@ -49,9 +51,11 @@ int main(int argc, char** argv) {
   app.add_flag("--no-auth", o.no_auth,
                "Accept every client and worker without a credential; every job visible to all")
       ->envname("TILECAST_NO_AUTH");
-  app.add_option("--data-dir", data_dir,
-                 "Folder for uploaded scene files and images "
-                 "(default: a temporary folder removed at exit)")
+  app.add_option(
+         "--data-dir", data_dir,
+         "Folder for uploaded scene files, the job store (jobs.db) and images; a coordinator "
+         "started again on it resumes its jobs (default: a temporary folder removed at "
+         "exit)")
       ->envname("TILECAST_DATA_DIR");
   app.add_option("--default-tile", o.default_tile_size,
                  "Tile size in pixels for jobs that "
@@ -66,6 +70,27 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-queued-jobs", o.max_unfinished_jobs, "Most QUEUED+RUNNING jobs at once")
       ->envname("TILECAST_MAX_QUEUED_JOBS")
+      ->capture_default_str();
+  app.add_option("--memory-budget-mb", memory_budget_mb,
+                 "Memory held for unfinished jobs, MiB; a job that does not fit is refused")
+      ->envname("TILECAST_MEMORY_BUDGET_MB")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--retain-jobs", o.retain_jobs,
+                 "Finished jobs (and their images) kept; the oldest beyond are removed")
+      ->envname("TILECAST_RETAIN_JOBS")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--retain-hours", retain_hours,
+                 "Hours a finished job (and its image) is kept after it ended")
+      ->envname("TILECAST_RETAIN_HOURS")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--store-sync", store_sync,
+                 "normal: a killed coordinator loses nothing; full: nor does a power loss "
+                 "(each commit waits for the disk)")
+      ->envname("TILECAST_STORE_SYNC")
+      ->check(CLI::IsMember({"normal", "full"}))
       ->capture_default_str();
   app.add_option("--heartbeat-timeout", heartbeat_s,
                  "Seconds of worker silence before its "
@@ -98,6 +123,9 @@ int main(int argc, char** argv) {
   o.heartbeat_timeout = absl::Seconds(heartbeat_s);
   o.tile_lease = absl::Seconds(lease_s);
   o.duplicates = !no_duplicates;
+  o.memory_budget_bytes = int64_t(memory_budget_mb * 1024 * 1024);
+  o.retain_age = absl::Seconds(retain_hours * 3600);
+  o.store_sync_full = store_sync == "full";
 
   // Signals are taken synchronously by this thread; block them before gRPC starts its threads.
   sigset_t signals;

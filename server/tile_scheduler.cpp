@@ -25,13 +25,24 @@ std::vector<TileRect> OrderTilesCenterOut(int width, int height, int tile_size) 
   return tiles;
 }
 
-void TileScheduler::AddJob(JobNumber job, int priority, std::vector<TileRect> tiles) {
+void TileScheduler::AddJob(JobNumber job, int priority, std::vector<TileRect> tiles,
+                           std::span<const int32_t> already_done) {
   Job& j = jobs_[job];
   j.priority = priority;
   j.seq = next_seq_++;
   j.done.assign(tiles.size(), 0);
-  j.queued.assign(tiles.size(), 1);
-  for (int32_t i = 0; i < int32_t(tiles.size()); ++i) j.pending.push_back(i);
+  for (int32_t tile : already_done) {
+    if (tile < 0 || tile >= int32_t(tiles.size()) || j.done[size_t(tile)]) continue;
+    j.done[size_t(tile)] = 1;
+    ++j.done_count;
+  }
+  j.queued.assign(tiles.size(), 0);
+  for (int32_t i = 0; i < int32_t(tiles.size()); ++i) {
+    if (j.done[size_t(i)]) continue;
+    j.pending.push_back(i);
+    j.queued[size_t(i)] = 1;
+  }
+  j.started = j.done_count > 0;
   j.tiles = std::move(tiles);
 }
 

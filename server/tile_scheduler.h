@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <deque>
 #include <map>
+#include <span>
 #include <vector>
 
 #include "absl/container/flat_hash_map.h"
@@ -37,6 +38,12 @@ using WorkerNumber = uint64_t;
 // Splits the image into tiles of tile_size (clipped at the edges) ordered centre-out: by distance
 // of the tile centre to the image centre, ties in row-major order. The middle of the image, where
 // the subject usually is, shows up first in previews.
+// Tiles of tile_size in a width x height image (edge tiles clipped), in 64 bits: a tile_size
+// near INT32_MAX must not overflow the rounding up.
+inline int64_t TileCount(int width, int height, int tile_size) {
+  return ((int64_t(width) + tile_size - 1) / tile_size) *
+         ((int64_t(height) + tile_size - 1) / tile_size);
+}
 std::vector<TileRect> OrderTilesCenterOut(int width, int height, int tile_size);
 
 struct TileRef {
@@ -86,7 +93,10 @@ class TileScheduler {
 
   explicit TileScheduler(Options options) : options_(options) {}
 
-  void AddJob(JobNumber job, int priority, std::vector<TileRect> tiles);
+  // `already_done`: tiles finished before (a job taken over from the store after a restart);
+  // they are never dispatched.
+  void AddJob(JobNumber job, int priority, std::vector<TileRect> tiles,
+              std::span<const int32_t> already_done = {});
   // Drops a job (cancelled, failed). Returns the workers that held its tiles.
   std::vector<WorkerNumber> RemoveJob(JobNumber job);
 

@@ -97,9 +97,11 @@ std::string LongName(const std::set<std::string>& names) {
 }
 
 Help ParseHelp(const std::string& text) {
-  // Validator descriptions in the type: "INT:INT in [0 - 64]", "INT:NONNEGATIVE", "TEXT:FILE".
+  // Validator descriptions in the type: "INT:INT in [0 - 64]", "INT:NONNEGATIVE", "TEXT:FILE",
+  // "TEXT:{normal,full}".
   static const std::regex kOptionLine(
-      R"(^  (-[^ ]+)(?: ([A-Z]+(?::[A-Z]+(?: in \[[^\]]*\])?)*)(?:=(\S+))?)?( REQUIRED)?)"
+      R"(^  (-[^ ]+)(?: ([A-Z]+(?::(?:[A-Z]+(?: in \[[^\]]*\])?|\{[^}]*\}))*)(?:=(\S+))?)?)"
+      R"(( REQUIRED)?)"
       R"((?: \(Env:([A-Z0-9_]+)\))?(\s|$))");
   static const std::regex kSubcommandLine(R"(^  ([a-z][a-z-]*)(\s|$))");
   Help help;

@@ -660,7 +660,8 @@ TEST(Cli, WorkersPrintsEachWorkerAndTheCoordinatorStats) {
 // flags and environment took effect).
 TEST(Cli, CoordinatorStartedLogLineCarriesItsConfig) {
   Cluster cluster({"--default-tile", "24", "--max-queued-jobs", "5", "--no-duplicates",
-                   "--heartbeat-timeout", "3", "--bad-tile-limit", "5"});
+                   "--heartbeat-timeout", "3", "--bad-tile-limit", "5", "--memory-budget-mb", "64",
+                   "--retain-jobs", "9", "--retain-hours", "0.5", "--store-sync", "full"});
   std::string line;
   ASSERT_TRUE(WaitFor(
       [&] {
@@ -679,7 +680,9 @@ TEST(Cli, CoordinatorStartedLogLineCarriesItsConfig) {
             std::string::npos)
       << line;
   EXPECT_NE(line.find(" default_tile=24 "), std::string::npos) << line;
-  EXPECT_NE(line.find(" max_queued_jobs=5 heartbeat_timeout=3s tile_lease=2m "), std::string::npos)
+  EXPECT_NE(line.find(" max_queued_jobs=5 memory_budget_bytes=67108864 retain_jobs=9 "
+                      "retain_age=30m store_sync=full heartbeat_timeout=3s tile_lease=2m "),
+            std::string::npos)
       << line;
   EXPECT_NE(line.find(" duplicates=off bad_tile_limit=5 keepalive="), std::string::npos) << line;
 }

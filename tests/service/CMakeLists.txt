@@ -4,7 +4,7 @@
 add_executable(tilecast_service_tests
   tile_scheduler_test.cpp
   job_table_test.cpp
-  frame_assembler_test.cpp
+  band_assembler_test.cpp
   scene_cache_test.cpp
   wire_test.cpp
   worker_session_test.cpp
@@ -18,7 +18,7 @@ gtest_discover_tests(tilecast_service_tests
 
 # The coordinator's job and lease logic through its in-process channel (fake workers, fake
 # clock): no sockets beyond the 127.0.0.1:0 listener the coordinator always opens.
-add_executable(tilecast_coordinator_tests coordinator_test.cpp)
+add_executable(tilecast_coordinator_tests coordinator_test.cpp job_store_test.cpp)
 target_include_directories(tilecast_coordinator_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(tilecast_coordinator_tests PRIVATE
   tilecast::coordinator_lib tilecast::rpc tilecast::proto tilecast::image_io absl::synchronization

@@ -32,9 +32,81 @@ absl::Status WriteImage(const Image& image, const std::filesystem::path& path) {
   return WriteImage(image, path, *format);
 }
 
-absl::Status WriteImage(const Image& image, const std::filesystem::path& path, ImageFormat format) {
-  if (image.width <= 0 || image.height <= 0 ||
-      image.rgba.size() != size_t(image.width) * size_t(image.height) * 4) {
+namespace {
+
+class OiioBandWriter final : public ImageBandWriter {
+ public:
+  OiioBandWriter(std::unique_ptr<OIIO::ImageOutput> out, std::filesystem::path path,
+                 ImageFormat format, int width, int height)
+      : out_(std::move(out)),
+        path_(std::move(path)),
+        format_(format),
+        width_(width),
+        height_(height) {}
+  ~OiioBandWriter() override {
+    if (out_ != nullptr) out_->close();
+  }
+
+  absl::Status WriteRows(int y, int rows, std::span<const float> rgba) override {
+    if (y != next_row_ || rows < 1 || y + rows > height_ ||
+        rgba.size() != size_t(width_) * size_t(rows) * 4) {
+      return absl::InvalidArgumentError(absl::StrCat("writing ", path_.string(), ": rows [", y,
+                                                     ", ", y + rows, ") out of order or size"));
+    }
+    bool ok = false;
+    if (format_ == ImageFormat::kExr) {
+      ok = out_->write_scanlines(y, y + rows, 0, OIIO::TypeDesc::FLOAT, rgba.data());
+    } else {
+      // JPEG has no alpha channel; the renderer's alpha is always 1 anyway.
+      const int channels = format_ == ImageFormat::kJpeg ? 3 : 4;
+      const size_t pixels = size_t(width_) * size_t(rows);
+      encoded_.resize(pixels * size_t(channels));
+      for (size_t i = 0; i < pixels; ++i) {
+        for (int c = 0; c < channels; ++c) {
+          const float value = rgba[i * 4 + size_t(c)];
+          encoded_[i * size_t(channels) + size_t(c)] =
+              c == 3 ? uint8_t(std::lround(std::clamp(value, 0.0f, 1.0f) * 255.0f))
+                     : EncodeSrgb8(value);
+        }
+      }
+      ok = out_->write_scanlines(y, y + rows, 0, OIIO::TypeDesc::UINT8, encoded_.data());
+    }
+    if (!ok) {
+      return absl::InternalError(
+          absl::StrCat("writing ", path_.string(), " failed: ", out_->geterror()));
+    }
+    next_row_ = y + rows;
+    return absl::OkStatus();
+  }
+
+  absl::Status Close() override {
+    const bool closed = out_->close();
+    const std::string error = out_->geterror();
+    out_.reset();
+    if (next_row_ != height_) {
+      return absl::InternalError(absl::StrCat("writing ", path_.string(), ": only ", next_row_,
+                                              " of ", height_, " rows were written"));
+    }
+    if (!closed) {
+      return absl::InternalError(absl::StrCat("writing ", path_.string(), " failed: ", error));
+    }
+    return absl::OkStatus();
+  }
+
+ private:
+  std::unique_ptr<OIIO::ImageOutput> out_;
+  const std::filesystem::path path_;
+  const ImageFormat format_;
+  const int width_, height_;
+  int next_row_ = 0;
+  std::vector<uint8_t> encoded_;
+};
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<ImageBandWriter>> ImageBandWriter::Open(
+    const std::filesystem::path& path, ImageFormat format, int width, int height) {
+  if (width <= 0 || height <= 0) {
     return absl::InvalidArgumentError("image: empty or inconsistent size");
   }
   // OIIO picks the writer from the file name, so a temporary name keeps the extension's format.
@@ -44,37 +116,39 @@ absl::Status WriteImage(const Image& image, const std::filesystem::path& path, I
     return absl::InternalError(
         absl::StrCat("no OpenImageIO writer for ", path.string(), ": ", OIIO::geterror()));
   }
-  const size_t pixels = size_t(image.width) * size_t(image.height);
-  bool ok = false;
+  bool opened = false;
   if (format == ImageFormat::kExr) {
-    OIIO::ImageSpec spec(image.width, image.height, 4, OIIO::TypeDesc::FLOAT);
+    OIIO::ImageSpec spec(width, height, 4, OIIO::TypeDesc::FLOAT);
     spec.attribute("oiio:ColorSpace", "Linear");
     spec.attribute("compression", "zip");
-    ok = out->open(path.string(), spec) &&
-         out->write_image(OIIO::TypeDesc::FLOAT, image.rgba.data());
+    opened = out->open(path.string(), spec);
   } else {
-    // JPEG has no alpha channel; the renderer's alpha is always 1 anyway.
     const int channels = format == ImageFormat::kJpeg ? 3 : 4;
-    std::vector<uint8_t> encoded(pixels * size_t(channels));
-    for (size_t i = 0; i < pixels; ++i) {
-      for (int c = 0; c < channels; ++c) {
-        const float value = image.rgba[i * 4 + size_t(c)];
-        encoded[i * size_t(channels) + size_t(c)] =
-            c == 3 ? uint8_t(std::lround(std::clamp(value, 0.0f, 1.0f) * 255.0f))
-                   : EncodeSrgb8(value);
-      }
-    }
-    OIIO::ImageSpec spec(image.width, image.height, channels, OIIO::TypeDesc::UINT8);
+    OIIO::ImageSpec spec(width, height, channels, OIIO::TypeDesc::UINT8);
     spec.attribute("oiio:ColorSpace", "sRGB");
     if (format == ImageFormat::kJpeg) spec.attribute("CompressionQuality", 95);
-    ok = out->open(path.string(), spec) && out->write_image(OIIO::TypeDesc::UINT8, encoded.data());
+    opened = out->open(path.string(), spec);
   }
-  const bool closed = out->close();
-  if (!ok || !closed) {
+  if (!opened) {
     return absl::InternalError(
         absl::StrCat("writing ", path.string(), " failed: ", out->geterror()));
   }
-  return absl::OkStatus();
+  return std::unique_ptr<ImageBandWriter>(
+      new OiioBandWriter(std::move(out), path, format, width, height));
+}
+
+absl::Status WriteImage(const Image& image, const std::filesystem::path& path, ImageFormat format) {
+  if (image.width <= 0 || image.height <= 0 ||
+      image.rgba.size() != size_t(image.width) * size_t(image.height) * 4) {
+    return absl::InvalidArgumentError("image: empty or inconsistent size");
+  }
+  absl::StatusOr<std::unique_ptr<ImageBandWriter>> writer =
+      ImageBandWriter::Open(path, format, image.width, image.height);
+  if (!writer.ok()) return writer.status();
+  if (absl::Status rows = (*writer)->WriteRows(0, image.height, image.rgba); !rows.ok()) {
+    return rows;
+  }
+  return (*writer)->Close();
 }
 
 absl::StatusOr<Image> ReadImage(const std::filesystem::path& path) {

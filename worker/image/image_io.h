@@ -3,6 +3,8 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
+#include <span>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -10,6 +12,22 @@
 #include "common/types/image_format.h"
 
 namespace tilecast {
+
+// Writes an image band by band, top to bottom, so that it is never whole in memory (the
+// coordinator assembles jobs of any size this way). The file is the same as WriteImage's.
+class ImageBandWriter {
+ public:
+  // INVALID_ARGUMENT for an empty size; INTERNAL naming the path if it cannot be created.
+  static absl::StatusOr<std::unique_ptr<ImageBandWriter>> Open(const std::filesystem::path& path,
+                                                               ImageFormat format, int width,
+                                                               int height);
+  virtual ~ImageBandWriter() = default;
+  // Rows [y, y + rows) as linear float RGBA (width * rows * 4 floats); each call continues
+  // where the previous one ended.
+  virtual absl::Status WriteRows(int y, int rows, std::span<const float> rgba) = 0;
+  // Finishes the file; INTERNAL naming the path if not every row was written or it failed.
+  virtual absl::Status Close() = 0;
+};
 
 absl::Status WriteImage(const Image& image, const std::filesystem::path& path);
 absl::Status WriteImage(const Image& image, const std::filesystem::path& path, ImageFormat format);
