@@ -171,7 +171,8 @@ class FakeWorker {
 
 class CoordinatorTest : public ::testing::Test {
  protected:
-  void StartCoordinator(bool duplicates) {
+  void StartCoordinator(bool duplicates,
+                        const std::function<void(CoordinatorOptions&)>& configure = nullptr) {
     CoordinatorOptions options;
     options.listen = "127.0.0.1:0";
     options.tls.insecure_plaintext = true;  // These tests are about scheduling, not security.
@@ -181,6 +182,7 @@ class CoordinatorTest : public ::testing::Test {
     options.heartbeat_timeout = absl::Seconds(6);
     options.tile_lease = absl::Seconds(120);
     options.duplicates = duplicates;
+    if (configure) configure(options);
     auto started = Coordinator::Start(options);
     ASSERT_TRUE(started.ok()) << started.status();
     coordinator_ = std::move(*started);
@@ -190,7 +192,14 @@ class CoordinatorTest : public ::testing::Test {
 
   // Uploads a stand-in scene file (the coordinator never parses scenes) and submits a job of
   // width x height pixels in tiles of `tile` pixels, as EXR so pixels read back exactly.
-  std::string Submit(int width, int height, int tile) {
+  std::string Submit(int width, int height, int tile, const std::string& request_id = "") {
+    v1::SubmitJobResponse response;
+    grpc::Status s = TrySubmit(width, height, tile, request_id, &response);
+    EXPECT_TRUE(s.ok()) << s.error_message();
+    return response.job_id();
+  }
+  grpc::Status TrySubmit(int width, int height, int tile, const std::string& request_id,
+                         v1::SubmitJobResponse* response) {
     const std::string scene = "{\"stand-in\": true}";
     const std::string digest = rpc::Sha256Hex(scene);
     {
@@ -219,10 +228,23 @@ class CoordinatorTest : public ::testing::Test {
     request.mutable_settings()->set_max_depth(1);
     request.set_tile_size(tile);
     request.set_format(v1::IMAGE_FORMAT_EXR);
-    v1::SubmitJobResponse response;
-    grpc::Status s = render_->SubmitJob(&ctx, request, &response);
-    EXPECT_TRUE(s.ok()) << s.error_message();
-    return response.job_id();
+    request.set_request_id(request_id);
+    return render_->SubmitJob(&ctx, request, response);
+  }
+  v1::ListJobsResponse ListJobs(int page_size, const std::string& token,
+                                grpc::Status* status = nullptr) {
+    grpc::ClientContext ctx;
+    v1::ListJobsRequest request;
+    request.set_page_size(page_size);
+    request.set_page_token(token);
+    v1::ListJobsResponse response;
+    grpc::Status s = render_->ListJobs(&ctx, request, &response);
+    if (status != nullptr) {
+      *status = s;
+    } else {
+      EXPECT_TRUE(s.ok()) << s.error_message();
+    }
+    return response;
   }
 
   v1::JobStatus Job(const std::string& id) {
@@ -565,6 +587,213 @@ TEST_F(CoordinatorTest, DrainingWorkerGetsNoNewTilesAndDrainingCoordinatorReject
   active.SendResult(tiles[0], 0.5f);
   EXPECT_TRUE(coordinator_->WaitIdle(kWait));
   EXPECT_EQ(Job(job).state(), v1::JOB_STATE_COMPLETED);
+}
+
+// ---- Durability (issue 11): the job store under --data-dir -------------------------------
+
+class DurableCoordinatorTest : public CoordinatorTest {
+ protected:
+  void SetUp() override {
+    data_dir_ = fs::temp_directory_path() /
+                ("tilecast-durable-test-" + std::to_string(getpid()) + "-" +
+                 ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(data_dir_);
+  }
+  void TearDown() override {
+    render_.reset();
+    channel_.reset();
+    coordinator_.reset();
+    fs::remove_all(data_dir_);
+  }
+  void Start(const std::function<void(CoordinatorOptions&)>& configure = nullptr) {
+    StartCoordinator(/*duplicates=*/false, [&](CoordinatorOptions& o) {
+      o.data_dir = data_dir_;
+      if (configure) configure(o);
+    });
+  }
+  void Restart() {
+    render_.reset();
+    channel_.reset();
+    coordinator_.reset();  // Everything not in the store is gone with it.
+    Start();
+  }
+  fs::path data_dir_;
+};
+
+TEST_F(DurableCoordinatorTest, ARestartedCoordinatorRendersOnlyTheTilesItHadNotStored) {
+  Start();
+  std::string job;
+  std::vector<v1::TileAssignment> tiles;
+  {
+    FakeWorker worker(channel_, 4);
+    ASSERT_EQ(worker.WaitRegistered(), "w-1");
+    job = Submit(16, 16, 8);  // Four tiles.
+    tiles = worker.WaitAssigned(4);
+    ASSERT_EQ(tiles.size(), 4u);
+    worker.SendResult(tiles[0], 0.25f);
+    worker.SendResult(tiles[1], 0.5f);
+    const absl::Time deadline = absl::Now() + kWait;
+    while (Job(job).tiles_done() < 2 && absl::Now() < deadline) {
+    }
+    ASSERT_EQ(Job(job).tiles_done(), 2);
+    Restart();
+  }
+  v1::JobStatus recovered = Job(job);
+  EXPECT_EQ(recovered.state(), v1::JOB_STATE_RUNNING);
+  EXPECT_EQ(recovered.tiles_done(), 2);
+  EXPECT_EQ(Workers().stats().jobs_recovered(), 1);
+  EXPECT_EQ(Workers().stats().tiles_recovered(), 2);
+  FakeWorker worker(channel_, 4);
+  EXPECT_EQ(worker.WaitRegistered(), "w-2");  // Worker numbers continue across the restart.
+  const auto rest = worker.WaitAssigned(2);
+  ASSERT_EQ(rest.size(), 2u);
+  absl::SleepFor(absl::Milliseconds(50));
+  EXPECT_EQ(worker.assigned_count(), 2u) << "a stored tile was assigned again";
+  for (const auto& t : rest) {
+    EXPECT_NE(t.tile_index(), tiles[0].tile_index());
+    EXPECT_NE(t.tile_index(), tiles[1].tile_index());
+    worker.SendResult(t, 1.0f);
+  }
+  const v1::JobStatus done = WaitState(job, v1::JOB_STATE_COMPLETED);
+  ASSERT_EQ(done.state(), v1::JOB_STATE_COMPLETED) << done.error();
+  EXPECT_EQ(done.tiles_done(), 4);
+  ASSERT_EQ(done.worker_tiles_size(), 2);  // Credited to both workers, each tile once.
+  EXPECT_EQ(done.worker_tiles(0).tiles() + done.worker_tiles(1).tiles(), 4);
+  const Image image = Fetch(job);
+  ASSERT_EQ(image.width, 16);
+  EXPECT_EQ(image.pixel(tiles[0].rect().x0(), tiles[0].rect().y0())[0], 0.25f);
+  EXPECT_EQ(image.pixel(tiles[1].rect().x0(), tiles[1].rect().y0())[0], 0.5f);
+  EXPECT_EQ(image.pixel(rest[0].rect().x0(), rest[0].rect().y0())[0], 1.0f);
+  // The finished job and its image survive another restart; a new job gets a new id.
+  Restart();
+  EXPECT_EQ(Job(job).state(), v1::JOB_STATE_COMPLETED);
+  EXPECT_EQ(Fetch(job).width, 16);
+  EXPECT_NE(Submit(8, 8, 8), job);
+}
+
+TEST_F(DurableCoordinatorTest, ARetriedSubmitWithTheSameRequestIdGetsTheFirstJob) {
+  Start();
+  const std::string first = Submit(8, 8, 8, "retry-1");
+  EXPECT_EQ(Submit(8, 8, 8, "retry-1"), first);
+  Restart();  // The key is durable like the job.
+  EXPECT_EQ(Submit(8, 8, 8, "retry-1"), first);
+  EXPECT_NE(Submit(8, 8, 8, "retry-2"), first);
+  EXPECT_EQ(ListJobs(0, "").jobs_size(), 2);
+  v1::SubmitJobResponse response;
+  grpc::Status bad = TrySubmit(8, 8, 8, "no spaces allowed", &response);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(bad.error_message(), "request_id: 1..64 characters of [A-Za-z0-9_.-], or empty");
+}
+
+TEST_F(DurableCoordinatorTest, AJobOverTheMemoryBudgetIsRefusedWithTheBudgetNamed) {
+  Start([](CoordinatorOptions& o) {
+    o.memory_budget_bytes = int64_t(4) << 20;
+    o.max_image_pixels = int64_t(1) << 30;
+  });
+  v1::SubmitJobResponse response;
+  // 4096 x 4096 in 8-pixel tiles: 262144 tiles of scheduler state alone exceed 4 MiB.
+  grpc::Status refused = TrySubmit(4096, 4096, 8, "", &response);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(refused.error_message().find("memory: the job needs "), std::string::npos);
+  EXPECT_NE(refused.error_message().find("more than the whole memory budget of 4 MiB "
+                                         "(--memory-budget-mb)"),
+            std::string::npos)
+      << refused.error_message();
+  // Jobs that fit are accepted until the budget is held; the refusal says what is left.
+  std::vector<std::string> accepted;
+  grpc::Status last;
+  for (int i = 0; i < 100 && (last = TrySubmit(1024, 1024, 8, "", &response)).ok(); ++i) {
+    accepted.push_back(response.job_id());
+  }
+  ASSERT_FALSE(accepted.empty());
+  EXPECT_EQ(last.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(last.error_message().find("left of the memory budget of 4 MiB"), std::string::npos)
+      << last.error_message();
+  // No phantom jobs: exactly the accepted ones exist, and cancelling one frees its share.
+  EXPECT_EQ(ListJobs(0, "").jobs_size(), int(accepted.size()));
+  EXPECT_EQ(Workers().stats().jobs_refused_memory(), 2);
+  grpc::ClientContext ctx;
+  v1::CancelJobRequest cancel;
+  cancel.set_job_id(accepted[0]);
+  v1::CancelJobResponse cancelled;
+  ASSERT_TRUE(render_->CancelJob(&ctx, cancel, &cancelled).ok());
+  EXPECT_TRUE(TrySubmit(1024, 1024, 8, "", &response).ok());
+}
+
+TEST_F(DurableCoordinatorTest, ListJobsPagesThroughEveryJobOnceNewestFirst) {
+  Start();
+  std::vector<std::string> submitted;
+  for (int i = 0; i < 5; ++i) submitted.push_back(Submit(8, 8, 8));
+  std::vector<std::string> listed;
+  std::string token;
+  int pages = 0;
+  do {
+    v1::ListJobsResponse page = ListJobs(2, token);
+    EXPECT_LE(page.jobs_size(), 2);
+    for (const auto& job : page.jobs()) listed.push_back(job.job_id());
+    token = page.next_page_token();
+  } while (!token.empty() && ++pages < 10);
+  EXPECT_EQ(listed, std::vector<std::string>(submitted.rbegin(), submitted.rend()));
+  EXPECT_EQ(pages, 2);  // Pages of 2, 2 and 1; the last has no token.
+
+  grpc::Status status;
+  ListJobs(2, "not-a-token", &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(status.error_message(),
+            "page_token: not a next_page_token of ListJobs with the same states");
+  // A token is for the filter it was issued with.
+  const std::string first_token = ListJobs(2, "").next_page_token();
+  grpc::ClientContext ctx;
+  v1::ListJobsRequest request;
+  request.add_states(v1::JOB_STATE_COMPLETED);
+  request.set_page_token(first_token);
+  v1::ListJobsResponse response;
+  EXPECT_EQ(render_->ListJobs(&ctx, request, &response).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  ListJobs(1001, "", &status);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(status.error_message(), "page_size: must be in [0, 1000] (0: 100)");
+}
+
+TEST_F(DurableCoordinatorTest, FinishedJobsBeyondTheRetentionCountAreRemovedWithTheirImages) {
+  Start([](CoordinatorOptions& o) {
+    o.retain_jobs = 2;
+    o.heartbeat_timeout = absl::Hours(1);  // The fake clock runs ahead below.
+  });
+  FakeWorker worker(channel_, 4);
+  ASSERT_EQ(worker.WaitRegistered(), "w-1");
+  std::vector<std::string> jobs;
+  for (int i = 0; i < 4; ++i) {
+    jobs.push_back(Submit(8, 8, 8));
+    const auto tiles = worker.WaitAssigned(size_t(i) + 1);
+    ASSERT_EQ(tiles.size(), size_t(i) + 1);
+    worker.SendResult(tiles.back(), 0.5f);
+    ASSERT_EQ(WaitState(jobs.back(), v1::JOB_STATE_COMPLETED).state(), v1::JOB_STATE_COMPLETED);
+    clock_.Advance(absl::Seconds(2));  // Retention is checked once a (fake) second.
+  }
+  const absl::Time deadline = absl::Now() + kWait;
+  while (ListJobs(0, "").jobs_size() > 2 && absl::Now() < deadline) {
+    clock_.Advance(absl::Seconds(2));
+    absl::SleepFor(absl::Milliseconds(10));
+  }
+  const v1::ListJobsResponse left = ListJobs(0, "");
+  ASSERT_EQ(left.jobs_size(), 2);
+  EXPECT_EQ(left.jobs(0).job_id(), jobs[3]);
+  EXPECT_EQ(left.jobs(1).job_id(), jobs[2]);
+  EXPECT_EQ(Workers().stats().jobs_expired(), 2);
+  grpc::ClientContext ctx;
+  v1::GetJobRequest get;
+  get.set_job_id(jobs[0]);
+  v1::GetJobResponse response;
+  EXPECT_EQ(render_->GetJob(&ctx, get, &response).error_code(), grpc::StatusCode::NOT_FOUND);
+  // The image file goes too (once the finisher ran the purge), and the removal is durable.
+  const fs::path image = data_dir_ / "images" / (jobs[0] + ".exr");
+  const absl::Time file_deadline = absl::Now() + kWait;
+  while (fs::exists(image) && absl::Now() < file_deadline) absl::SleepFor(absl::Milliseconds(10));
+  EXPECT_FALSE(fs::exists(image));
+  EXPECT_TRUE(fs::exists(data_dir_ / "images" / (jobs[3] + ".exr")));
+  Restart();
+  EXPECT_EQ(ListJobs(0, "").jobs_size(), 2);
 }
 
 }  // namespace
