@@ -558,6 +558,7 @@ absl::Status Coordinator::Impl::ListWorkers(v1::ListWorkersResponse* response) {
   }
   *response->mutable_stats() = stats_;
   response->mutable_stats()->set_duplicates_dispatched(scheduler_.duplicates_dispatched());
+  response->mutable_stats()->set_memory_reserved_bytes(memory_reserved_);
   return absl::OkStatus();
 }
 

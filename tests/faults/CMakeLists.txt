@@ -1,0 +1,27 @@
+# Fault and limit tests (ctest label `faults`): real coordinator / worker / CLI processes on
+# 127.0.0.1 through the integration harness, killed, starved and flooded on purpose. Every loop
+# is bounded in count and time; the soak also carries the label `soak` (the sanitizer tier runs
+# it under LeakSanitizer).
+function(tilecast_faults_test target)
+  add_executable(${target} ../integration/harness.cpp ${ARGN})
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${target} PRIVATE
+    tilecast::client_lib tilecast::rpc tilecast::wire tilecast::proto tilecast::core
+    tilecast::scene tilecast::image_io GTest::gtest_main tilecast::warnings tilecast::opt)
+  target_compile_definitions(${target} PRIVATE
+    TILECAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    TILECAST_COORDINATOR_BIN="$<TARGET_FILE:tilecast-coordinator>"
+    TILECAST_WORKER_BIN="$<TARGET_FILE:tilecast-worker>"
+    TILECAST_CLIENT_BIN="$<TARGET_FILE:tilecast>")
+  add_dependencies(${target} tilecast-coordinator tilecast-worker tilecast)
+endfunction()
+
+tilecast_faults_test(tilecast_faults_limits_test limits_test.cpp)
+gtest_discover_tests(tilecast_faults_limits_test
+  TEST_FILTER "MemoryBound.*"
+  PROPERTIES LABELS faults TIMEOUT 180
+  DISCOVERY_TIMEOUT 30)
+gtest_discover_tests(tilecast_faults_limits_test
+  TEST_FILTER "Soak.*"
+  PROPERTIES LABELS "faults;soak" TIMEOUT 900
+  DISCOVERY_TIMEOUT 30)
