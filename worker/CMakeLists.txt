@@ -1,7 +1,7 @@
 # The worker service (the renderer core, scene loader and image I/O have their own
 # CMakeLists in core/, scene/ and image/).
 add_library(tilecast_worker_lib STATIC
-  worker.cpp session.cpp render_pool.cpp scene_provider.cpp scene_cache.cpp)
+  worker.cpp session.cpp render_pool.cpp scene_provider.cpp scene_cache.cpp disk_cache.cpp)
 target_include_directories(tilecast_worker_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(tilecast_worker_lib
   PUBLIC absl::status absl::statusor absl::time tilecast::sync tilecast::core tilecast::proto

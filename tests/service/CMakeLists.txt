@@ -1,6 +1,7 @@
 # Unit tests of the services' pure logic (scheduler, job life cycle, assembly, scene cache, wire
 # conversions, the worker's session): no network, injected time. The worker's render pool and
-# scene provider tests run real threads, waiting on events with bounded timeouts.
+# scene provider tests run real threads, waiting on events with bounded timeouts; the disk cache
+# test writes real files in a temp folder.
 add_executable(tilecast_service_tests
   tile_scheduler_test.cpp
   job_table_test.cpp
@@ -9,7 +10,8 @@ add_executable(tilecast_service_tests
   wire_test.cpp
   worker_session_test.cpp
   render_pool_test.cpp
-  scene_provider_test.cpp)
+  scene_provider_test.cpp
+  disk_cache_test.cpp)
 target_link_libraries(tilecast_service_tests PRIVATE
   tilecast::coordinator_logic tilecast::worker_lib tilecast::wire tilecast::core absl::synchronization GTest::gmock GTest::gtest_main tilecast::warnings tilecast::opt)
 gtest_discover_tests(tilecast_service_tests
