@@ -1,8 +1,10 @@
 #include "worker/scene_provider.h"
 
+#include <fcntl.h>
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
-#include <fstream>
+#include <cerrno>
 #include <system_error>
 #include <utility>
 
@@ -110,20 +112,60 @@ void SceneProvider::BuildLoop() {
   }
 }
 
-absl::Status BundleSceneBuilder::FetchFile(const v1::BundleFile& file, const fs::path& dest) {
+absl::Status BundleSceneBuilder::DiskError(int error, const std::string& doing,
+                                           const v1::BundleFile& file, const fs::path& path,
+                                           const std::string& progress, bool* out_of_space) const {
+  if (error == ENOSPC || error == EDQUOT) {
+    *out_of_space = true;
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "worker cache \"", cache_dir_.string(),
+        "\": ", error == ENOSPC ? "no space left on device" : "disk quota exceeded", " ", doing,
+        " \"", file.path(), "\"", progress, "; free space or lower --disk-cache-mb"));
+  }
+  return absl::InternalError(absl::StrCat("worker cache \"", cache_dir_.string(), "\": ", doing,
+                                          " \"", file.path(), "\" (", path.string(),
+                                          "): ", std::generic_category().message(error)));
+}
+
+absl::Status BundleSceneBuilder::FetchFile(const v1::BundleFile& file, const fs::path& dest,
+                                           bool* out_of_space) {
   std::error_code ec;
-  if (fs::exists(dest, ec)) return absl::OkStatus();  // Verified when it was stored.
+  if (fs::exists(dest, ec)) {
+    // Verified when it was stored. A size that changed since (damaged, or edited by hand) is
+    // not trusted: the file is fetched again.
+    const uintmax_t size = fs::file_size(dest, ec);
+    if (!ec && int64_t(size) == file.size_bytes()) return absl::OkStatus();
+    spdlog::warn("event=disk_cache_damaged file={} size={} size_bytes={} action=refetch",
+                 dest.string(), ec ? -1 : int64_t(size), file.size_bytes());
+    disk_.Forget(file.digest());
+  }
+  if (absl::Status s = disk_.Reserve(file.size_bytes(), file.path()); !s.ok()) return s;
+  absl::Status s = Download(file, dest, out_of_space);
+  if (!s.ok()) {
+    disk_.Unreserve(file.size_bytes());
+    return s;
+  }
+  disk_.Commit(file.digest(), file.size_bytes());
+  return absl::OkStatus();
+}
+
+absl::Status BundleSceneBuilder::Download(const v1::BundleFile& file, const fs::path& dest,
+                                          bool* out_of_space) {
   const fs::path temp = dest.string() + absl::StrCat(".part", ++file_seq_);
+  // POSIX writes, each checked: a failed write must surface as itself (ENOSPC above all), not
+  // later as a digest mismatch of a silently short file.
+  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return DiskError(errno, "creating", file, temp, "", out_of_space);
   grpc::ClientContext context;
   context.set_deadline(rpc::DeadlineAfter(rpc_timeout_));
   v1::FetchBlobRequest request;
   request.set_digest(file.digest());
   auto reader = stub_->FetchBlob(&context, request);
-  std::ofstream out(temp, std::ios::binary | std::ios::trunc);
   rpc::Sha256 hash;
   v1::FetchBlobResponse chunk;
   int64_t received = 0;
   bool oversized = false;
+  int write_error = 0;
   while (reader->Read(&chunk)) {
     // More bytes than declared: stop at once, so a sender cannot fill the disk.
     if (int64_t(chunk.data().size()) > file.size_bytes() - received) {
@@ -131,15 +173,37 @@ absl::Status BundleSceneBuilder::FetchFile(const v1::BundleFile& file, const fs:
       context.TryCancel();
       break;
     }
-    out.write(chunk.data().data(), std::streamsize(chunk.data().size()));
+    const char* data = chunk.data().data();
+    size_t left = chunk.data().size();
+    while (left > 0) {
+      const ssize_t n = ::write(fd, data, left);
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) {
+        write_error = errno;
+        break;
+      }
+      data += n;
+      left -= size_t(n);
+      received += n;
+    }
+    if (write_error != 0) {
+      context.TryCancel();
+      break;
+    }
     hash.Update(chunk.data().data(), chunk.data().size());
-    received += int64_t(chunk.data().size());
   }
-  out.close();
+  // close() reports what a filesystem defers (NFS, quotas): a write error just the same.
+  if (::close(fd) != 0 && write_error == 0) write_error = errno;
   grpc::Status status = reader->Finish();
+  std::error_code ec;
+  if (write_error != 0) {
+    fs::remove(temp, ec);
+    return DiskError(write_error, "writing", file, temp,
+                     absl::StrCat(" (wrote ", received, " of ", file.size_bytes(), " bytes)"),
+                     out_of_space);
+  }
   const std::string digest = hash.HexDigest();
-  if (oversized || !status.ok() || !out || received != file.size_bytes() ||
-      digest != file.digest()) {
+  if (oversized || !status.ok() || received != file.size_bytes() || digest != file.digest()) {
     fs::remove(temp, ec);
     if (oversized || (status.ok() && received != file.size_bytes())) {
       return absl::DataLossError(absl::StrCat(
@@ -155,9 +219,33 @@ absl::Status BundleSceneBuilder::FetchFile(const v1::BundleFile& file, const fs:
     return absl::DataLossError(absl::StrCat("fetching \"", file.path(), "\": digest mismatch"));
   }
   fs::rename(temp, dest, ec);
-  if (ec) return absl::InternalError(absl::StrCat("storing \"", file.path(), "\": ", ec.message()));
+  if (ec) {
+    fs::remove(temp, ec);
+    return DiskError(ec.value(), "storing", file, dest, "", out_of_space);
+  }
   ++files_fetched_;
   bytes_fetched_ += received;
+  return absl::OkStatus();
+}
+
+absl::Status BundleSceneBuilder::LayOut(const SceneRequest& request, const fs::path& dir,
+                                        int64_t* copied_bytes) {
+  bool out_of_space = false;  // The message says so; nothing retries a layout.
+  for (const v1::BundleFile& f : request.bundle.files()) {
+    const fs::path stored = cache_dir_ / "files" / f.digest();
+    const fs::path placed = dir / f.path();
+    std::error_code ec;
+    fs::create_directories(placed.parent_path(), ec);
+    if (ec) return DiskError(ec.value(), "placing", f, placed.parent_path(), "", &out_of_space);
+    if (fs::exists(placed, ec)) continue;
+    fs::create_hard_link(stored, placed, ec);
+    if (ec) {
+      // No hard links here (some filesystems): a copy, which takes room of its own.
+      fs::copy_file(stored, placed, fs::copy_options::overwrite_existing, ec);
+      if (!ec) *copied_bytes += DiskCache::OnDisk(f.size_bytes());
+    }
+    if (ec) return DiskError(ec.value(), "placing", f, placed, "", &out_of_space);
+  }
   return absl::OkStatus();
 }
 
@@ -165,20 +253,32 @@ absl::StatusOr<SceneCache::Built> BundleSceneBuilder::Build(const SceneRequest& 
   const absl::Time start = absl::Now();
   if (absl::Status s = CheckJobBundle(request.digest, request.bundle); !s.ok()) return s;
   const fs::path dir = cache_dir_ / "bundles" / request.digest;
-  std::error_code ec;
+  std::vector<std::string> digests;
+  for (const v1::BundleFile& f : request.bundle.files()) digests.push_back(f.digest());
+  // From the first download until the scene is loaded, none of the bundle's files may go.
+  const DiskCache::Hold hold = disk_.HoldFiles(digests);
   for (const v1::BundleFile& f : request.bundle.files()) {
     const fs::path stored = cache_dir_ / "files" / f.digest();
-    if (absl::Status s = FetchFile(f, stored); !s.ok()) return s;
-    const fs::path placed = dir / f.path();
-    fs::create_directories(placed.parent_path(), ec);
-    if (!fs::exists(placed, ec)) {
-      fs::create_hard_link(stored, placed, ec);
-      if (ec) fs::copy_file(stored, placed, fs::copy_options::overwrite_existing, ec);
-      if (ec) {
-        return absl::InternalError(absl::StrCat("placing \"", f.path(), "\": ", ec.message()));
-      }
+    bool out_of_space = false;
+    absl::Status s = FetchFile(f, stored, &out_of_space);
+    // The filesystem filled up before the bound did (other data on it, or a bound larger than
+    // the disk): every file no build holds goes, and the download gets one more try.
+    if (out_of_space) {
+      const int64_t freed = disk_.EvictAllUnheld();
+      spdlog::warn("event=disk_cache_full dir={} file={} freed_bytes={} error=\"{}\"",
+                   cache_dir_.string(), f.path(), freed, std::string(s.message()));
+      if (freed > 0) s = FetchFile(f, stored, &out_of_space);
     }
+    if (!s.ok()) return s;
   }
+  int64_t copied_bytes = 0;
+  if (absl::Status s = LayOut(request, dir, &copied_bytes); !s.ok()) {
+    // Half a layout would hold links the disk cache does not know of (bytes it cannot free).
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+    return s;
+  }
+  disk_.NoteBundle(request.digest, digests, copied_bytes);
   absl::StatusOr<SceneDesc> desc = LoadSceneFile(dir / request.bundle.scene_path());
   if (!desc.ok()) return desc.status();
   absl::StatusOr<std::shared_ptr<const RenderScene>> scene = BuildRenderScene(*desc);

@@ -22,6 +22,7 @@
 #include "absl/time/time.h"
 #include "common/sync/sync.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
+#include "worker/disk_cache.h"
 #include "worker/scene_cache.h"
 #include "worker/session.h"
 
@@ -60,24 +61,47 @@ class SceneProvider {
 };
 
 // Fetches a bundle's files from the coordinator into `cache_dir` (files/<digest>, laid out under
-// bundles/<bundle digest>/) and builds the scene. Thread-safe.
+// bundles/<bundle digest>/) and builds the scene. The files on disk are bounded by
+// `disk_limit_bytes` (0: unbounded; see DiskCache). A full disk or the bound is
+// RESOURCE_EXHAUSTED naming the cache folder: the worker's own trouble, not the scene's.
+// Thread-safe.
 class BundleSceneBuilder {
  public:
   BundleSceneBuilder(v1::WorkerService::Stub* stub, std::filesystem::path cache_dir,
-                     absl::Duration rpc_timeout)
-      : stub_(stub), cache_dir_(std::move(cache_dir)), rpc_timeout_(rpc_timeout) {}
+                     absl::Duration rpc_timeout, int64_t disk_limit_bytes = 0)
+      : stub_(stub),
+        cache_dir_(std::move(cache_dir)),
+        rpc_timeout_(rpc_timeout),
+        disk_(cache_dir_, disk_limit_bytes) {}
 
   absl::StatusOr<SceneCache::Built> Build(const SceneRequest& request);
 
   int64_t files_fetched() const { return files_fetched_; }
   int64_t bytes_fetched() const { return bytes_fetched_; }
+  DiskCache& disk() { return disk_; }
+  const DiskCache& disk() const { return disk_; }
 
  private:
-  absl::Status FetchFile(const v1::BundleFile& file, const std::filesystem::path& dest);
+  // Makes files/<file.digest> hold the file: already there, or reserved in the disk cache,
+  // downloaded and verified. `*out_of_space`: the filesystem itself was full.
+  absl::Status FetchFile(const v1::BundleFile& file, const std::filesystem::path& dest,
+                         bool* out_of_space);
+  absl::Status Download(const v1::BundleFile& file, const std::filesystem::path& dest,
+                        bool* out_of_space);
+  // What a failed write, rename, link or copy tells the user: ENOSPC/EDQUOT as
+  // RESOURCE_EXHAUSTED naming the cache folder (and `*out_of_space` set), else INTERNAL naming
+  // `path`. `progress`: e.g. " (wrote 10 of 20 bytes)".
+  absl::Status DiskError(int error, const std::string& doing, const v1::BundleFile& file,
+                         const std::filesystem::path& path, const std::string& progress,
+                         bool* out_of_space) const;
+  // Links (or copies) the bundle's files into `dir`; `*copied_bytes` what copies took.
+  absl::Status LayOut(const SceneRequest& request, const std::filesystem::path& dir,
+                      int64_t* copied_bytes);
 
   v1::WorkerService::Stub* const stub_;
   const std::filesystem::path cache_dir_;
   const absl::Duration rpc_timeout_;
+  DiskCache disk_;
   // Names each download's temporary file uniquely: two builds may fetch the same file at once.
   std::atomic<uint64_t> file_seq_{0};
   std::atomic<int64_t> files_fetched_{0}, bytes_fetched_{0};

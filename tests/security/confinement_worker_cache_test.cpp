@@ -169,5 +169,27 @@ TEST_F(ConfinementWorkerCache, FetchedBytesMustMatchTheDeclaredSizeAndDigest) {
   }
 }
 
+TEST_F(ConfinementWorkerCache, AFileLargerThanTheDiskBoundIsRefusedBeforeItIsFetched) {
+  // A 1 MiB bound, and a file declared (and served) larger: nothing is fetched or written.
+  const std::string big(1536 * 1024, ' ');
+  coordinator_.blobs[rpc::Sha256Hex(big)] = big;
+  worker::BundleSceneBuilder bounded(stub_.get(), cache_, absl::Seconds(10), 1 << 20);
+  worker::SceneRequest job = Job("scene.json");
+  v1::BundleFile* f = job.bundle.add_files();
+  f->set_path("meshes/big.obj");
+  f->set_digest(rpc::Sha256Hex(big));
+  f->set_size_bytes(int64_t(big.size()));
+  job.digest = rpc::BundleDigest(job.bundle);
+  const absl::Status s = bounded.Build(job).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_EQ(s.message(), "worker cache \"" + cache_.string() +
+                             "\": \"meshes/big.obj\" (1572864 bytes) does not fit within "
+                             "--disk-cache-mb 1 (1048576 bytes): 4096 bytes are held by the "
+                             "scenes being built; raise --disk-cache-mb");
+  EXPECT_EQ(coordinator_.fetches.load(), 1);  // The scene file only.
+  EXPECT_FALSE(fs::exists(cache_ / "files" / rpc::Sha256Hex(big)));
+  EXPECT_EQ(bounded.disk().bytes(), 4096);  // The scene file, kept for next time.
+}
+
 }  // namespace
 }  // namespace tilecast::testing
