@@ -15,7 +15,7 @@
 int main(int argc, char** argv) {
   tilecast::worker::WorkerOptions o;
   std::string log_level = "info", cache_dir;
-  double cache_mb = 4096, reconnect_s = 60, drain_s = 120;
+  double cache_mb = 4096, disk_cache_mb = 10240, reconnect_s = 60, drain_s = 120;
   CLI::App app{"tilecast worker: renders tiles for a tilecast coordinator"};
   app.add_option("--coordinator", o.coordinator, "Coordinator HOST:PORT")
       ->envname("TILECAST_COORDINATOR")
@@ -48,6 +48,12 @@ int main(int argc, char** argv) {
                  "Folder for downloaded scene files "
                  "(default: a temporary folder removed at exit)")
       ->envname("TILECAST_CACHE_DIR");
+  app.add_option("--disk-cache-mb", disk_cache_mb,
+                 "Bound on the scene files kept in --cache-dir, MiB (least recently used "
+                 "deleted first; 0: unbounded)")
+      ->envname("TILECAST_DISK_CACHE_MB")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   app.add_option("--name", o.name, "Display name (default: hostname-pid)")
       ->envname("TILECAST_WORKER_NAME");
   app.add_option("--reconnect-timeout", reconnect_s, "Seconds to keep retrying the coordinator")
@@ -84,6 +90,7 @@ int main(int argc, char** argv) {
   }
   o.cache_bytes = int64_t(cache_mb * 1024 * 1024);
   o.cache_dir = cache_dir;
+  o.disk_cache_bytes = int64_t(disk_cache_mb * 1024 * 1024);
   o.reconnect_timeout = absl::Seconds(reconnect_s);
   o.drain_timeout = absl::Seconds(drain_s);
 

@@ -44,10 +44,11 @@ constexpr int kSceneBuildThreads = 2;
 
 std::string WorkerOptions::ToString() const {
   return absl::StrFormat(
-      "coordinator=%s threads=%d max_in_flight=%d cache_mb=%d cache_dir=%s name=%s "
-      "reconnect_timeout=%s drain_timeout=%s health_listen=%s",
-      coordinator, threads, max_in_flight, cache_bytes >> 20, cache_dir.string(), name,
-      absl::FormatDuration(reconnect_timeout), absl::FormatDuration(drain_timeout), health_listen);
+      "coordinator=%s threads=%d max_in_flight=%d cache_mb=%d cache_dir=%s disk_cache_mb=%d "
+      "name=%s reconnect_timeout=%s drain_timeout=%s health_listen=%s",
+      coordinator, threads, max_in_flight, cache_bytes >> 20, cache_dir.string(),
+      disk_cache_bytes >> 20, name, absl::FormatDuration(reconnect_timeout),
+      absl::FormatDuration(drain_timeout), health_listen);
 }
 
 class Worker::Impl {
@@ -155,8 +156,21 @@ absl::Status Worker::Impl::Start() {
     channel = *std::move(dialled);
   }
   stub_ = v1::WorkerService::NewStub(channel);
-  builder_ =
-      std::make_unique<BundleSceneBuilder>(stub_.get(), options_.cache_dir, options_.rpc_timeout);
+  builder_ = std::make_unique<BundleSceneBuilder>(stub_.get(), options_.cache_dir,
+                                                  options_.rpc_timeout, options_.disk_cache_bytes);
+  // Before any build: what a killed worker left half written goes, the rest is indexed.
+  absl::StatusOr<DiskCache::Recovered> recovered = builder_->disk().Recover();
+  if (!recovered.ok()) return recovered.status();
+  for (const std::string& path : recovered->removed) {
+    spdlog::info("event=disk_cache_leftover_removed dir={} path={}", options_.cache_dir.string(),
+                 path);
+  }
+  spdlog::info(
+      "event=disk_cache_ready dir={} files={} bytes={} limit_bytes={} removed={} "
+      "removed_bytes={} evicted={}",
+      options_.cache_dir.string(), recovered->files, recovered->bytes,
+      builder_->disk().limit_bytes(), recovered->removed.size(), recovered->removed_bytes,
+      recovered->evicted);
   pool_ = std::make_unique<RenderPool>(
       options_.threads, [this](RenderOutcome outcome) { OnRenderDone(std::move(outcome)); });
   provider_ = std::make_unique<SceneProvider>(
@@ -292,6 +306,8 @@ void Worker::Impl::AddStorageCounters(v1::AttachRequest& heartbeat) const {
   c->set_cached_scenes(cache_.size());
   c->set_cache_bytes(cache_.bytes());
   c->set_cache_evictions(cache_.evictions());
+  c->set_disk_cache_bytes(builder_->disk().bytes());
+  c->set_disk_cache_evictions(builder_->disk().evictions());
 }
 
 void Worker::Impl::PumpLoop() {

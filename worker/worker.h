@@ -32,7 +32,9 @@ struct WorkerOptions {
   int max_in_flight = 512;                 // Most tiles held at once (queued + rendering).
   int64_t cache_bytes = int64_t(4) << 30;  // Scene cache budget (geometry + BVH estimate).
   std::filesystem::path cache_dir;         // Downloaded scene files; empty: a temp dir.
-  std::string name;                        // Display name; empty: hostname-pid.
+  // Bound on the files in cache_dir (least recently used out first); 0: unbounded.
+  int64_t disk_cache_bytes = int64_t(10) << 30;
+  std::string name;  // Display name; empty: hostname-pid.
   // Keep retrying to (re)connect this long before giving up (Wait then returns UNAVAILABLE).
   absl::Duration reconnect_timeout = absl::Seconds(60);
   absl::Duration rpc_timeout = absl::Seconds(60);     // Deadline per FetchBlob call.
