@@ -384,7 +384,9 @@ void Coordinator::Impl::PumpLocked(absl::Time now, Sends* sends) {
 
 // A job failure counts only from a worker that was sent the job. It blocklists that worker for
 // the job (its tiles go to others); the job fails once a second worker reports it too, or when
-// no worker is left that may take it, with the first report as the reason.
+// no worker is left that may take it, with the first report as the reason. RESOURCE_EXHAUSTED
+// is the worker's own lack of room (its disk cache full, its memory), not the scene's fault:
+// it blocklists the worker just the same but does not count toward the second report.
 void Coordinator::Impl::WorkerFailedJobLocked(WorkerRecord& worker, WorkerNumber number,
                                               const v1::JobFailure& failure, absl::Time now,
                                               Sends* sends) {
@@ -400,12 +402,14 @@ void Coordinator::Impl::WorkerFailedJobLocked(WorkerRecord& worker, WorkerNumber
   spdlog::warn("event=job_failure job={} worker={} code={} error=\"{}\"", job->id, worker.id,
                failure.code(), failure.message());
   const std::string reason = absl::StrCat("worker ", worker.id, ": ", failure.message());
-  if (job->worker_failures++ == 0) job->first_worker_failure = reason;
-  scheduler_.Blocklist(number, job->number);
+  const bool workers_own = absl::StatusCode(failure.code()) == absl::StatusCode::kResourceExhausted;
+  if (!workers_own && job->worker_failures++ == 0) job->first_worker_failure = reason;
+  scheduler_.Blocklist(number, job->number);  // Requeues the tiles it held.
   stats_.set_workers_blocklisted(stats_.workers_blocklisted() + 1);
   if (job->worker_failures >= kWorkerFailuresThatFailAJob ||
       !scheduler_.HasEligibleWorker(job->number)) {
-    EndJobLocked(*job, JobState::kFailed, job->first_worker_failure, sends);
+    EndJobLocked(*job, JobState::kFailed,
+                 job->first_worker_failure.empty() ? reason : job->first_worker_failure, sends);
   }
   PumpLocked(now, sends);
 }
