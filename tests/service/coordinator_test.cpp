@@ -394,10 +394,11 @@ void DrainAndWait(FakeWorker& worker, const std::function<v1::ListWorkersRespons
   ASSERT_TRUE(drained());
 }
 
-v1::AttachRequest JobFailure(const std::string& job, const std::string& message) {
+v1::AttachRequest JobFailure(const std::string& job, const std::string& message,
+                             absl::StatusCode code = absl::StatusCode::kInvalidArgument) {
   v1::AttachRequest msg;
   msg.mutable_job_failure()->set_job_id(job);
-  msg.mutable_job_failure()->set_code(int32_t(absl::StatusCode::kInvalidArgument));
+  msg.mutable_job_failure()->set_code(int32_t(code));
   msg.mutable_job_failure()->set_message(message);
   return msg;
 }
@@ -530,6 +531,45 @@ TEST_F(CoordinatorTest, AJobFailsWhenASecondWorkerReportsItFailed) {
   const v1::JobStatus failed = WaitState(job, v1::JOB_STATE_FAILED);
   EXPECT_EQ(failed.state(), v1::JOB_STATE_FAILED);
   EXPECT_EQ(failed.error(), "worker w-1: scene.json: cannot load");
+}
+
+// RESOURCE_EXHAUSTED is the worker's own disk (or memory), not the scene: the worker is
+// blocklisted and its tiles go to others, but it is not one of the two reports that fail a job.
+TEST_F(CoordinatorTest, AWorkersFullDiskRequeuesItsTilesWithoutCountingTowardFailingTheJob) {
+  StartCoordinator(/*duplicates=*/false);
+  FakeWorker full(channel_, 4);
+  ASSERT_EQ(full.WaitRegistered(), "w-1");
+  FakeWorker broken(channel_, 4);
+  ASSERT_EQ(broken.WaitRegistered(), "w-2");
+  FakeWorker good(channel_, 4);
+  ASSERT_EQ(good.WaitRegistered(), "w-3");
+  const std::string job = Submit(16, 8, 8);  // Both tiles to w-1 (window 4).
+  ASSERT_EQ(full.WaitAssigned(2).size(), 2u);
+  full.Send(JobFailure(job, "worker cache \"/c\": no space left on device writing \"m.obj\"",
+                       absl::StatusCode::kResourceExhausted));
+  ASSERT_EQ(broken.WaitAssigned(2).size(), 2u);  // Its two tiles, requeued.
+  broken.Send(JobFailure(job, "scene.json: cannot load"));
+  // One counted report: the job goes on with w-3.
+  const auto tiles = good.WaitAssigned(2);
+  ASSERT_EQ(tiles.size(), 2u);
+  EXPECT_EQ(Job(job).state(), v1::JOB_STATE_RUNNING);
+  for (const auto& t : tiles) good.SendResult(t, 1.0f);
+  EXPECT_EQ(WaitState(job, v1::JOB_STATE_COMPLETED).state(), v1::JOB_STATE_COMPLETED);
+  EXPECT_EQ(Workers().stats().workers_blocklisted(), 2);
+}
+
+TEST_F(CoordinatorTest, AFullDiskOnTheOnlyWorkerFailsTheJobWithItsMessage) {
+  StartCoordinator(/*duplicates=*/false);
+  FakeWorker full(channel_, 4);
+  ASSERT_EQ(full.WaitRegistered(), "w-1");
+  const std::string job = Submit(8, 8, 8);
+  ASSERT_EQ(full.WaitAssigned(1).size(), 1u);
+  full.Send(JobFailure(job, "worker cache \"/c\": no space left on device writing \"m.obj\"",
+                       absl::StatusCode::kResourceExhausted));
+  const v1::JobStatus failed = WaitState(job, v1::JOB_STATE_FAILED);
+  EXPECT_EQ(failed.state(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(failed.error(),
+            "worker w-1: worker cache \"/c\": no space left on device writing \"m.obj\"");
 }
 
 TEST_F(CoordinatorTest, DrainingWorkerGetsNoNewTilesAndDrainingCoordinatorRejectsJobs) {
