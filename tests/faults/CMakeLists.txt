@@ -25,3 +25,10 @@ gtest_discover_tests(tilecast_faults_limits_test
   TEST_FILTER "Soak.*"
   PROPERTIES LABELS "faults;soak" TIMEOUT 900
   DISCOVERY_TIMEOUT 30)
+
+# The worker's disk: a cache on a full filesystem (mounts a tmpfs: needs root), leftovers of a
+# killed worker, the --disk-cache-mb bound.
+tilecast_faults_test(tilecast_faults_worker_disk_test worker_disk_test.cpp)
+gtest_discover_tests(tilecast_faults_worker_disk_test
+  PROPERTIES LABELS faults TIMEOUT 180
+  DISCOVERY_TIMEOUT 30)
