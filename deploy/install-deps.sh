@@ -12,6 +12,8 @@ build_packages=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev libssl-dev
   libgtest-dev libgmock-dev
   libcli11-dev nlohmann-json3-dev libspdlog-dev libassimp-dev
+  # The coordinator's job store (server/sqlite_job_store.cpp).
+  libsqlite3-dev
   # openssl: deploy/make-test-ca.sh (the security tests make their certificates with it).
   openssl
   # The sanitizer tiers of deploy/run-tests.sh: clang-14 (with -Wthread-safety) and its

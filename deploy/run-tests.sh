@@ -25,16 +25,17 @@ if [[ "${TILECAST_WITH_ASAN:-1}" == 1 ]]; then
   CC=clang CXX=clang++ cmake -S . -B "$asan_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DTILECAST_ASAN=ON -DTILECAST_BUILD_BENCH=OFF \
     -DTILECAST_FUZZ_SECONDS="${TILECAST_FUZZ_SECONDS:-20}" "${launcher[@]}"
-  # Only what the fuzz, core and service labels run.
+  # Only what the fuzz, core, service and soak labels run (the soak: 10,000 jobs through real
+  # coordinator and worker processes, which LeakSanitizer checks when they exit).
   cmake --build "$asan_dir" -j "$(nproc)" --target tilecast_fuzzers core_tests \
-    tilecast_service_tests tilecast_coordinator_tests
+    tilecast_service_tests tilecast_coordinator_tests tilecast_faults_limits_test
   # Any report fails the test that hit it. tests/lsan.supp names Debian libraries only (assimp's
   # own leaks on malformed files); nothing in tilecast is suppressed.
   export ASAN_OPTIONS="detect_leaks=1 abort_on_error=1 strict_string_checks=1"
   export LSAN_OPTIONS="suppressions=$PWD/tests/lsan.supp"
   export UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1"
   ctest --test-dir "$asan_dir" --output-on-failure -j "$(nproc)" --timeout 900 \
-    -L '^(fuzz|core|service)$'
+    -L '^(fuzz|core|service|soak)$'
   echo "run-tests: ASan/UBSan tier took $(($(date +%s) - start)) s (build + fuzz + tests)"
 fi
 
