@@ -21,7 +21,9 @@
 #include "absl/time/time.h"
 #include "common/rpc/digest.h"
 #include "common/sync/sync.h"
+#include "common/types/tile_codec.h"
 #include "common/wire/wire.h"
+#include "server/job_store.h"
 #include "server/tile_scheduler.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
@@ -834,6 +836,47 @@ TEST_F(DurableCoordinatorTest, FinishedJobsBeyondTheRetentionCountAreRemovedWith
   EXPECT_TRUE(fs::exists(data_dir_ / "images" / (jobs[3] + ".exr")));
   Restart();
   EXPECT_EQ(ListJobs(0, "").jobs_size(), 2);
+}
+
+TEST_F(DurableCoordinatorTest, AJobWhoseImageWasBeingWrittenIsAssembledAgainAtStart) {
+  // What a coordinator killed by the finisher leaves: every tile stored, the job still RUNNING,
+  // a half-written image beside its final name.
+  fs::create_directories(data_dir_ / "images");
+  std::string id;
+  {
+    absl::StatusOr<std::unique_ptr<JobStore>> store = OpenSqliteJobStore(data_dir_ / "jobs.db");
+    ASSERT_TRUE(store.ok()) << store.status();
+    JobTable table;
+    JobSpec spec;
+    spec.bundle_digest = std::string(64, 'a');
+    spec.scene_path = "scene.json";
+    spec.settings.width = 16;
+    spec.settings.height = 8;
+    spec.settings.spp = 1;
+    spec.tile_size = 8;
+    spec.format = ImageFormat::kExr;
+    JobRecord job = table.NewRecord(spec, 2, clock_.Now());
+    job.state = JobState::kRunning;
+    job.start_time = clock_.Now();
+    id = job.id;
+    absl::StatusOr<uint64_t> number = (*store)->InsertJob(job);
+    ASSERT_TRUE(number.ok());
+    const std::vector<float> left(8 * 8 * 4, 0.25f), right(8 * 8 * 4, 0.75f);
+    const std::string left_bytes = EncodeTilePixels(left, TilePrecision::kFloat32);
+    const std::string right_bytes = EncodeTilePixels(right, TilePrecision::kFloat32);
+    const std::vector<StoredTile> tiles = {{0, {0, 0, 8, 8}, "w-1", {}, left_bytes},
+                                           {1, {8, 0, 16, 8}, "w-1", {}, right_bytes}};
+    ASSERT_TRUE((*store)->PutTiles(*number, tiles).ok());
+    std::ofstream(data_dir_ / "images" / (id + ".exr.part")) << "half an image";
+  }
+  Start();
+  const v1::JobStatus done = WaitState(id, v1::JOB_STATE_COMPLETED);
+  ASSERT_EQ(done.state(), v1::JOB_STATE_COMPLETED) << done.error();
+  const Image image = Fetch(id);
+  ASSERT_EQ(image.width, 16);
+  EXPECT_EQ(image.pixel(0, 0)[0], 0.25f);
+  EXPECT_EQ(image.pixel(15, 7)[0], 0.75f);
+  EXPECT_FALSE(fs::exists(data_dir_ / "images" / (id + ".exr.part")));
 }
 
 }  // namespace
