@@ -381,6 +381,11 @@ absl::StatusOr<std::string> ListWorkers(const CallOptions& call) {
       st.files_stored(), st.files_served(), st.tiles_dispatched(), st.duplicates_dispatched(),
       st.duplicate_results(), st.tiles_requeued(), st.tiles_returned(), st.workers_lost(),
       st.draining() ? "yes" : "no");
+  out += absl::StrFormat(
+      "store: jobs_recovered=%lld tiles_recovered=%lld jobs_expired=%lld jobs_refused_memory=%lld "
+      "memory_reserved_mb=%.1f\n",
+      st.jobs_recovered(), st.tiles_recovered(), st.jobs_expired(), st.jobs_refused_memory(),
+      st.memory_reserved_bytes() / 1048576.0);
   return out;
 }
 

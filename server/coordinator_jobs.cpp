@@ -466,19 +466,21 @@ absl::Status Coordinator::Impl::ListJobs(const Principal& caller,
         "page_token: not a next_page_token of ListJobs with the same states");
   }
   MutexLock lock(&mu_);
+  std::vector<const JobRecord*> page;
   jobs_.VisitNewestFirst(below, [&](const JobRecord& job) {
     if (state_mask != 0 && (state_mask & (uint32_t(1) << wire::ToProto(job.state))) == 0) {
       return true;
     }
     if (!caller.admin() && job.owner != caller.name) return true;
-    if (response->jobs_size() == page_size) {
+    if (int(page.size()) == page_size) {
       // One more matches: the next page starts with it.
       response->set_next_page_token(PageToken(job.number + 1, state_mask));
       return false;
     }
-    FillStatusLocked(job, response->add_jobs());
+    page.push_back(&job);
     return true;
   });
+  for (const JobRecord* job : page) FillStatusLocked(*job, response->add_jobs());
   return absl::OkStatus();
 }
 

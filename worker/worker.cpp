@@ -39,6 +39,9 @@ using Stream = grpc::ClientReaderWriter<v1::AttachRequest, v1::AttachResponse>;
 // Scenes are built two at a time: a second job's scene need not wait for a slow first one, and
 // more would compete with the render threads for cores and memory.
 constexpr int kSceneBuildThreads = 2;
+// How long the pump waits for the channel to connect before opening a stream (a coordinator
+// that is down costs each attempt this much, on top of the session's back-off).
+constexpr absl::Duration kConnectWait = absl::Milliseconds(500);
 
 }  // namespace
 
@@ -80,6 +83,7 @@ class Worker::Impl {
   // Set up by Start() before any thread runs, read-only afterwards.
   WorkerOptions options_;
   bool own_cache_dir_ = false;
+  std::shared_ptr<grpc::Channel> dialled_channel_;  // Null for an in-process channel.
   std::unique_ptr<v1::WorkerService::Stub> stub_;
   std::unique_ptr<grpc::Server> health_server_;
   int health_port_ = 0;
@@ -155,6 +159,8 @@ absl::Status Worker::Impl::Start() {
     if (!dialled.ok()) return dialled.status();
     channel = *std::move(dialled);
   }
+  // An in-process channel (the embedded default) has no connectivity state to wait on.
+  if (options_.channel == nullptr) dialled_channel_ = channel;
   stub_ = v1::WorkerService::NewStub(channel);
   builder_ = std::make_unique<BundleSceneBuilder>(stub_.get(), options_.cache_dir,
                                                   options_.rpc_timeout, options_.disk_cache_bytes);
@@ -365,6 +371,13 @@ void Worker::Impl::PumpLoop() {
     }
     if (cancel && context != nullptr) context->TryCancel();
     if (open) {
+      // A channel whose coordinator went away sits in TRANSIENT_FAILURE and fails a new call at
+      // once with the old error, reconnecting only on its own back-off (seconds after a
+      // restarted coordinator is back). Asking it to connect, and waiting a little for that,
+      // makes the stream below start on a fresh connection attempt.
+      if (dialled_channel_ != nullptr) {
+        dialled_channel_->WaitForConnected(rpc::DeadlineAfter(kConnectWait));
+      }
       context = std::make_unique<grpc::ClientContext>();
       // The Attach stream lives as long as the session, so it has no deadline; liveness is
       // covered by heartbeats (coordinator side), HTTP/2 keepalive (both sides) and the
