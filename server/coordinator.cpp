@@ -212,6 +212,7 @@ absl::Status Coordinator::Impl::RecoverLocked() {
                              "job store: the stored tile count does not match the job's size");
       PersistLocked(job);
       memory_reserved_ -= JobMemoryBytes(job.spec, job.tiles_total);
+      to_purge_.push_back({job.number, false, {}});
       continue;
     }
     if (job.state == JobState::kQueued && job.tiles_done > 0) {

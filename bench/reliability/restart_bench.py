@@ -89,6 +89,17 @@ class Farm:
         _, out = self.cli("workers")
         return sum(int(n) for n in re.findall(r" rendered=(\d+) ", out))
 
+    def settled_rendered(self, at_least):
+        # Workers report their counters with each heartbeat: wait for two equal readings.
+        last, deadline = -1, time.monotonic() + 15
+        while time.monotonic() < deadline:
+            now = self.rendered()
+            if now == last and now >= at_least:
+                return now
+            last = now
+            time.sleep(1.0)
+        return last
+
     def stop(self):
         for p in self.workers + [self.coordinator]:
             p.kill()
@@ -96,11 +107,11 @@ class Farm:
 
 
 def render_once(args, farm, kills, rng):
+    rendered_before = farm.settled_rendered(0)
     code, out = farm.cli("submit", args.scene, "--size", args.size, "--spp", str(args.spp),
                          "--tile", str(args.tile), "--detach", "-o", os.path.join(farm.work, "x.exr"))
     job = out.strip().splitlines()[-1] if code == 0 else sys.exit("submit failed: " + out)
     start = time.monotonic()
-    rendered_before = farm.rendered()
     events = []
     for _ in range(kills):
         time.sleep(rng.uniform(args.min_gap, args.max_gap))
@@ -119,9 +130,9 @@ def render_once(args, farm, kills, rng):
         time.sleep(0.05)
     wall = time.monotonic() - start
     total = farm.tiles_done(job)[1]
-    time.sleep(2.5)  # Workers report their counters with each heartbeat.
+    rendered = farm.settled_rendered(rendered_before + total)
     return {"job": job, "wall": wall, "total": total,
-            "redone": farm.rendered() - rendered_before - total, "events": events}
+            "redone": rendered - rendered_before - total, "events": events}
 
 
 def main():

@@ -23,6 +23,18 @@ namespace fs = std::filesystem;
 
 constexpr int64_t kMiB = int64_t(1) << 20;
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAddressSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kAddressSanitizer = true;
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+
 // Resident memory of a process, from /proc (VmRSS, in kB).
 int64_t RssBytes(pid_t pid) {
   std::ifstream status(absl::StrCat("/proc/", pid, "/status"));
@@ -188,7 +200,13 @@ TEST(Soak, TenThousandSmallJobsLeaveTheCoordinatorsMemoryWhereItStarted) {
             << " ms; jobs listed " << listed << ", images " << images << ", expired "
             << cluster.Stats().jobs_expired() << "\n";
   EXPECT_EQ(submitted, total) << "the soak ran out of its time budget";
-  EXPECT_LE(end_rss - start_rss, 32 * kMiB);
+  if (!kAddressSanitizer) {
+    EXPECT_LE(end_rss - start_rss, 32 * kMiB);
+  } else {
+    // AddressSanitizer keeps freed memory in its quarantine (256 MiB by default) to catch uses
+    // after free, so RSS there says nothing about the coordinator; LeakSanitizer checks it.
+    std::cout << "soak: RSS bound not checked under AddressSanitizer\n";
+  }
   EXPECT_LT(Percentile(page_ms, 0.99), 100.0);
   EXPECT_LE(listed, 500 + kWave);
   EXPECT_LE(images, 500 + kWave);
