@@ -31,12 +31,15 @@ class Refused final : public Reactor {
   void OnDone() override { delete this; }
 };
 
-// Streams a local file in 1 MiB chunks (FetchImage, FetchBlob). `Response` has data and
-// size_bytes; `first` is applied to the first message.
+// Streams a local file in 1 MiB chunks (FetchImage, FetchBlob), from byte `offset` on (a fetch
+// resumed after a broken stream). `Response` has data and size_bytes; `first` is applied to the
+// first message, which also carries the whole file's size whatever the offset (the first
+// message is sent even when no bytes are left, so the client learns the size and format).
 template <typename Response>
 class FileStreamer final : public grpc::ServerWriteReactor<Response> {
  public:
-  FileStreamer(const absl::StatusOr<fs::path>& path, std::function<void(Response*)> first)
+  FileStreamer(const absl::StatusOr<fs::path>& path, std::function<void(Response*)> first,
+               int64_t offset = 0)
       : first_(std::move(first)) {
     if (!path.ok()) {
       this->Finish(wire::ToGrpcStatus(path.status()));
@@ -49,6 +52,16 @@ class FileStreamer final : public grpc::ServerWriteReactor<Response> {
       this->Finish(grpc::Status(grpc::StatusCode::INTERNAL, "stored file is unreadable"));
       return;
     }
+    if (offset < 0 || offset > size_) {
+      this->Finish(wire::ToGrpcStatus(absl::OutOfRangeError(
+          absl::StrCat("offset: ", offset, " is outside the file's 0..", size_, " bytes"))));
+      return;
+    }
+    if (offset > 0 && !in_.seekg(offset)) {
+      this->Finish(grpc::Status(grpc::StatusCode::INTERNAL, "stored file is unreadable"));
+      return;
+    }
+    sent_ = offset;
     WriteNext();
   }
 
@@ -422,7 +435,7 @@ grpc::ServerWriteReactor<v1::FetchImageResponse>* RenderServiceImpl::FetchImage(
   absl::StatusOr<fs::path> path =
       caller.ok() ? impl_->ImagePath(*caller, request->job_id(), &format) : caller.status();
   return new FileStreamer<v1::FetchImageResponse>(
-      path, [format](v1::FetchImageResponse* r) { r->set_format(format); });
+      path, [format](v1::FetchImageResponse* r) { r->set_format(format); }, request->offset());
 }
 
 grpc::ServerUnaryReactor* RenderServiceImpl::ListWorkers(grpc::CallbackServerContext* context,
