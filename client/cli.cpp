@@ -58,10 +58,16 @@ void ShowProgress(const Progress& p) {
 struct Common {
   CallOptions call;
   std::string token_file;
-  double rpc_timeout_s = 30, wait_timeout_s = 86400;
+  double rpc_timeout_s = 30, wait_timeout_s = 86400, retry_timeout_s = 60;
   absl::Status Finalize() {
     call.rpc_timeout = absl::Seconds(rpc_timeout_s);
     call.wait_timeout = absl::Seconds(wait_timeout_s);
+    call.retry.timeout = absl::Seconds(retry_timeout_s);
+    // One line per wait, so a user watching a restart sees why nothing moves.
+    call.on_retry = [](const absl::Status& status, absl::Duration delay) {
+      std::cerr << absl::StrFormat("tilecast: coordinator unavailable (%s); retrying in %.1f s\n",
+                                   std::string(status.message()), absl::ToDoubleSeconds(delay));
+    };
     if (!token_file.empty()) {
       absl::StatusOr<std::string> token = rpc::ReadSecretFile(token_file, "--token-file");
       if (!token.ok()) return token.status();
@@ -227,6 +233,11 @@ int RunCli(int argc, char** argv) {
         ->envname("TILECAST_TOKEN_FILE");
     cmd->add_option("--rpc-timeout", common.rpc_timeout_s, "Deadline of each call, seconds")
         ->capture_default_str();
+    cmd->add_option("--retry-timeout", common.retry_timeout_s,
+                    "Seconds to keep retrying a coordinator that is unavailable (restarting) "
+                    "before giving up; 0: no retries")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
   };
 
   SubmitArgs render_args;

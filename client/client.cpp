@@ -20,6 +20,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Jobs per ListJobs page: the protocol's default, named so that the paging loop is exercised
+// on any farm with more jobs than that.
+constexpr int kListJobsPageSize = 100;
+
 absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> Stub(const CallOptions& call) {
   if (call.channel != nullptr) return v1::RenderService::NewStub(call.channel);
   absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
@@ -40,6 +44,25 @@ absl::Status Remote(const grpc::Status& status, const CallOptions& call) {
         absl::StrCat("coordinator ", call.coordinator, " unreachable: ", status.error_message()));
   }
   return s;
+}
+
+RetryHooks Hooks(const CallOptions& call) {
+  RetryHooks hooks;
+  hooks.on_retry = call.on_retry;
+  return hooks;
+}
+
+// A read-only unary call, retried while the coordinator is unavailable (each attempt with its
+// own rpc_timeout deadline). `rpc` makes the call on the context it is given.
+absl::Status UnaryWithRetries(const CallOptions& call,
+                              const std::function<grpc::Status(grpc::ClientContext*)>& rpc) {
+  return RunWithRetries(call.retry, absl::InfiniteFuture(), Hooks(call),
+                        [&](Backoff*) -> absl::Status {
+                          grpc::ClientContext context;
+                          SetDeadline(&context, call.rpc_timeout);
+                          grpc::Status s = rpc(&context);
+                          return s.ok() ? absl::OkStatus() : Remote(s, call);
+                        });
 }
 
 const char* StateName(v1::JobState s) {
@@ -171,24 +194,6 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
     by_digest[*digest] = {f.path, size};
   }
   result.upload.files = bundle->files_size();
-  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
-  if (!made.ok()) return made.status();
-  auto stub = *std::move(made);
-  v1::FindMissingBlobsRequest find;
-  for (const auto& [digest, file] : by_digest) find.add_digests(digest);
-  v1::FindMissingBlobsResponse missing;
-  {
-    grpc::ClientContext context;
-    SetDeadline(&context, call.rpc_timeout);
-    grpc::Status s = stub->FindMissingBlobs(&context, find, &missing);
-    if (!s.ok()) return Remote(s, call);
-  }
-  for (const std::string& digest : missing.missing_digests()) {
-    const auto& [path, size] = by_digest[digest];
-    if (absl::Status s = UploadFile(*stub, call, path, digest, size); !s.ok()) return s;
-    ++result.upload.files_uploaded;
-    result.upload.bytes_uploaded += size;
-  }
   auto* settings = submit.mutable_settings();
   settings->set_width(request.width.value_or(defaults.width));
   settings->set_height(request.height.value_or(defaults.height));
@@ -206,11 +211,41 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
   submit.set_format(wire::ToProto(*format));
   submit.set_tile_precision(wire::ToProto(request.tile_precision));
   submit.set_label(request.label.empty() ? request.scene.filename().string() : request.label);
-  grpc::ClientContext context;
-  SetDeadline(&context, call.rpc_timeout);
+  // One id for every attempt: if the coordinator created the job and then went away before it
+  // answered, the retry gets that job back instead of a second one (docs/protocol.md).
+  submit.set_request_id(NewRequestId());
+  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
+  if (!made.ok()) return made.status();
+  auto stub = *std::move(made);
+  v1::FindMissingBlobsRequest find;
+  for (const auto& [digest, file] : by_digest) find.add_digests(digest);
   v1::SubmitJobResponse response;
-  grpc::Status s = stub->SubmitJob(&context, submit, &response);
-  if (!s.ok()) return Remote(s, call);
+  // The whole sequence is one attempt: a restarted coordinator may have lost uploads that were
+  // not yet stored, so FindMissingBlobs is asked again each time.
+  absl::Status submitted = RunWithRetries(
+      call.retry, absl::Now() + call.wait_timeout, Hooks(call), [&](Backoff*) -> absl::Status {
+        result.upload.files_uploaded = 0;
+        result.upload.bytes_uploaded = 0;
+        v1::FindMissingBlobsResponse missing;
+        {
+          grpc::ClientContext context;
+          SetDeadline(&context, call.rpc_timeout);
+          grpc::Status s = stub->FindMissingBlobs(&context, find, &missing);
+          if (!s.ok()) return Remote(s, call);
+        }
+        for (const std::string& digest : missing.missing_digests()) {
+          const auto& [path, size] = by_digest[digest];
+          if (absl::Status s = UploadFile(*stub, call, path, digest, size); !s.ok()) return s;
+          ++result.upload.files_uploaded;
+          result.upload.bytes_uploaded += size;
+        }
+        grpc::ClientContext context;
+        SetDeadline(&context, call.rpc_timeout);
+        response.Clear();
+        grpc::Status s = stub->SubmitJob(&context, submit, &response);
+        return s.ok() ? absl::OkStatus() : Remote(s, call);
+      });
+  if (!submitted.ok()) return submitted;
   result.job_id = response.job_id();
   // The coordinator's resolved settings (the preset's values filled in).
   result.width = response.status().settings().width();
@@ -224,22 +259,39 @@ absl::StatusOr<Progress> Watch(const CallOptions& call, const std::string& job_i
   absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
   if (!made.ok()) return made.status();
   auto stub = *std::move(made);
-  grpc::ClientContext context;
-  SetDeadline(&context, call.wait_timeout);
+  const absl::Time deadline = absl::Now() + call.wait_timeout;
   v1::WatchJobRequest request;
   request.set_job_id(job_id);
   request.set_interval_ms(200);
-  auto reader = stub->WatchJob(&context, request);
-  v1::WatchJobResponse message;
   Progress last;
   bool any = false;
-  while (reader->Read(&message)) {
-    last = ToProgress(message.status());
-    any = true;
-    if (on_progress) on_progress(last);
-  }
-  grpc::Status s = reader->Finish();
-  if (!s.ok()) return Remote(s, call);
+  bool reconnecting = false;
+  absl::Status watched =
+      RunWithRetries(call.retry, deadline, Hooks(call), [&](Backoff* backoff) -> absl::Status {
+        grpc::ClientContext context;
+        context.set_deadline(absl::ToChronoTime(deadline));
+        auto reader = stub->WatchJob(&context, request);
+        v1::WatchJobResponse message;
+        while (reader->Read(&message)) {
+          last = ToProgress(message.status());
+          any = true;
+          backoff->Reset();  // The coordinator is back: a later break is a new outage.
+          if (on_progress) on_progress(last);
+        }
+        grpc::Status s = reader->Finish();
+        if (s.ok()) return absl::OkStatus();
+        absl::Status error = Remote(s, call);
+        if (reconnecting && error.code() == absl::StatusCode::kNotFound) {
+          // The job existed when the stream broke: the coordinator came back without it (a
+          // fresh --data-dir, or one that keeps no jobs). Waiting longer would not bring it back.
+          return absl::NotFoundError(absl::StrCat("job ", job_id, " is gone: coordinator ",
+                                                  call.coordinator, " came back without it (",
+                                                  error.message(), ")"));
+        }
+        reconnecting = true;
+        return error;
+      });
+  if (!watched.ok()) return watched;
   if (!any) return absl::InternalError("watch ended without a status");
   return last;
 }
@@ -248,28 +300,71 @@ absl::Status FetchImage(const CallOptions& call, const std::string& job_id, cons
   absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
   if (!made.ok()) return made.status();
   auto stub = *std::move(made);
-  grpc::ClientContext context;
-  SetDeadline(&context, call.rpc_timeout * 10);
-  v1::FetchImageRequest request;
-  request.set_job_id(job_id);
-  auto reader = stub->FetchImage(&context, request);
+  // Beside the output (same file system, so the rename is atomic), renamed only when complete.
   const fs::path temp = out.string() + ".part";
   std::ofstream file(temp, std::ios::binary | std::ios::trunc);
   if (!file)
     return absl::PermissionDeniedError(absl::StrCat("-o \"", out.string(), "\": cannot write"));
-  v1::FetchImageResponse chunk;
   v1::ImageFormat format = v1::IMAGE_FORMAT_UNSPECIFIED;
-  while (reader->Read(&chunk)) {
-    if (chunk.format() != v1::IMAGE_FORMAT_UNSPECIFIED) format = chunk.format();
-    file.write(chunk.data().data(), std::streamsize(chunk.data().size()));
-  }
+  int64_t written = 0, total = -1;
+  absl::Status fetched = RunWithRetries(
+      call.retry, absl::InfiniteFuture(), Hooks(call), [&](Backoff* backoff) -> absl::Status {
+        grpc::ClientContext context;
+        SetDeadline(&context, call.rpc_timeout * 10);
+        v1::FetchImageRequest request;
+        request.set_job_id(job_id);
+        request.set_offset(written);  // A retry resumes where the broken stream stopped.
+        auto reader = stub->FetchImage(&context, request);
+        v1::FetchImageResponse chunk;
+        bool first = true;
+        absl::Status bad;
+        while (bad.ok() && reader->Read(&chunk)) {
+          if (first) {
+            first = false;
+            if (total >= 0 && chunk.size_bytes() != total) {
+              bad = absl::DataLossError(absl::StrCat("image of ", job_id, " changed size from ",
+                                                     total, " to ", chunk.size_bytes(),
+                                                     " bytes while fetched"));
+              break;
+            }
+            total = chunk.size_bytes();
+          }
+          if (chunk.format() != v1::IMAGE_FORMAT_UNSPECIFIED) format = chunk.format();
+          if (written + int64_t(chunk.data().size()) > total) {
+            // A coordinator that ignored `offset` sends the image from its start again.
+            bad = absl::DataLossError(absl::StrCat(
+                "image of ", job_id, ": more than size_bytes=", total, " bytes received"));
+            break;
+          }
+          file.write(chunk.data().data(), std::streamsize(chunk.data().size()));
+          if (!file) {
+            bad = absl::DataLossError(absl::StrCat("writing \"", temp.string(), "\" failed"));
+            break;
+          }
+          written += int64_t(chunk.data().size());
+          if (!chunk.data().empty()) backoff->Reset();
+        }
+        if (!bad.ok()) {
+          context.TryCancel();
+          reader->Finish().ok();  // Cancelled by us: its status says nothing new.
+          return bad;
+        }
+        grpc::Status s = reader->Finish();
+        if (!s.ok()) return Remote(s, call);
+        if (written != total) {
+          return absl::DataLossError(
+              absl::StrCat("image of ", job_id, " ended at ", written, " of ", total, " bytes"));
+        }
+        return absl::OkStatus();
+      });
   file.close();
-  grpc::Status s = reader->Finish();
   std::error_code ec;
-  if (!s.ok() || !file) {
+  if (fetched.ok() && !file) {
+    fetched = absl::DataLossError(absl::StrCat("writing \"", out.string(), "\" failed"));
+  }
+  if (!fetched.ok()) {
     fs::remove(temp, ec);
-    return s.ok() ? absl::DataLossError(absl::StrCat("writing \"", out.string(), "\" failed"))
-                  : Remote(s, call);
+    return fetched;
   }
   // The bytes are the job's encoding; a file named for another one would mislead every reader.
   absl::StatusOr<ImageFormat> stored = wire::FromProto(format);
@@ -320,13 +415,13 @@ absl::StatusOr<std::string> DescribeJob(const CallOptions& call, const std::stri
   absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
   if (!made.ok()) return made.status();
   auto stub = *std::move(made);
-  grpc::ClientContext context;
-  SetDeadline(&context, call.rpc_timeout);
   v1::GetJobRequest request;
   request.set_job_id(job_id);
   v1::GetJobResponse response;
-  grpc::Status s = stub->GetJob(&context, request, &response);
-  if (!s.ok()) return Remote(s, call);
+  absl::Status s = UnaryWithRetries(call, [&](grpc::ClientContext* context) {
+    return stub->GetJob(context, request, &response);
+  });
+  if (!s.ok()) return s;
   const v1::JobStatus& st = response.status();
   std::string out = JobLine(st) + "\n";
   for (const auto& w : st.worker_tiles()) {
@@ -339,13 +434,25 @@ absl::StatusOr<std::string> ListJobs(const CallOptions& call) {
   absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
   if (!made.ok()) return made.status();
   auto stub = *std::move(made);
-  grpc::ClientContext context;
-  SetDeadline(&context, call.rpc_timeout);
-  v1::ListJobsResponse response;
-  grpc::Status s = stub->ListJobs(&context, v1::ListJobsRequest(), &response);
-  if (!s.ok()) return Remote(s, call);
+  v1::ListJobsRequest request;
+  request.set_page_size(kListJobsPageSize);
   std::string out;
-  for (const auto& st : response.jobs()) out += JobLine(st) + "\n";
+  // Page after page until the coordinator says there is none left (a coordinator without
+  // paging answers everything with an empty token at once).
+  while (true) {
+    v1::ListJobsResponse response;
+    absl::Status s = UnaryWithRetries(call, [&](grpc::ClientContext* context) {
+      return stub->ListJobs(context, request, &response);
+    });
+    if (!s.ok()) return s;
+    for (const auto& st : response.jobs()) out += JobLine(st) + "\n";
+    if (response.next_page_token().empty()) break;
+    if (response.next_page_token() == request.page_token()) {
+      return absl::InternalError(absl::StrCat("ListJobs: coordinator ", call.coordinator,
+                                              " returned the same next_page_token twice"));
+    }
+    request.set_page_token(response.next_page_token());
+  }
   if (out.empty()) out = "no jobs\n";
   return out;
 }
@@ -354,11 +461,11 @@ absl::StatusOr<std::string> ListWorkers(const CallOptions& call) {
   absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
   if (!made.ok()) return made.status();
   auto stub = *std::move(made);
-  grpc::ClientContext context;
-  SetDeadline(&context, call.rpc_timeout);
   v1::ListWorkersResponse response;
-  grpc::Status s = stub->ListWorkers(&context, v1::ListWorkersRequest(), &response);
-  if (!s.ok()) return Remote(s, call);
+  absl::Status s = UnaryWithRetries(call, [&](grpc::ClientContext* context) {
+    return stub->ListWorkers(context, v1::ListWorkersRequest(), &response);
+  });
+  if (!s.ok()) return s;
   std::string out;
   for (const auto& w : response.workers()) {
     const auto& c = w.counters();

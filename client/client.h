@@ -13,6 +13,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "client/retry.h"
 #include "common/rpc/security.h"
 #include "common/types/tile_codec.h"
 
@@ -69,17 +70,30 @@ struct CallOptions {
   std::shared_ptr<grpc::Channel> channel;
   absl::Duration rpc_timeout = absl::Seconds(30);  // Unary calls and each upload.
   absl::Duration wait_timeout = absl::Hours(24);   // Watching a job.
+  // A coordinator that is unavailable (restarting, unreachable) is retried with this back-off
+  // for up to retry.timeout per outage (docs/operations.md#riding-through-a-restart).
+  RetryPolicy retry;
+  // Told before each wait between attempts (the CLI prints a line); may be empty.
+  std::function<void(const absl::Status&, absl::Duration)> on_retry;
 };
 
 // Bundles the scene with its dependencies, uploads what the coordinator lacks, and submits.
+// An unavailable coordinator is retried (uploads and SubmitJob again) within
+// min(retry.timeout, wait_timeout), always with the same random request_id, so a submission
+// the coordinator took before it went away is returned rather than created twice.
 absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& request);
-// Streams progress until the job ends; returns its last snapshot.
+// Streams progress until the job ends; returns its last snapshot. A broken stream is opened
+// again (within wait_timeout, each outage within retry.timeout); NOT_FOUND after such a
+// reconnect means the coordinator came back without the job.
 absl::StatusOr<Progress> Watch(const CallOptions& call, const std::string& job_id,
                                const std::function<void(const Progress&)>& on_progress);
+// Writes the image to `out` via a temp file beside it (renamed at the end, so a failed fetch
+// never leaves a partial image under that name); a broken stream resumes at the bytes written.
 absl::Status FetchImage(const CallOptions& call, const std::string& job_id,
                         const std::filesystem::path& out);
 absl::StatusOr<Progress> Cancel(const CallOptions& call, const std::string& job_id);
-// Human-readable tables / key=value lines.
+// Human-readable tables / key=value lines. These reads retry an unavailable coordinator too;
+// ListJobs follows next_page_token to list every job.
 absl::StatusOr<std::string> DescribeJob(const CallOptions& call, const std::string& job_id);
 absl::StatusOr<std::string> ListJobs(const CallOptions& call);
 absl::StatusOr<std::string> ListWorkers(const CallOptions& call);
