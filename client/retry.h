@@ -1,7 +1,7 @@
 // The client's retry policy for a coordinator that is briefly gone (killed and restarted, a
 // network blip): which statuses are worth another attempt, and the back-off between attempts.
 // No gRPC and no clock of its own, so it is unit tested without a network or sleeping
-// (tests/client/retry_test.cpp).
+// (tests/service/retry_test.cpp).
 #pragma once
 
 #include <cstdint>

@@ -26,3 +26,12 @@ target_link_libraries(tilecast_coordinator_tests PRIVATE
 gtest_discover_tests(tilecast_coordinator_tests
   PROPERTIES LABELS service TIMEOUT 60
   DISCOVERY_TIMEOUT 30)
+
+# The CLI's retry policy (client/retry.h) with a fake clock: no network, no sleeping.
+add_executable(tilecast_client_retry_tests retry_test.cpp)
+target_include_directories(tilecast_client_retry_tests PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(tilecast_client_retry_tests PRIVATE
+  tilecast::client_retry tilecast::wire GTest::gtest_main tilecast::warnings tilecast::opt)
+gtest_discover_tests(tilecast_client_retry_tests
+  PROPERTIES LABELS service TIMEOUT 60
+  DISCOVERY_TIMEOUT 30)
