@@ -105,12 +105,19 @@ grpc::ChannelArguments ChannelArgumentsFor(const KeepaliveOptions& keepalive) {
   // frame", grpc/grpc#33423); a refused connection still fails at once and backs off as below.
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 200);
+  // A refused connection makes the channel re-resolve the address, and gRPC waits at least this
+  // long between resolutions (default 30 s): with the default, a channel whose coordinator was
+  // killed and restarted at once kept failing calls with "Connection refused" for ~10 s after
+  // the new one listened (workers and clients alike; measured on gRPC 1.51, 127.0.0.1); with
+  // 200 ms it was back within ~1 s of the back-off.
+  args.SetInt(GRPC_ARG_DNS_MIN_TIME_BETWEEN_RESOLUTIONS_MS, 200);
   return args;
 }
 
 absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& address,
                                                            const ClientSecurity& security,
-                                                           const KeepaliveOptions& keepalive) {
+                                                           const KeepaliveOptions& keepalive,
+                                                           bool private_connection) {
   std::shared_ptr<grpc::ChannelCredentials> credentials;
   if (!security.ca_file.empty()) {
     grpc::SslCredentialsOptions tls;
@@ -141,8 +148,10 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& ad
   if (!security.token.empty()) {
     interceptors.push_back(std::make_unique<BearerTokenInterceptorFactory>(security.token));
   }
-  return grpc::experimental::CreateCustomChannelWithInterceptors(
-      address, credentials, ChannelArgumentsFor(keepalive), std::move(interceptors));
+  grpc::ChannelArguments args = ChannelArgumentsFor(keepalive);
+  if (private_connection) args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  return grpc::experimental::CreateCustomChannelWithInterceptors(address, credentials, args,
+                                                                 std::move(interceptors));
 }
 
 absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeServerCredentials(

@@ -29,9 +29,14 @@ grpc::ChannelArguments ChannelArgumentsFor(const KeepaliveOptions& keepalive);
 // A channel to `address`: TLS verified against security.ca_file (with a client certificate when
 // given), or plaintext with security.insecure_plaintext; security.token rides on every call.
 // INVALID_ARGUMENT naming the flags when neither TLS nor plaintext was chosen or a file is bad.
+// `private_connection`: the channel shares no connection (subchannel) with other channels to
+// the address. A client retrying a coordinator that restarted makes such a channel per attempt,
+// because a channel whose connection was refused keeps failing calls at once until its own
+// reconnect back-off lets it try again (seconds after the coordinator is back).
 absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& address,
                                                            const ClientSecurity& security,
-                                                           const KeepaliveOptions& keepalive = {});
+                                                           const KeepaliveOptions& keepalive = {},
+                                                           bool private_connection = false);
 // Listener credentials: TLS from security's files, or plaintext only when asked for.
 absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MakeServerCredentials(
     const ServerSecurity& security);
