@@ -24,12 +24,24 @@ namespace fs = std::filesystem;
 // on any farm with more jobs than that.
 constexpr int kListJobsPageSize = 100;
 
+// A stub on a channel with a connection of its own (see rpc::MakeChannel): each retry asks for
+// a new one (Redial), so it connects as soon as the coordinator listens again.
 absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> Stub(const CallOptions& call) {
   if (call.channel != nullptr) return v1::RenderService::NewStub(call.channel);
   absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
-      rpc::MakeChannel(call.coordinator, call.security);
+      rpc::MakeChannel(call.coordinator, call.security, {}, /*private_connection=*/true);
   if (!channel.ok()) return channel.status();
   return v1::RenderService::NewStub(*channel);
+}
+
+// Before every attempt but the first: a fresh stub, unless the caller handed in its channel.
+absl::Status Redial(const CallOptions& call, int* attempt,
+                    std::unique_ptr<v1::RenderService::Stub>* stub) {
+  if ((*attempt)++ == 0 || call.channel != nullptr) return absl::OkStatus();
+  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
+  if (!made.ok()) return made.status();
+  *stub = *std::move(made);
+  return absl::OkStatus();
 }
 
 void SetDeadline(grpc::ClientContext* context, absl::Duration timeout) {
@@ -53,14 +65,20 @@ RetryHooks Hooks(const CallOptions& call) {
 }
 
 // A read-only unary call, retried while the coordinator is unavailable (each attempt with its
-// own rpc_timeout deadline). `rpc` makes the call on the context it is given.
-absl::Status UnaryWithRetries(const CallOptions& call,
-                              const std::function<grpc::Status(grpc::ClientContext*)>& rpc) {
+// own rpc_timeout deadline). `rpc` makes the call with the stub and context it is given.
+absl::Status UnaryWithRetries(
+    const CallOptions& call,
+    const std::function<grpc::Status(v1::RenderService::Stub&, grpc::ClientContext*)>& rpc) {
+  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
+  if (!made.ok()) return made.status();
+  std::unique_ptr<v1::RenderService::Stub> stub = *std::move(made);
+  int attempt = 0;
   return RunWithRetries(call.retry, absl::InfiniteFuture(), Hooks(call),
                         [&](Backoff*) -> absl::Status {
+                          if (absl::Status s = Redial(call, &attempt, &stub); !s.ok()) return s;
                           grpc::ClientContext context;
                           SetDeadline(&context, call.rpc_timeout);
-                          grpc::Status s = rpc(&context);
+                          grpc::Status s = rpc(*stub, &context);
                           return s.ok() ? absl::OkStatus() : Remote(s, call);
                         });
 }
@@ -220,10 +238,12 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
   v1::FindMissingBlobsRequest find;
   for (const auto& [digest, file] : by_digest) find.add_digests(digest);
   v1::SubmitJobResponse response;
+  int attempt = 0;
   // The whole sequence is one attempt: a restarted coordinator may have lost uploads that were
   // not yet stored, so FindMissingBlobs is asked again each time.
   absl::Status submitted = RunWithRetries(
       call.retry, absl::Now() + call.wait_timeout, Hooks(call), [&](Backoff*) -> absl::Status {
+        if (absl::Status s = Redial(call, &attempt, &stub); !s.ok()) return s;
         result.upload.files_uploaded = 0;
         result.upload.bytes_uploaded = 0;
         v1::FindMissingBlobsResponse missing;
@@ -266,8 +286,10 @@ absl::StatusOr<Progress> Watch(const CallOptions& call, const std::string& job_i
   Progress last;
   bool any = false;
   bool reconnecting = false;
+  int attempt = 0;
   absl::Status watched =
       RunWithRetries(call.retry, deadline, Hooks(call), [&](Backoff* backoff) -> absl::Status {
+        if (absl::Status s = Redial(call, &attempt, &stub); !s.ok()) return s;
         grpc::ClientContext context;
         context.set_deadline(absl::ToChronoTime(deadline));
         auto reader = stub->WatchJob(&context, request);
@@ -307,8 +329,10 @@ absl::Status FetchImage(const CallOptions& call, const std::string& job_id, cons
     return absl::PermissionDeniedError(absl::StrCat("-o \"", out.string(), "\": cannot write"));
   v1::ImageFormat format = v1::IMAGE_FORMAT_UNSPECIFIED;
   int64_t written = 0, total = -1;
+  int attempt = 0;
   absl::Status fetched = RunWithRetries(
       call.retry, absl::InfiniteFuture(), Hooks(call), [&](Backoff* backoff) -> absl::Status {
+        if (absl::Status s = Redial(call, &attempt, &stub); !s.ok()) return s;
         grpc::ClientContext context;
         SetDeadline(&context, call.rpc_timeout * 10);
         v1::FetchImageRequest request;
@@ -412,15 +436,13 @@ std::string JobLine(const v1::JobStatus& st) {
 }  // namespace
 
 absl::StatusOr<std::string> DescribeJob(const CallOptions& call, const std::string& job_id) {
-  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
-  if (!made.ok()) return made.status();
-  auto stub = *std::move(made);
   v1::GetJobRequest request;
   request.set_job_id(job_id);
   v1::GetJobResponse response;
-  absl::Status s = UnaryWithRetries(call, [&](grpc::ClientContext* context) {
-    return stub->GetJob(context, request, &response);
-  });
+  absl::Status s =
+      UnaryWithRetries(call, [&](v1::RenderService::Stub& stub, grpc::ClientContext* context) {
+        return stub.GetJob(context, request, &response);
+      });
   if (!s.ok()) return s;
   const v1::JobStatus& st = response.status();
   std::string out = JobLine(st) + "\n";
@@ -431,9 +453,6 @@ absl::StatusOr<std::string> DescribeJob(const CallOptions& call, const std::stri
 }
 
 absl::StatusOr<std::string> ListJobs(const CallOptions& call) {
-  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
-  if (!made.ok()) return made.status();
-  auto stub = *std::move(made);
   v1::ListJobsRequest request;
   request.set_page_size(kListJobsPageSize);
   std::string out;
@@ -441,9 +460,10 @@ absl::StatusOr<std::string> ListJobs(const CallOptions& call) {
   // paging answers everything with an empty token at once).
   while (true) {
     v1::ListJobsResponse response;
-    absl::Status s = UnaryWithRetries(call, [&](grpc::ClientContext* context) {
-      return stub->ListJobs(context, request, &response);
-    });
+    absl::Status s =
+        UnaryWithRetries(call, [&](v1::RenderService::Stub& stub, grpc::ClientContext* context) {
+          return stub.ListJobs(context, request, &response);
+        });
     if (!s.ok()) return s;
     for (const auto& st : response.jobs()) out += JobLine(st) + "\n";
     if (response.next_page_token().empty()) break;
@@ -458,13 +478,11 @@ absl::StatusOr<std::string> ListJobs(const CallOptions& call) {
 }
 
 absl::StatusOr<std::string> ListWorkers(const CallOptions& call) {
-  absl::StatusOr<std::unique_ptr<v1::RenderService::Stub>> made = Stub(call);
-  if (!made.ok()) return made.status();
-  auto stub = *std::move(made);
   v1::ListWorkersResponse response;
-  absl::Status s = UnaryWithRetries(call, [&](grpc::ClientContext* context) {
-    return stub->ListWorkers(context, v1::ListWorkersRequest(), &response);
-  });
+  absl::Status s =
+      UnaryWithRetries(call, [&](v1::RenderService::Stub& stub, grpc::ClientContext* context) {
+        return stub.ListWorkers(context, v1::ListWorkersRequest(), &response);
+      });
   if (!s.ok()) return s;
   std::string out;
   for (const auto& w : response.workers()) {
