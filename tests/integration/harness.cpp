@@ -146,17 +146,41 @@ Cluster::Cluster(std::vector<std::string> coordinator_flags, ClusterSecurity sec
   }
   args.insert(args.end(), security_.coordinator_flags.begin(), security_.coordinator_flags.end());
   args.insert(args.end(), coordinator_flags.begin(), coordinator_flags.end());
-  coordinator_ =
-      std::make_unique<Process>(TILECAST_COORDINATOR_BIN, args, dir_ / "coordinator.log");
+  coordinator_logs_.push_back(dir_ / "coordinator.log");
+  coordinator_ = std::make_unique<Process>(TILECAST_COORDINATOR_BIN, args, coordinator_logs_[0]);
   // The coordinator writes the worker port first: once the client port is there, both are.
   address_ = absl::StrCat("127.0.0.1:", ReadPortFile(port_file));
   worker_address_ = security_.separate_worker_port
                         ? absl::StrCat("127.0.0.1:", ReadPortFile(worker_port_file))
                         : address_;
+  // A restart binds the ports this run got, so that workers and clients find it again (the
+  // indices are those of `args` above: --listen, --data-dir, --worker-listen values).
+  coordinator_args_ = args;
+  coordinator_args_[1] = address_;
+  if (security_.separate_worker_port) coordinator_args_[7] = worker_address_;
   absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
       rpc::MakeChannel(address_, security_.stub);
   EXPECT_TRUE(channel.ok()) << channel.status();
   if (channel.ok()) stub_ = v1::RenderService::NewStub(*channel);
+}
+
+void Cluster::KillCoordinator() {
+  coordinator_->Signal(SIGKILL);
+  coordinator_->Wait(absl::Seconds(10));
+}
+
+bool Cluster::RestartCoordinator(bool fresh_data_dir) {
+  if (coordinator_->running()) KillCoordinator();
+  const fs::path port_file = dir_ / "coordinator.port";
+  std::error_code ec;
+  fs::remove(port_file, ec);
+  fs::remove(dir_ / "coordinator.worker-port", ec);
+  if (fresh_data_dir) coordinator_args_[5] = (dir_ / absl::StrCat("data", ++data_dirs_)).string();
+  coordinator_logs_.push_back(dir_ /
+                              absl::StrCat("coordinator-", coordinator_logs_.size(), ".log"));
+  coordinator_ = std::make_unique<Process>(TILECAST_COORDINATOR_BIN, coordinator_args_,
+                                           coordinator_logs_.back());
+  return absl::StrCat("127.0.0.1:", ReadPortFile(port_file)) == address_;
 }
 
 Cluster::~Cluster() {
@@ -277,7 +301,13 @@ int Cluster::RunCli(const std::vector<std::string>& args, std::string* output) {
 }
 
 std::string Cluster::Logs() const {
-  std::string out = "--- coordinator\n" + coordinator_->log_text();
+  std::string out;
+  for (const fs::path& log : coordinator_logs_) {
+    std::ifstream in(log);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    out += absl::StrCat("--- ", log.filename().string(), "\n", ss.str());
+  }
   for (size_t i = 0; i < workers_.size(); ++i) {
     out += absl::StrCat("--- worker ", i, "\n", workers_[i]->log_text());
   }

@@ -74,6 +74,12 @@ class Cluster {
   const std::string& worker_address() const { return worker_address_; }
   const ClusterSecurity& security() const { return security_; }
   Process& coordinator() { return *coordinator_; }
+  // SIGKILL of the coordinator (no drain, no flush), waiting until it is gone.
+  void KillCoordinator();
+  // Starts the coordinator again with the same flags on the same port(s) and, unless
+  // `fresh_data_dir`, the same --data-dir (as an operator restarting it would); workers and the
+  // test's stub reconnect by themselves. False if it did not come up on the same port in time.
+  bool RestartCoordinator(bool fresh_data_dir = false);
   // Starts a worker; returns its index in workers().
   int AddWorker(int threads = 1, std::vector<std::string> flags = {});
   Process& worker(int i) { return *workers_.at(size_t(i)); }
@@ -103,6 +109,9 @@ class Cluster {
  private:
   std::filesystem::path dir_;
   std::unique_ptr<Process> coordinator_;
+  std::vector<std::string> coordinator_args_;  // With the bound ports, for restarts.
+  std::vector<std::filesystem::path> coordinator_logs_;
+  int data_dirs_ = 0;
   std::vector<std::unique_ptr<Process>> workers_;
   std::string address_;
   std::string worker_address_;
