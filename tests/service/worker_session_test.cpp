@@ -288,6 +288,34 @@ TEST_F(WorkerSessionTest, LostStreamDropsEverythingAndStopsRenders) {
   EXPECT_EQ(ReturnedTiles(session_.TakeActions()), (std::vector<int>{2}));
 }
 
+// A coordinator killed and restarted (issue 11) knows nothing of the old session's leases: a
+// result that was lingering in the batch when the stream broke must not go to the new session
+// (it would be rejected, or count against the worker), and the tile is not counted rendered
+// twice by the worker either: it is rendered again only if the new coordinator assigns it.
+TEST_F(WorkerSessionTest, AResultLingeringWhenTheStreamBreaksIsNotSentOnTheNextSession) {
+  Connect();
+  session_.OnMessage(Assign("A", {0, 1, 2, 3}), now_);
+  session_.OnSceneReady(session_.TakeActions().build.at(0).ticket, nullptr, true, now_);
+  RenderedTiles(session_.TakeActions());
+  session_.OnRenderDone(Rendered(Ticket(0)), now_);  // Lingers: tile 1 is still rendering.
+  EXPECT_TRUE(ResultTiles(session_.TakeActions()).empty());
+  EXPECT_EQ(session_.counters().tiles_rendered, 1);
+
+  session_.OnStreamClosed(absl::UnavailableError("Socket closed"), now_);
+  session_.TakeActions();
+  now_ = session_.NextWakeup();
+  session_.Tick(now_);
+  EXPECT_TRUE(session_.TakeActions().open_stream);
+  session_.OnMessage(Registered(), now_);
+  session_.Tick(now_ + kResultLinger);
+  EXPECT_TRUE(ResultTiles(session_.TakeActions()).empty());
+  // Tile 1 of the old session finishing late is not sent either (its render was cancelled).
+  session_.OnRenderDone(Rendered(Ticket(1)), now_);
+  EXPECT_TRUE(ResultTiles(session_.TakeActions()).empty());
+  EXPECT_EQ(session_.counters().tiles_rendered, 1);
+  EXPECT_EQ(session_.counters().tiles_cancelled, 1);
+}
+
 TEST_F(WorkerSessionTest, DrainReturnsQueuedTilesAndClosesAfterRunningOnesFinish) {
   Connect();
   session_.OnMessage(Assign("A", {0, 1, 2, 3}), now_);
