@@ -35,3 +35,14 @@ target_link_libraries(tilecast_client_retry_tests PRIVATE
 gtest_discover_tests(tilecast_client_retry_tests
   PROPERTIES LABELS service TIMEOUT 60
   DISCOVERY_TIMEOUT 30)
+
+# The client operations against a scripted fake coordinator on an in-process channel: retries,
+# request ids, watch reconnects, fetch resumption, ListJobs pages.
+add_executable(tilecast_client_ride_tests client_ride_test.cpp)
+target_include_directories(tilecast_client_ride_tests PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(tilecast_client_ride_tests PRIVATE
+  tilecast::client_lib tilecast::wire tilecast::proto absl::synchronization GTest::gtest_main
+  tilecast::warnings tilecast::opt)
+gtest_discover_tests(tilecast_client_ride_tests
+  PROPERTIES LABELS service TIMEOUT 60
+  DISCOVERY_TIMEOUT 30)
