@@ -31,4 +31,10 @@ gtest_discover_tests(tilecast_faults_limits_test
 tilecast_faults_test(tilecast_faults_worker_disk_test worker_disk_test.cpp)
 gtest_discover_tests(tilecast_faults_worker_disk_test
   PROPERTIES LABELS faults TIMEOUT 180
+
+# Coordinator restarts: SIGKILL + restart with the same --listen and --data-dir while jobs run,
+# clients wait and workers render.
+tilecast_faults_test(tilecast_faults_restart_test restart_test.cpp)
+gtest_discover_tests(tilecast_faults_restart_test
+  PROPERTIES LABELS faults TIMEOUT 120
   DISCOVERY_TIMEOUT 30)
