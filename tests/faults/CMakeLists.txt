@@ -31,6 +31,7 @@ gtest_discover_tests(tilecast_faults_limits_test
 tilecast_faults_test(tilecast_faults_worker_disk_test worker_disk_test.cpp)
 gtest_discover_tests(tilecast_faults_worker_disk_test
   PROPERTIES LABELS faults TIMEOUT 180
+  DISCOVERY_TIMEOUT 30)
 
 # Coordinator restarts: SIGKILL + restart with the same --listen and --data-dir while jobs run,
 # clients wait and workers render.
