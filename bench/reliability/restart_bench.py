@@ -115,7 +115,9 @@ def render_once(args, farm, kills, rng):
     events = []
     for _ in range(kills):
         time.sleep(rng.uniform(args.min_gap, args.max_gap))
-        done_before, _ = farm.tiles_done(job)
+        done_before, total = farm.tiles_done(job)
+        if done_before >= total:
+            break  # Finished before this kill: make the job longer (--spp) to land them all.
         t_kill = time.monotonic()
         farm.kill_and_restart()
         t_up = time.monotonic()
@@ -124,7 +126,9 @@ def render_once(args, farm, kills, rng):
         while farm.tiles_done(job)[0] <= stored and time.monotonic() < deadline:
             time.sleep(0.02)
         events.append({"down": t_up - t_kill, "resumed": time.monotonic() - t_kill,
-                       "lost": max(0, done_before - stored)})
+                       "at": done_before, "stored": stored})
+        print(f"  kill at {done_before} tiles done, {stored} stored after the restart, "
+              f"resumed after {events[-1]['resumed']:.2f} s", file=sys.stderr, flush=True)
     deadline = time.monotonic() + 300
     while farm.state(job) != "COMPLETED" and time.monotonic() < deadline:
         time.sleep(0.05)
