@@ -8,8 +8,8 @@
 #   and the core and service labels under AddressSanitizer and UndefinedBehaviorSanitizer
 #   (docs/testing.md; why not scene there).
 # - ThreadSanitizer: a clang build in build-tsan (-fsanitize=thread, and -Wthread-safety as an
-#   error) running the integration and service labels (docs/architecture.md, "What the
-#   ThreadSanitizer tier can and cannot see").
+#   error) running the integration, service and faults labels, all but the soak
+#   (docs/architecture.md, "What the ThreadSanitizer tier can and cannot see").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/build.sh
@@ -28,7 +28,8 @@ if [[ "${TILECAST_WITH_ASAN:-1}" == 1 ]]; then
   # Only what the fuzz, core, service and soak labels run (the soak: 10,000 jobs through real
   # coordinator and worker processes, which LeakSanitizer checks when they exit).
   cmake --build "$asan_dir" -j "$(nproc)" --target tilecast_fuzzers core_tests \
-    tilecast_service_tests tilecast_coordinator_tests tilecast_faults_limits_test
+    tilecast_service_tests tilecast_coordinator_tests tilecast_client_retry_tests \
+    tilecast_client_ride_tests tilecast_faults_limits_test
   # Any report fails the test that hit it. tests/lsan.supp names Debian libraries only (assimp's
   # own leaks on malformed files); nothing in tilecast is suppressed.
   export ASAN_OPTIONS="detect_leaks=1 abort_on_error=1 strict_string_checks=1"
@@ -46,15 +47,19 @@ tsan_dir=${TILECAST_TSAN_BUILD_DIR:-build-tsan}
 start=$(date +%s)
 CC=clang CXX=clang++ cmake -S . -B "$tsan_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DTILECAST_TSAN=ON -DTILECAST_BUILD_BENCH=OFF "${launcher[@]}"
-# Only what the integration and service labels run (the binaries the integration tests start).
+# Only what the integration, service and faults labels run (the binaries those tests start).
 cmake --build "$tsan_dir" -j "$(nproc)" --target tilecast_integration_tests \
-  tilecast_service_tests tilecast_coordinator_tests tilecast-coordinator tilecast-worker tilecast
+  tilecast_service_tests tilecast_coordinator_tests tilecast_client_retry_tests \
+  tilecast_client_ride_tests tilecast_faults_restart_test \
+  tilecast_faults_limits_test tilecast_faults_worker_disk_test tilecast-coordinator \
+  tilecast-worker tilecast
 # halt_on_error: the first race fails the test that hit it. second_deadlock_stack: both stacks
 # of a lock-order inversion. The suppressions cover uninstrumented Debian libraries only.
 # Instrumented workers start and render several times slower; the integration harness stretches
 # its bounded waits by this factor.
 export TILECAST_TEST_TIMEOUT_SCALE=3
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp"
+# The soak runs in the ASan tier (LeakSanitizer); under ThreadSanitizer it would take minutes.
 ctest --test-dir "$tsan_dir" --output-on-failure -j "$(nproc)" --timeout 900 \
-  -L 'integration|service'
+  -L 'integration|service|faults' -E '^Soak\.'
 echo "run-tests: ThreadSanitizer tier took $(($(date +%s) - start)) s (build + tests)"
