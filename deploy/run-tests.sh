@@ -59,7 +59,7 @@ cmake --build "$tsan_dir" -j "$(nproc)" --target tilecast_integration_tests \
 # its bounded waits by this factor.
 export TILECAST_TEST_TIMEOUT_SCALE=3
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp"
-# The soak runs in the ASan tier (LeakSanitizer); under ThreadSanitizer it would take minutes.
+# The soak (label soak) runs in the ASan tier, under LeakSanitizer, not here.
 ctest --test-dir "$tsan_dir" --output-on-failure -j "$(nproc)" --timeout 900 \
-  -L 'integration|service|faults' -E '^Soak\.'
+  -L 'integration|service|faults'
 echo "run-tests: ThreadSanitizer tier took $(($(date +%s) - start)) s (build + tests)"

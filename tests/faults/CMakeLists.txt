@@ -1,7 +1,7 @@
 # Fault and limit tests (ctest label `faults`): real coordinator / worker / CLI processes on
 # 127.0.0.1 through the integration harness, killed, starved and flooded on purpose. Every loop
-# is bounded in count and time; the soak also carries the label `soak` (the sanitizer tier runs
-# it under LeakSanitizer).
+# is bounded in count and time. The soak has the label `soak` instead (one label: a list in
+# gtest_discover_tests' PROPERTIES would be split); the ASan tier runs it under LeakSanitizer.
 function(tilecast_faults_test target)
   add_executable(${target} ../integration/harness.cpp ${ARGN})
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR})
@@ -23,7 +23,7 @@ gtest_discover_tests(tilecast_faults_limits_test
   DISCOVERY_TIMEOUT 30)
 gtest_discover_tests(tilecast_faults_limits_test
   TEST_FILTER "Soak.*"
-  PROPERTIES LABELS "faults;soak" TIMEOUT 900
+  PROPERTIES LABELS soak TIMEOUT 900
   DISCOVERY_TIMEOUT 30)
 
 # The worker's disk: a cache on a full filesystem (mounts a tmpfs: needs root), leftovers of a

@@ -95,7 +95,9 @@ int64_t DiskUsageBytes(const fs::path& dir) {
 TEST(FaultsWorkerDisk, AFullWorkerCacheSendsTheTilesToAnotherWorkerAndNamesTheFullDisk) {
   const fs::path scene_dir = MakeTempDir("faults-disk-scene");
   const fs::path scene = WriteLargeScene(scene_dir, 3 << 20, "full");  // 3 MiB mesh ...
-  Cluster cluster;
+  // No speculative duplicates: the tiles leased to the full worker reach the other worker only
+  // through its failure report, never as copies that finish the job before the report arrives.
+  Cluster cluster({"--no-duplicates"});
   // ... and worker 0's --cache-dir (the harness's <cluster>/worker0) on a 1 MiB filesystem.
   const fs::path full_cache = cluster.dir() / "worker0";
   TmpfsMount mount(full_cache, "1m");
