@@ -7,17 +7,32 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <span>
+#include <string>
 #include <string_view>
 
 namespace tilecast {
 namespace {
 
-std::filesystem::path TempPath(const std::string& name) {
-  const auto dir =
-      std::filesystem::temp_directory_path() / ("tilecast_image_io_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  return dir / name;
+std::filesystem::path TempDir() {
+  return std::filesystem::temp_directory_path() /
+         ("tilecast_image_io_" + std::to_string(::getpid()));
 }
+
+std::filesystem::path TempPath(const std::string& name) {
+  std::filesystem::create_directories(TempDir());
+  return TempDir() / name;
+}
+
+// The files these tests write go when the test process ends.
+class RemoveTempDir : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    std::filesystem::remove_all(TempDir(), ec);
+  }
+};
+const auto* const kRemoveTempDir = ::testing::AddGlobalTestEnvironment(new RemoveTempDir);
 
 Image Gradient() {
   Image image(7, 3);
@@ -206,6 +221,41 @@ TEST(ImageIoTest, UnknownExtensionIsAnErrorNamingIt) {
 
 TEST(ImageIoTest, UnwritablePathIsAnError) {
   EXPECT_FALSE(WriteImage(Gradient(), "/nonexistent-dir/x/a.png").ok());
+}
+
+// The coordinator writes images band by band (ImageBandWriter); the file must hold the same
+// pixels as one written whole, and bands out of order or short are refused.
+TEST(ImageIoTest, BandWriterWritesTheSameImageAsWriteImage) {
+  const Image image = Gradient();
+  for (const char* name : {"whole.exr", "whole.png"}) {
+    const auto whole = TempPath(name);
+    const auto banded = TempPath(std::string("banded-") + name);
+    ASSERT_TRUE(WriteImage(image, whole).ok());
+    const ImageFormat format = *ImageFormatFromPath(whole);
+    auto writer = ImageBandWriter::Open(banded, format, image.width, image.height);
+    ASSERT_TRUE(writer.ok()) << writer.status();
+    const size_t row = size_t(image.width) * 4;
+    ASSERT_TRUE((*writer)->WriteRows(0, 2, std::span(image.rgba).subspan(0, 2 * row)).ok());
+    ASSERT_TRUE((*writer)->WriteRows(2, 1, std::span(image.rgba).subspan(2 * row, row)).ok());
+    ASSERT_TRUE((*writer)->Close().ok());
+    auto a = ReadImage(whole);
+    auto b = ReadImage(banded);
+    ASSERT_TRUE(a.ok() && b.ok());
+    EXPECT_EQ(a->rgba, b->rgba) << name;
+  }
+}
+
+TEST(ImageIoTest, BandWriterRefusesRowsOutOfOrderAndAShortImage) {
+  const Image image = Gradient();
+  const size_t row = size_t(image.width) * 4;
+  auto writer = ImageBandWriter::Open(TempPath("bands.exr"), ImageFormat::kExr, 7, 3);
+  ASSERT_TRUE(writer.ok());
+  EXPECT_EQ((*writer)->WriteRows(1, 1, std::span(image.rgba).subspan(row, row)).code(),
+            absl::StatusCode::kInvalidArgument);
+  ASSERT_TRUE((*writer)->WriteRows(0, 1, std::span(image.rgba).subspan(0, row)).ok());
+  const absl::Status closed = (*writer)->Close();
+  EXPECT_EQ(closed.code(), absl::StatusCode::kInternal);
+  EXPECT_NE(closed.message().find("only 1 of 3 rows were written"), std::string::npos) << closed;
 }
 
 }  // namespace
