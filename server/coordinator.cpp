@@ -204,9 +204,8 @@ absl::Status Coordinator::Impl::RecoverLocked() {
     ++unfinished;
     tiles += int64_t(recovered.stored_tiles.size());
     memory_reserved_ += JobMemoryBytes(job.spec, job.tiles_total);
-    std::vector<TileRect> rects =
-        OrderTilesCenterOut(job.spec.settings.width, job.spec.settings.height, job.spec.tile_size);
-    if (int64_t(rects.size()) != job.tiles_total) {
+    if (TileCount(job.spec.settings.width, job.spec.settings.height, job.spec.tile_size) !=
+        job.tiles_total) {
       // Not a record this coordinator wrote; nothing sensible can be resumed from it.
       (void)jobs_.Transition(job, JobState::kFailed, options_.clock(),
                              "job store: the stored tile count does not match the job's size");
@@ -222,7 +221,10 @@ absl::Status Coordinator::Impl::RecoverLocked() {
     if (job.tiles_done == job.tiles_total) {
       to_finish_.push_back(job.number);  // Stopped while its image was being written.
     } else {
-      scheduler_.AddJob(job.number, job.spec.priority, std::move(rects), recovered.stored_tiles);
+      scheduler_.AddJob(job.number, job.spec.priority,
+                        OrderTilesCenterOut(job.spec.settings.width, job.spec.settings.height,
+                                            job.spec.tile_size),
+                        recovered.stored_tiles);
     }
     spdlog::info("event=job_recovered job={} state={} tiles_stored={}/{}", job.id,
                  JobStateName(job.state), job.tiles_done, job.tiles_total);

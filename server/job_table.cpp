@@ -140,10 +140,4 @@ std::vector<const JobRecord*> JobTable::FinishedOldestFirst() const {
   return out;
 }
 
-std::vector<const JobRecord*> JobTable::NewestFirst() const {
-  std::vector<const JobRecord*> out;
-  for (auto it = jobs_.rbegin(); it != jobs_.rend(); ++it) out.push_back(it->second.get());
-  return out;
-}
-
 }  // namespace tilecast::server

@@ -87,7 +87,6 @@ class JobTable {
   absl::Status Transition(JobRecord& job, JobState to, absl::Time now, std::string error = {});
   int64_t CountUnfinished() const;  // QUEUED + RUNNING.
   size_t size() const { return jobs_.size(); }
-  std::vector<const JobRecord*> NewestFirst() const;
   // Jobs with a number below `below`, newest first, until `visit` returns false.
   void VisitNewestFirst(uint64_t below, const std::function<bool(const JobRecord&)>& visit) const;
   // Finished jobs (COMPLETED, FAILED, CANCELLED), oldest end first.

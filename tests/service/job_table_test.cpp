@@ -3,7 +3,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <set>
+#include <vector>
 
 namespace tilecast::server {
 namespace {
@@ -53,9 +55,21 @@ TEST(JobTable, CreateFindTransition) {
   EXPECT_EQ(b.error, "bad mesh");
   EXPECT_EQ(b.start_time, b.end_time);
   EXPECT_EQ(table.CountUnfinished(), 0);
-  auto list = table.NewestFirst();
+  std::vector<const JobRecord*> list;
+  table.VisitNewestFirst(UINT64_MAX, [&](const JobRecord& job) {
+    list.push_back(&job);
+    return true;
+  });
   ASSERT_EQ(list.size(), 2u);
   EXPECT_EQ(list[0], &b);
+  // A page starts below a number, and the visit stops when asked.
+  list.clear();
+  table.VisitNewestFirst(b.number, [&](const JobRecord& job) {
+    list.push_back(&job);
+    return false;
+  });
+  ASSERT_EQ(list.size(), 1u);
+  EXPECT_EQ(list[0], &a);
 }
 
 // Ids are 128 random bits: no two of many are alike and none follows from the previous one.
