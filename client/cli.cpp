@@ -205,6 +205,20 @@ int RunRender(SubmitArgs& a, const std::string& log_level) {
   return SubmitFlow((*service)->call(), a, /*summary_on_stdout=*/true);
 }
 
+struct HealthArgs {
+  std::string address, service;
+  rpc::ClientSecurity security;
+  double timeout_s = 3;
+};
+
+int RunHealth(const HealthArgs& a) {
+  absl::StatusOr<std::string> answer =
+      CheckHealth(a.address, a.security, a.service, absl::Seconds(a.timeout_s));
+  if (!answer.ok()) return Fail(answer.status());
+  std::cout << a.address << " " << *answer << "\n";
+  return *answer == "SERVING" ? 0 : 1;
+}
+
 }  // namespace
 
 int RunCli(int argc, char** argv) {
@@ -291,10 +305,32 @@ int RunCli(int argc, char** argv) {
   CLI::App* cancel = job_cmd("cancel", "Cancel a queued or running job");
   CLI::App* workers = app.add_subcommand("workers", "List workers and coordinator counters");
   add_common(workers);
+  // Its own environment names (TILECAST_HEALTH_*): a container's health check runs with the
+  // container's environment, where TILECAST_TLS_CA and friends configure the worker's own
+  // connection to the coordinator, not its plaintext --health-listen port.
+  HealthArgs health_args;
+  CLI::App* health = app.add_subcommand(
+      "health",
+      "Ask a coordinator, or a worker's --health-listen port, whether it serves "
+      "(grpc.health.v1); exit 0 when SERVING, 1 otherwise (container health checks)");
+  health->add_option("ADDR", health_args.address, "HOST:PORT")
+      ->envname("TILECAST_HEALTH_ADDR")
+      ->required();
+  health->add_option("--tls-ca", health_args.security.ca_file, "PEM CA that signed its certificate")
+      ->envname("TILECAST_HEALTH_TLS_CA");
+  health
+      ->add_flag("--insecure-plaintext", health_args.security.insecure_plaintext,
+                 "Connect without TLS (a worker's --health-listen is plaintext)")
+      ->envname("TILECAST_HEALTH_INSECURE_PLAINTEXT");
+  health->add_option("--service", health_args.service, "Service name; empty: the whole server");
+  health->add_option("--timeout", health_args.timeout_s, "Seconds to wait for the answer")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
 
   CLI11_PARSE(app, argc, argv);
   if (render->parsed()) return RunRender(render_args, log_level);
   rpc::SetupLogging("tilecast", log_level);
+  if (health->parsed()) return RunHealth(health_args);
   if (absl::Status s = common.Finalize(); !s.ok()) return Fail(s);
   if (submit->parsed()) {
     if (absl::Status s = PrepareJob(&submit_args); !s.ok()) return Fail(s);

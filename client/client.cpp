@@ -11,6 +11,7 @@
 #include "common/rpc/digest.h"
 #include "common/types/quality_presets.h"
 #include "common/wire/wire.h"
+#include "grpc/health/v1/health.grpc.pb.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "worker/image/image_io.h"
 #include "worker/scene/scene_loader.h"
@@ -512,6 +513,29 @@ absl::StatusOr<std::string> ListWorkers(const CallOptions& call) {
       st.jobs_recovered(), st.tiles_recovered(), st.jobs_expired(), st.jobs_refused_memory(),
       st.memory_reserved_bytes() / 1048576.0);
   return out;
+}
+
+absl::StatusOr<std::string> CheckHealth(const std::string& address,
+                                        const rpc::ClientSecurity& security,
+                                        const std::string& service, absl::Duration timeout) {
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
+      rpc::MakeChannel(address, security, {}, /*private_connection=*/true);
+  if (!channel.ok()) return channel.status();
+  auto stub = grpc::health::v1::Health::NewStub(*channel);
+  grpc::ClientContext context;
+  context.set_deadline(rpc::DeadlineAfter(timeout));
+  // No wait_for_ready: a refused connection is reported at once with its cause; a container
+  // still starting is covered by the probe's start period, not by this call.
+  grpc::health::v1::HealthCheckRequest request;
+  request.set_service(service);
+  grpc::health::v1::HealthCheckResponse response;
+  const grpc::Status status = stub->Check(&context, request, &response);
+  if (!status.ok()) {
+    const absl::Status failed = wire::FromGrpcStatus(status);
+    return absl::Status(failed.code(),
+                        absl::StrCat(address, ": health check failed: ", failed.message()));
+  }
+  return grpc::health::v1::HealthCheckResponse::ServingStatus_Name(response.status());
 }
 
 }  // namespace tilecast::client

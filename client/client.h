@@ -98,6 +98,14 @@ absl::StatusOr<std::string> DescribeJob(const CallOptions& call, const std::stri
 absl::StatusOr<std::string> ListJobs(const CallOptions& call);
 absl::StatusOr<std::string> ListWorkers(const CallOptions& call);
 
+// Asks a server's grpc.health.v1 service (the coordinator, or a worker's --health-listen) for
+// `service` ("" is the whole server) and returns the answer's name: SERVING, NOT_SERVING,
+// SERVICE_UNKNOWN or UNKNOWN. A server that cannot be reached within `timeout` is an error.
+// Health needs TLS (or plaintext by name) but no token (docs/security.md).
+absl::StatusOr<std::string> CheckHealth(const std::string& address,
+                                        const rpc::ClientSecurity& security,
+                                        const std::string& service, absl::Duration timeout);
+
 // The CLI (`tilecast --help`); returns the process exit code.
 int RunCli(int argc, char** argv);
 

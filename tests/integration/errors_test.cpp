@@ -382,6 +382,21 @@ TEST(Errors, HealthAndUnavailableWhileDraining) {
     return s.ok() ? int(response.status()) : -1;
   };
   EXPECT_EQ(serving(), int(grpc::health::v1::HealthCheckResponse::SERVING));
+  // `tilecast health`, what container health checks run: exit 0 and the answer's name.
+  int health_runs = 0;
+  auto cli_health = [&](const std::string& address, std::string* output) {
+    Process cli(ClientBinary(), {"health", address, "--insecure-plaintext", "--timeout", "5"},
+                cluster.dir() / absl::StrCat("health-", health_runs++, ".log"));
+    const int code = cli.Wait(ScaledTimeout(absl::Seconds(20))).value_or(-1);
+    *output = cli.log_text();
+    return code;
+  };
+  std::string output;
+  EXPECT_EQ(cli_health(cluster.address(), &output), 0) << output;
+  EXPECT_EQ(output, cluster.address() + " SERVING\n");
+  // Nothing listening: exit 1 and the connection error, not a hang.
+  EXPECT_EQ(cli_health("127.0.0.1:1", &output), 1) << output;
+  EXPECT_TRUE(absl::StrContains(output, "127.0.0.1:1: health check failed")) << output;
 
   const std::string scene = "{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 0]}}";
   ASSERT_TRUE(Upload(stub, scene).ok());
@@ -390,6 +405,8 @@ TEST(Errors, HealthAndUnavailableWhileDraining) {
   cluster.coordinator().Signal(SIGTERM);
   // The queued job keeps the coordinator draining (up to --drain-timeout).
   ASSERT_TRUE(WaitFor([&] { return serving() == 2; }, absl::Seconds(5)));
+  EXPECT_EQ(cli_health(cluster.address(), &output), 1) << output;
+  EXPECT_EQ(output, cluster.address() + " NOT_SERVING\n");
   EXPECT_STATUS(Submit(stub, ValidJob(scene)), UNAVAILABLE,
                 "coordinator is draining; submit to another coordinator");
   EXPECT_STATUS(Upload(stub, "more"), UNAVAILABLE,
