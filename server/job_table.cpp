@@ -122,6 +122,16 @@ int64_t JobTable::CountUnfinished() const {
   return n;
 }
 
+std::map<JobState, int64_t> JobTable::CountByState() const {
+  std::map<JobState, int64_t> counts;
+  for (JobState state : {JobState::kQueued, JobState::kRunning, JobState::kCompleted,
+                         JobState::kFailed, JobState::kCancelled}) {
+    counts[state] = 0;
+  }
+  for (const auto& [number, job] : jobs_) ++counts[job->state];
+  return counts;
+}
+
 void JobTable::VisitNewestFirst(uint64_t below,
                                 const std::function<bool(const JobRecord&)>& visit) const {
   for (auto it = std::make_reverse_iterator(jobs_.lower_bound(below)); it != jobs_.rend(); ++it) {

@@ -86,6 +86,8 @@ class JobTable {
   // change) for an edge that does not exist.
   absl::Status Transition(JobRecord& job, JobState to, absl::Time now, std::string error = {});
   int64_t CountUnfinished() const;  // QUEUED + RUNNING.
+  // Jobs in each state, every state listed (0 when none), in one pass over the table.
+  std::map<JobState, int64_t> CountByState() const;
   size_t size() const { return jobs_.size(); }
   // Jobs with a number below `below`, newest first, until `visit` returns false.
   void VisitNewestFirst(uint64_t below, const std::function<bool(const JobRecord&)>& visit) const;

@@ -179,7 +179,7 @@ std::vector<TileScheduler::Assignment> TileScheduler::Assign(WorkerNumber worker
     o.last_assign_seq = next_assign_seq_++;
     o.holders.push_back(worker);
     const absl::Time deadline = now + options_.tile_lease;
-    w.leases[ref] = Lease{deadline};
+    w.leases[ref] = Lease{now, deadline};
     out.push_back(Assignment{ref, job.tiles[ref.tile], deadline, duplicate});
     --free;
   }
@@ -221,10 +221,16 @@ TileScheduler::CompleteResult TileScheduler::Complete(WorkerNumber worker, TileR
   }
   Job& job = jit->second;
   auto wit = workers_.find(worker);
-  const bool held = wit != workers_.end() && wit->second.leases.erase(ref) > 0;
-  if (held) {
-    wit->second.last_seen = std::max(wit->second.last_seen, now);
-    UpdateRate(wit->second, now);
+  bool held = false;
+  absl::Time assigned = absl::InfinitePast();
+  if (wit != workers_.end()) {
+    if (auto lease = wit->second.leases.find(ref); lease != wit->second.leases.end()) {
+      held = true;
+      assigned = lease->second.assigned;
+      wit->second.leases.erase(lease);
+      wit->second.last_seen = std::max(wit->second.last_seen, now);
+      UpdateRate(wit->second, now);
+    }
   }
   if (job.done[ref.tile]) {
     result.outcome = CompleteResult::kDuplicate;
@@ -236,6 +242,7 @@ TileScheduler::CompleteResult TileScheduler::Complete(WorkerNumber worker, TileR
   }
   auto oit = job.outstanding.find(ref.tile);
   result.outcome = CompleteResult::kAccepted;
+  result.assigned = assigned;
   job.done[ref.tile] = 1;
   ++job.done_count;
   if (oit != job.outstanding.end()) {
@@ -374,6 +381,17 @@ std::vector<JobNumber> TileScheduler::QueuedJobs() const {
   std::vector<JobNumber> out;
   for (const auto& entry : order) out.push_back(entry.second);
   return out;
+}
+
+std::map<int, int64_t> TileScheduler::QueuedTilesByPriority() const {
+  std::map<int, int64_t> queued;
+  for (const auto& [number, job] : jobs_) {
+    // Every tile is done, out (outstanding) or waiting; `pending` may still list done tiles,
+    // so the waiting ones are what the other two leave.
+    queued[job.priority] +=
+        int64_t(job.tiles.size()) - job.done_count - int64_t(job.outstanding.size());
+  }
+  return queued;
 }
 
 bool TileScheduler::AnyQueuedTiles() const {

@@ -84,6 +84,8 @@ class TileScheduler {
     enum Outcome { kAccepted, kDuplicate, kUnknownJob, kNotHeld } outcome = kUnknownJob;
     bool job_done = false;                    // This result was the job's last tile.
     std::vector<WorkerNumber> other_holders;  // Should drop the tile (kAccepted only).
+    // When the accepted holder was assigned the tile (kAccepted only): its latency's start.
+    absl::Time assigned = absl::InfinitePast();
   };
   struct ExpireResult {
     std::vector<WorkerNumber> lost_workers;  // Removed for a missed heartbeat.
@@ -134,6 +136,10 @@ class TileScheduler {
   // Jobs that have not started, in the order they will get tiles.
   std::vector<JobNumber> QueuedJobs() const;
   bool AnyQueuedTiles() const;
+  // Tiles waiting for a worker (neither done nor out), per job priority, for every priority
+  // that has a job here: 0 when all its tiles are out, absent once its jobs are gone. One step
+  // per job, not per tile: a metrics scrape reads it under the coordinator's lock.
+  std::map<int, int64_t> QueuedTilesByPriority() const;
   int64_t duplicates_dispatched() const { return duplicates_dispatched_; }
 
  private:
@@ -153,6 +159,7 @@ class TileScheduler {
     bool started = false;
   };
   struct Lease {
+    absl::Time assigned;
     absl::Time deadline;
   };
   struct Worker {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <map>
 #include <set>
 #include <vector>
 
@@ -70,6 +71,29 @@ TEST(JobTable, CreateFindTransition) {
   });
   ASSERT_EQ(list.size(), 1u);
   EXPECT_EQ(list[0], &a);
+}
+
+// The tilecast_jobs metric: every state listed, 0 included, and each job in its current one.
+TEST(JobTable, CountByStateListsEveryState) {
+  JobTable table;
+  using Counts = std::map<JobState, int64_t>;
+  EXPECT_EQ(table.CountByState(), (Counts{{JobState::kQueued, 0},
+                                          {JobState::kRunning, 0},
+                                          {JobState::kCompleted, 0},
+                                          {JobState::kFailed, 0},
+                                          {JobState::kCancelled, 0}}));
+  JobRecord& a = table.Create(JobSpec{}, 1, kT0);
+  table.Create(JobSpec{}, 1, kT0);
+  JobRecord& c = table.Create(JobSpec{}, 1, kT0);
+  ASSERT_TRUE(table.Transition(a, JobState::kRunning, kT0).ok());
+  ASSERT_TRUE(table.Transition(c, JobState::kCancelled, kT0).ok());
+  EXPECT_EQ(table.CountByState(), (Counts{{JobState::kQueued, 1},
+                                          {JobState::kRunning, 1},
+                                          {JobState::kCompleted, 0},
+                                          {JobState::kFailed, 0},
+                                          {JobState::kCancelled, 1}}));
+  table.Erase(c.number);  // Retention: gone from the count too.
+  EXPECT_EQ(table.CountByState().at(JobState::kCancelled), 0);
 }
 
 // Ids are 128 random bits: no two of many are alike and none follows from the previous one.

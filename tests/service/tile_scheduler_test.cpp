@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
 #include <set>
 
 namespace tilecast::server {
@@ -343,6 +344,56 @@ TEST(TileScheduler, ReturnedTilesAndDrainingWorkers) {
   EXPECT_EQ(b[0].ref.tile, a[1].ref.tile);
   // Back in the queue, not a speculative copy of a tile someone still holds.
   EXPECT_FALSE(b[0].duplicate);
+}
+
+// What the queue-depth metric (tilecast_queue_tiles) reads: tiles neither done nor out, per
+// priority, through assignment, completion, a lost worker, duplicates and removed jobs.
+TEST(TileScheduler, QueuedTilesByPriorityCountsOnlyTilesWaitingForAWorker) {
+  using Queued = std::map<int, int64_t>;
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 5, Tiles(4));
+  const std::vector<int32_t> stored{0};  // Recovered from the store: never dispatched.
+  s.AddJob(2, 0, Tiles(3), stored);
+  s.AddJob(3, 5, Tiles(2));
+  EXPECT_EQ(s.QueuedTilesByPriority(), (Queued{{0, 2}, {5, 6}}));
+  s.AddWorker(1, /*threads=*/1, /*max_in_flight=*/2, kT0);
+  const auto a = s.Assign(1, kT0);  // One tile of each priority-5 job.
+  ASSERT_EQ(a.size(), 2u);
+  EXPECT_EQ(s.QueuedTilesByPriority(), (Queued{{0, 2}, {5, 4}}));
+  EXPECT_EQ(s.Complete(1, a[0].ref, kT0).outcome, TileScheduler::CompleteResult::kAccepted);
+  EXPECT_EQ(s.QueuedTilesByPriority(), (Queued{{0, 2}, {5, 4}}));
+  EXPECT_EQ(s.RemoveWorker(1), 1);  // Its other tile waits again.
+  EXPECT_EQ(s.QueuedTilesByPriority(), (Queued{{0, 2}, {5, 5}}));
+  s.RemoveJob(3);
+  EXPECT_EQ(s.QueuedTilesByPriority(), (Queued{{0, 2}, {5, 3}}));
+  s.AddWorker(2, /*threads=*/4, /*max_in_flight=*/8, kT0);
+  const auto b = s.Assign(2, kT0);
+  ASSERT_EQ(b.size(), 5u);
+  // Everything is out: the priorities stay listed, at 0, while their jobs are here.
+  EXPECT_EQ(s.QueuedTilesByPriority(), (Queued{{0, 0}, {5, 0}}));
+  s.AddWorker(3, 1, 4, kT0);
+  ASSERT_EQ(s.Assign(3, kT0).size(), 1u);  // A duplicate: nothing more is waiting.
+  EXPECT_EQ(s.QueuedTilesByPriority(), (Queued{{0, 0}, {5, 0}}));
+  for (const auto& assignment : b) s.Complete(2, assignment.ref, kT0);
+  EXPECT_EQ(s.QueuedTilesByPriority(), (Queued{{0, 0}, {5, 0}}));
+  s.RemoveJob(1);
+  s.RemoveJob(2);
+  EXPECT_TRUE(s.QueuedTilesByPriority().empty());
+}
+
+// The tile latency metric starts at the accepted holder's own assignment.
+TEST(TileScheduler, AcceptedResultCarriesItsAssignmentTime) {
+  TileScheduler s(TestOptions());
+  s.AddJob(1, 0, Tiles(1));
+  s.AddWorker(1, 1, 1, kT0);
+  const auto a = s.Assign(1, kT0 + absl::Seconds(1));
+  ASSERT_EQ(a.size(), 1u);
+  s.AddWorker(2, 1, 1, kT0);
+  ASSERT_EQ(s.Assign(2, kT0 + absl::Seconds(3)).size(), 1u);  // Its duplicate.
+  const auto accepted = s.Complete(2, a[0].ref, kT0 + absl::Seconds(4));
+  ASSERT_EQ(accepted.outcome, TileScheduler::CompleteResult::kAccepted);
+  EXPECT_EQ(accepted.assigned, kT0 + absl::Seconds(3));
+  EXPECT_EQ(s.Complete(1, a[0].ref, kT0 + absl::Seconds(5)).assigned, absl::InfinitePast());
 }
 
 TEST(TileScheduler, WindowGrowsForTrivialTiles) {
