@@ -14,6 +14,12 @@ build_packages=(
   libcli11-dev nlohmann-json3-dev libspdlog-dev libassimp-dev
   # The coordinator's job store (server/sqlite_job_store.cpp).
   libsqlite3-dev
+  # --metrics-listen: the Prometheus text format of common/metrics (prometheus-cpp's core).
+  prometheus-cpp-dev
+  # promtool (from Debian's prometheus package; it also brings the server and its systemd unit,
+  # which the tests do not use): tests/integration runs `promtool check metrics` on every
+  # scrape, and fails without it.
+  prometheus
   # openssl: deploy/make-test-ca.sh (the security tests make their certificates with it).
   openssl
   # The sanitizer tiers of deploy/run-tests.sh: clang-14 (with -Wthread-safety) and its
