@@ -29,9 +29,10 @@ option(TILECAST_BUILD_TESTS "Build the test suite" ON)
 option(TILECAST_BUILD_BENCH "Build the benchmarks" ON)
 
 # Libraries first, in dependency order: value types, the renderer core and image I/O (no gRPC),
-# then the wire contract and its edge libraries, then the three programs.
+# then the wire contract and its edge libraries (gRPC, Prometheus metrics), then the three
+# programs.
 foreach(component common/types common/sync worker/core worker/image worker/scene proto common/rpc common/wire
-                  server worker client)
+                  common/metrics server worker client)
   add_subdirectory(${component})
 endforeach()
 
