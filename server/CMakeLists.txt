@@ -13,10 +13,10 @@ target_link_libraries(tilecast_coordinator_logic
 add_library(tilecast::coordinator_logic ALIAS tilecast_coordinator_logic)
 
 add_library(tilecast_coordinator_lib STATIC auth.cpp coordinator.cpp coordinator_jobs.cpp
-  coordinator_services.cpp sqlite_job_store.cpp)
+  coordinator_services.cpp sqlite_job_store.cpp metrics.cpp)
 target_link_libraries(tilecast_coordinator_lib
   PUBLIC tilecast::coordinator_logic tilecast::rpc absl::statusor absl::time
-  PRIVATE tilecast::wire tilecast::image_io gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json
+  PRIVATE tilecast::metrics tilecast::wire tilecast::image_io gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json
           SQLite::SQLite3
           tilecast::warnings tilecast::opt)
 add_library(tilecast::coordinator_lib ALIAS tilecast_coordinator_lib)

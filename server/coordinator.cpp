@@ -13,6 +13,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/metrics/metrics.h"
 #include "common/rpc/channel.h"
 #include "common/rpc/digest.h"
 #include "common/wire/wire.h"
@@ -47,7 +48,7 @@ std::string CoordinatorOptions::ToString() const {
       "listen=%s worker_listen=%s tls=%s worker_ca=%s auth=%s data_dir=%s default_tile=%d "
       "max_image_pixels=%d max_bundle_bytes=%d max_queued_jobs=%d memory_budget_bytes=%d "
       "retain_jobs=%d retain_age=%s store_sync=%s heartbeat_timeout=%s "
-      "tile_lease=%s duplicates=%s bad_tile_limit=%d keepalive=%s/%s",
+      "tile_lease=%s duplicates=%s bad_tile_limit=%d keepalive=%s/%s metrics_listen=%s",
       listen.empty() ? "none" : listen, worker_listen.empty() ? "shared" : worker_listen,
       tls.cert_file.empty() ? "off" : "on", tls.client_ca_file.empty() ? "none" : "verify",
       no_auth ? "off" : "tokens", data_dir.string(), default_tile_size, max_image_pixels,
@@ -55,7 +56,7 @@ std::string CoordinatorOptions::ToString() const {
       absl::FormatDuration(retain_age), store_sync_full ? "full" : "normal",
       absl::FormatDuration(heartbeat_timeout), absl::FormatDuration(tile_lease),
       duplicates ? "on" : "off", bad_tile_limit, absl::FormatDuration(keepalive_time),
-      absl::FormatDuration(keepalive_timeout));
+      absl::FormatDuration(keepalive_timeout), metrics_listen.empty() ? "none" : metrics_listen);
 }
 
 Coordinator::Impl::Impl(CoordinatorOptions options)
@@ -183,6 +184,15 @@ absl::Status Coordinator::Impl::Start() {
     }
     worker_server_->GetHealthCheckService()->SetServingStatus(true);
   }
+  if (!options_.metrics_listen.empty()) {
+    // A scrape reads the state under mu_ (MetricsSnapshot) and formats it without the lock.
+    absl::StatusOr<std::unique_ptr<metrics::MetricsEndpoint>> endpoint =
+        metrics::MetricsEndpoint::Start(options_.metrics_listen, "--metrics-listen", [this] {
+          return CoordinatorMetricFamilies(MetricsSnapshot());
+        });
+    if (!endpoint.ok()) return endpoint.status();
+    metrics_ = *std::move(endpoint);
+  }
   server_->GetHealthCheckService()->SetServingStatus(true);
   ticker_ = std::thread([this] { TickerLoop(); });
   finisher_ = std::thread([this] { FinisherLoop(); });
@@ -244,6 +254,8 @@ void Coordinator::Impl::Shutdown() {
     stopping_ = true;
     cv_.SignalAll();
   }
+  // Without mu_: stopping waits for a scrape in progress, which takes mu_.
+  metrics_.reset();
   if (ticker_.joinable()) ticker_.join();
   if (finisher_.joinable()) finisher_.join();
   if (server_ != nullptr) {
@@ -303,6 +315,11 @@ void Coordinator::Impl::SendLocked(const WorkerRecord& worker, v1::AttachRespons
 void Coordinator::Impl::OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& message) {
   Sends sends;
   std::vector<AcceptedTile> accepted;
+  if (message.has_results()) {
+    int64_t pixel_bytes = 0;
+    for (const v1::TileResult& r : message.results().results()) pixel_bytes += int64_t(r.rgba().size());
+    CountBytesReceived(pixel_bytes);
+  }
   {
     MutexLock lock(&mu_);
     const absl::Time now = options_.clock();
@@ -563,6 +580,7 @@ void Coordinator::Impl::AcceptResultsLocked(WorkerRecord& worker, WorkerNumber n
     tile.rect = rect;
     tile.rgba = std::move(*r.mutable_rgba());
     tile.rays = wire::FromProto(r.rays());
+    tile.latency = std::max(absl::ZeroDuration(), now - result.assigned);
     auto [wb, we] = watchers_.equal_range(job->number);
     for (auto it = wb; it != we; ++it) {
       if (it->second.watcher->include_tiles) tile.preview_watchers.push_back(it->second.watcher);
@@ -627,6 +645,8 @@ void Coordinator::Impl::CountStoredLocked(std::vector<AcceptedTile>& accepted, S
       PersistLocked(*job);
     }
     ++job->tiles_done;
+    stats_.set_tiles_completed(stats_.tiles_completed() + 1);
+    tile_latency_.Observe(absl::ToDoubleSeconds(tile.latency));
     job->rays += tile.rays;
     ++job->worker_tiles[tile.worker_id];
     if (auto worker = workers_.find(tile.worker); worker != workers_.end()) {
@@ -857,6 +877,43 @@ void Coordinator::Impl::FinisherLoop() {
   mu_.Unlock();
 }
 
+// ---- Metrics ------------------------------------------------------------------------------
+
+int Coordinator::Impl::metrics_port() const { return metrics_ != nullptr ? metrics_->port() : 0; }
+
+v1::CoordinatorStats Coordinator::Impl::StatsLocked() const {
+  v1::CoordinatorStats stats = stats_;
+  stats.set_duplicates_dispatched(scheduler_.duplicates_dispatched());
+  stats.set_memory_reserved_bytes(memory_reserved_);
+  stats.set_bytes_received(bytes_received_.load(std::memory_order_relaxed));
+  stats.set_bytes_sent(bytes_sent_.load(std::memory_order_relaxed));
+  return stats;
+}
+
+CoordinatorMetricsSnapshot Coordinator::Impl::MetricsSnapshot() {
+  CoordinatorMetricsSnapshot snapshot;
+  snapshot.memory_budget_bytes = options_.memory_budget_bytes;
+  // One pass over the jobs and the workers; the scheduler's count is one step per job.
+  MutexLock lock(&mu_);
+  snapshot.stats = StatsLocked();
+  snapshot.queued_tiles_by_priority = scheduler_.QueuedTilesByPriority();
+  snapshot.jobs_by_state = jobs_.CountByState();
+  for (const auto& [number, worker] : workers_) {
+    const int in_flight = scheduler_.InFlight(number);
+    snapshot.worker_threads += worker.threads;
+    snapshot.tiles_in_flight += in_flight;
+    if (worker.draining) {
+      ++snapshot.workers_draining;
+    } else if (in_flight > 0) {
+      ++snapshot.workers_busy;
+    } else {
+      ++snapshot.workers_idle;
+    }
+  }
+  snapshot.tile_latency = tile_latency_;
+  return snapshot;
+}
+
 // ---- Coordinator --------------------------------------------------------------------------
 
 absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Start(CoordinatorOptions options) {
@@ -882,6 +939,7 @@ Coordinator::Coordinator(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Coordinator::~Coordinator() = default;
 int Coordinator::port() const { return impl_->port(); }
 int Coordinator::worker_port() const { return impl_->worker_port(); }
+int Coordinator::metrics_port() const { return impl_->metrics_port(); }
 std::shared_ptr<grpc::Channel> Coordinator::InProcessChannel() { return impl_->InProcessChannel(); }
 void Coordinator::StartDrain() { impl_->StartDrain(); }
 bool Coordinator::WaitIdle(absl::Duration timeout) { return impl_->WaitIdle(timeout); }

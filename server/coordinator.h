@@ -64,6 +64,9 @@ struct CoordinatorOptions {
   absl::Duration keepalive_time = absl::Seconds(20);
   absl::Duration keepalive_timeout = absl::Seconds(10);
   std::function<absl::Time()> clock = [] { return absl::Now(); };
+  // HOST:PORT serving Prometheus metrics on GET /metrics, plain HTTP (docs/operations.md,
+  // "Metrics"); port 0 picks a free port (see metrics_port()). Empty: no metrics endpoint.
+  std::string metrics_listen;
   std::string ToString() const;
 };
 
@@ -74,8 +77,9 @@ class Coordinator {
   Coordinator(const Coordinator&) = delete;
   Coordinator& operator=(const Coordinator&) = delete;
 
-  int port() const;         // Of `listen`; 0 without one.
-  int worker_port() const;  // Of `worker_listen`; port() when the APIs share a listener.
+  int port() const;          // Of `listen`; 0 without one.
+  int worker_port() const;   // Of `worker_listen`; port() when the APIs share a listener.
+  int metrics_port() const;  // Of `metrics_listen`; 0 without one.
   // A channel to this coordinator that stays inside the process (no socket, no kernel): the
   // embedded default connects its worker and client through it.
   std::shared_ptr<grpc::Channel> InProcessChannel();

@@ -18,15 +18,21 @@
 #include <thread>
 #include <vector>
 
+#include "common/metrics/histogram.h"
 #include "common/rpc/channel.h"
 #include "common/sync/sync.h"
 #include "server/auth.h"
 #include "server/coordinator.h"
 #include "server/job_store.h"
 #include "server/job_table.h"
+#include "server/metrics.h"
 #include "server/tile_scheduler.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
+
+namespace tilecast::metrics {
+class MetricsEndpoint;
+}  // namespace tilecast::metrics
 
 namespace tilecast::server {
 
@@ -153,6 +159,7 @@ class Coordinator::Impl {
   bool WaitIdle(absl::Duration timeout) ABSL_LOCKS_EXCLUDED(mu_);
   int port() const { return port_; }
   int worker_port() const { return worker_server_ != nullptr ? worker_port_ : port_; }
+  int metrics_port() const;
   // Who is calling; the first thing every RPC handler asks.
   absl::StatusOr<Principal> Authenticate(const grpc::CallbackServerContext& context,
                                          Api api) const {
@@ -191,6 +198,14 @@ class Coordinator::Impl {
                             const std::string& digest, const std::string& hash, int64_t size_bytes,
                             bool* stored) ABSL_LOCKS_EXCLUDED(mu_);
   void CountFileServed() ABSL_LOCKS_EXCLUDED(mu_);
+  // Payload bytes (CoordinatorStats.bytes_received / bytes_sent), counted by the streams as
+  // they go; atomics, so no stream chunk waits for mu_.
+  void CountBytesReceived(int64_t bytes) {
+    bytes_received_.fetch_add(bytes, std::memory_order_relaxed);
+  }
+  void CountBytesSent(int64_t bytes) { bytes_sent_.fetch_add(bytes, std::memory_order_relaxed); }
+  // What one metrics scrape reads, in one short critical section (server/metrics.h).
+  CoordinatorMetricsSnapshot MetricsSnapshot() ABSL_LOCKS_EXCLUDED(mu_);
 
   // Watchers.
   absl::Status AddWatcher(std::shared_ptr<Watcher> watcher) ABSL_LOCKS_EXCLUDED(mu_);
@@ -239,6 +254,7 @@ class Coordinator::Impl {
     TileRect rect;
     std::string rgba;
     RenderStats rays;
+    absl::Duration latency;  // From the accepted holder's assignment to its result.
     std::vector<std::shared_ptr<Watcher>> preview_watchers;
     absl::Status stored;
   };
@@ -286,6 +302,8 @@ class Coordinator::Impl {
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void FillStatusLocked(const JobRecord& job, v1::JobStatus* status)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // The coordinator's counters as ListWorkers reports them (and the metrics derive from).
+  v1::CoordinatorStats StatsLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // The job if `caller` may see it (its owner, or an admin); nullptr otherwise, so another
   // user's job is indistinguishable from one that does not exist.
   JobRecord* FindVisibleLocked(const Principal& caller, std::string_view job_id)
@@ -308,6 +326,11 @@ class Coordinator::Impl {
   int port_ = 0;
   std::atomic<bool> draining_{false};
   std::atomic<uint64_t> upload_seq_{0};
+  std::atomic<int64_t> bytes_received_{0};
+  std::atomic<int64_t> bytes_sent_{0};
+  // Started last in Start and stopped first in Shutdown, each time without mu_ (a scrape takes
+  // it, and stopping waits for a scrape in progress).
+  std::unique_ptr<metrics::MetricsEndpoint> metrics_;
 
   Mutex mu_;
   CondVar cv_;  // Signals job state changes, new finisher work, shutdown.
@@ -330,6 +353,8 @@ class Coordinator::Impl {
   // Thread-safe on its own; set in Start before any other thread runs.
   std::unique_ptr<JobStore> store_;
   v1::CoordinatorStats stats_ ABSL_GUARDED_BY(mu_);
+  // Assignment-to-accepted-result time of every tile counted in stats_.tiles_completed.
+  metrics::HistogramCounts tile_latency_ ABSL_GUARDED_BY(mu_){metrics::LatencyBucketsSeconds()};
   std::thread ticker_;
   std::thread finisher_;
 };

@@ -558,9 +558,7 @@ absl::Status Coordinator::Impl::ListWorkers(v1::ListWorkersResponse* response) {
     *w->mutable_connect_time() = wire::ToProto(worker.connect_time);
     *w->mutable_last_seen_time() = wire::ToProto(worker.last_seen);
   }
-  *response->mutable_stats() = stats_;
-  response->mutable_stats()->set_duplicates_dispatched(scheduler_.duplicates_dispatched());
-  response->mutable_stats()->set_memory_reserved_bytes(memory_reserved_);
+  *response->mutable_stats() = StatsLocked();
   return absl::OkStatus();
 }
 

@@ -35,12 +35,13 @@ class Refused final : public Reactor {
 // resumed after a broken stream). `Response` has data and size_bytes; `first` is applied to the
 // first message, which also carries the whole file's size whatever the offset (the first
 // message is sent even when no bytes are left, so the client learns the size and format).
+// Every chunk counts in the coordinator's bytes_sent.
 template <typename Response>
 class FileStreamer final : public grpc::ServerWriteReactor<Response> {
  public:
-  FileStreamer(const absl::StatusOr<fs::path>& path, std::function<void(Response*)> first,
-               int64_t offset = 0)
-      : first_(std::move(first)) {
+  FileStreamer(Coordinator::Impl* impl, const absl::StatusOr<fs::path>& path,
+               std::function<void(Response*)> first, int64_t offset = 0)
+      : impl_(impl), first_(std::move(first)) {
     if (!path.ok()) {
       this->Finish(wire::ToGrpcStatus(path.status()));
       return;
@@ -85,6 +86,7 @@ class FileStreamer final : public grpc::ServerWriteReactor<Response> {
       return;
     }
     sent_ += n;
+    impl_->CountBytesSent(n);
     this->StartWrite(&out_);
   }
   void OnWriteDone(bool ok) override {
@@ -96,6 +98,7 @@ class FileStreamer final : public grpc::ServerWriteReactor<Response> {
   }
   void OnDone() override { delete this; }
 
+  Coordinator::Impl* const impl_;
   std::function<void(Response*)> first_;
   std::ifstream in_;
   int64_t size_ = 0;
@@ -131,6 +134,7 @@ class UploadReader final : public grpc::ServerReadReactor<v1::UploadBlobRequest>
       Finish(wire::ToGrpcStatus(s));
       return;
     }
+    impl_->CountBytesReceived(int64_t(in_.data().size()));  // Also what is refused below.
     if (!started_) {
       started_ = true;
       digest_ = in_.digest();
@@ -444,7 +448,8 @@ grpc::ServerWriteReactor<v1::FetchImageResponse>* RenderServiceImpl::FetchImage(
   absl::StatusOr<fs::path> path =
       caller.ok() ? impl_->ImagePath(*caller, request->job_id(), &format) : caller.status();
   return new FileStreamer<v1::FetchImageResponse>(
-      path, [format](v1::FetchImageResponse* r) { r->set_format(format); }, request->offset());
+      impl_, path, [format](v1::FetchImageResponse* r) { r->set_format(format); },
+      request->offset());
 }
 
 grpc::ServerUnaryReactor* RenderServiceImpl::ListWorkers(grpc::CallbackServerContext* context,
@@ -473,7 +478,7 @@ grpc::ServerWriteReactor<v1::FetchBlobResponse>* WorkerServiceImpl::FetchBlob(
   absl::StatusOr<fs::path> path =
       caller.ok() ? impl_->BlobPath(request->digest(), context->peer()) : caller.status();
   if (path.ok()) impl_->CountFileServed();
-  return new FileStreamer<v1::FetchBlobResponse>(path, [](v1::FetchBlobResponse*) {});
+  return new FileStreamer<v1::FetchBlobResponse>(impl_, path, [](v1::FetchBlobResponse*) {});
 }
 
 }  // namespace tilecast::server

@@ -13,7 +13,7 @@
 
 int main(int argc, char** argv) {
   tilecast::server::CoordinatorOptions o;
-  std::string port_file, worker_port_file, log_level = "info", data_dir;
+  std::string port_file, worker_port_file, metrics_port_file, log_level = "info", data_dir;
   double heartbeat_s = 6, lease_s = 120, drain_s = 300, max_bundle_mb = 2048;
   double memory_budget_mb = 2048, retain_hours = 24 * 7;
   std::string store_sync = "normal";
@@ -113,11 +113,22 @@ int main(int argc, char** argv) {
   app.add_option("--drain-timeout", drain_s, "On SIGTERM, seconds to let running jobs finish")
       ->envname("TILECAST_DRAIN_TIMEOUT")
       ->capture_default_str();
+  app.add_option("--metrics-listen", o.metrics_listen,
+                 "HOST:PORT serving Prometheus metrics on GET /metrics (plain HTTP, no auth); "
+                 "port 0 picks a free port; default: none")
+      ->envname("TILECAST_METRICS_LISTEN");
+  app.add_option("--metrics-port-file", metrics_port_file,
+                 "Write the bound --metrics-listen port to this file once serving")
+      ->envname("TILECAST_METRICS_PORT_FILE");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->envname("TILECAST_LOG_LEVEL")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   tilecast::rpc::SetupLogging("coordinator", log_level);
+  if (!metrics_port_file.empty() && o.metrics_listen.empty()) {
+    std::cerr << "tilecast-coordinator: --metrics-port-file: needs --metrics-listen\n";
+    return 1;
+  }
   o.data_dir = data_dir;
   o.max_bundle_bytes = int64_t(max_bundle_mb * 1024 * 1024);
   o.heartbeat_timeout = absl::Seconds(heartbeat_s);
@@ -141,14 +152,17 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::cout << "tilecast-coordinator listening port=" << (*coordinator)->port()
-            << " worker_port=" << (*coordinator)->worker_port() << std::endl;
+            << " worker_port=" << (*coordinator)->worker_port()
+            << " metrics_port=" << (*coordinator)->metrics_port() << std::endl;
   auto write_port = [](const std::string& file, int port) {
     if (file.empty()) return;
     const std::string tmp = file + ".tmp";
     std::ofstream(tmp) << port << "\n";
     std::rename(tmp.c_str(), file.c_str());  // Readers never see a partial file.
   };
+  // --port-file last: once it exists, the other two do too.
   write_port(worker_port_file, (*coordinator)->worker_port());
+  write_port(metrics_port_file, (*coordinator)->metrics_port());
   write_port(port_file, (*coordinator)->port());
   int signal = 0;
   sigwait(&signals, &signal);
