@@ -4,7 +4,9 @@
 
 #include <CLI/CLI.hpp>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <iostream>
 #include <thread>
 
@@ -12,9 +14,20 @@
 #include "common/sync/sync.h"
 #include "worker/worker.h"
 
+namespace {
+
+// Written beside its final name and renamed: a reader never sees a partial file.
+void WritePortFile(const std::string& file, int port) {
+  const std::string tmp = file + ".tmp";
+  std::ofstream(tmp) << port << "\n";
+  std::rename(tmp.c_str(), file.c_str());
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   tilecast::worker::WorkerOptions o;
-  std::string log_level = "info", cache_dir;
+  std::string log_level = "info", cache_dir, metrics_port_file;
   double cache_mb = 4096, disk_cache_mb = 10240, reconnect_s = 60, drain_s = 120;
   CLI::App app{"tilecast worker: renders tiles for a tilecast coordinator"};
   app.add_option("--coordinator", o.coordinator, "Coordinator HOST:PORT")
@@ -66,11 +79,22 @@ int main(int argc, char** argv) {
                  "Serve grpc.health.v1 and reflection on "
                  "HOST:PORT (for container probes)")
       ->envname("TILECAST_HEALTH_LISTEN");
+  app.add_option("--metrics-listen", o.metrics_listen,
+                 "HOST:PORT serving Prometheus metrics on GET /metrics (plain HTTP, no auth); "
+                 "port 0 picks a free port; default: none")
+      ->envname("TILECAST_METRICS_LISTEN");
+  app.add_option("--metrics-port-file", metrics_port_file,
+                 "Write the bound --metrics-listen port to this file once serving")
+      ->envname("TILECAST_METRICS_PORT_FILE");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->envname("TILECAST_LOG_LEVEL")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   tilecast::rpc::SetupLogging("worker", log_level);
+  if (!metrics_port_file.empty() && o.metrics_listen.empty()) {
+    std::cerr << "tilecast-worker: --metrics-port-file: needs --metrics-listen\n";
+    return 1;
+  }
   if (!join_token_file.empty()) {
     absl::StatusOr<std::string> token =
         tilecast::rpc::ReadSecretFile(join_token_file, "--join-token-file");
@@ -105,6 +129,7 @@ int main(int argc, char** argv) {
     std::cerr << "tilecast-worker: " << worker.status().message() << "\n";
     return 1;
   }
+  if (!metrics_port_file.empty()) WritePortFile(metrics_port_file, (*worker)->metrics_port());
   // The signal thread is never joined (it parks in sigwait), so it may call Drain() only while
   // the worker exists: main clears `worker_alive` under the same lock before destroying it.
   tilecast::Mutex worker_lifetime;

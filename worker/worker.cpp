@@ -21,10 +21,12 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/synchronization/mutex.h"
+#include "common/metrics/metrics.h"
 #include "common/rpc/channel.h"
 #include "common/sync/sync.h"
 #include "common/wire/wire.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
+#include "worker/metrics.h"
 #include "worker/render_pool.h"
 #include "worker/scene_cache.h"
 #include "worker/scene_provider.h"
@@ -48,10 +50,10 @@ constexpr absl::Duration kConnectWait = absl::Milliseconds(500);
 std::string WorkerOptions::ToString() const {
   return absl::StrFormat(
       "coordinator=%s threads=%d max_in_flight=%d cache_mb=%d cache_dir=%s disk_cache_mb=%d "
-      "name=%s reconnect_timeout=%s drain_timeout=%s health_listen=%s",
+      "name=%s reconnect_timeout=%s drain_timeout=%s health_listen=%s metrics_listen=%s",
       coordinator, threads, max_in_flight, cache_bytes >> 20, cache_dir.string(),
       disk_cache_bytes >> 20, name, absl::FormatDuration(reconnect_timeout),
-      absl::FormatDuration(drain_timeout), health_listen);
+      absl::FormatDuration(drain_timeout), health_listen, metrics_listen);
 }
 
 class Worker::Impl {
@@ -65,6 +67,7 @@ class Worker::Impl {
   absl::Status Wait();
   void Stop();
   int health_port() const { return health_port_; }
+  int metrics_port() const { return metrics_ != nullptr ? metrics_->port() : 0; }
 
  private:
   // Takes the session's actions: renders, cancels and scene requests are handed over at once
@@ -79,6 +82,8 @@ class Worker::Impl {
                    bool built);
   // The session owns the tile counters; the scene storage ones are read as the heartbeat goes.
   void AddStorageCounters(v1::AttachRequest& heartbeat) const;
+  // What one metrics scrape reads (worker/metrics.h): one short critical section of mu_.
+  WorkerMetricsSnapshot MetricsSnapshot() const ABSL_LOCKS_EXCLUDED(mu_);
 
   // Set up by Start() before any thread runs, read-only afterwards.
   WorkerOptions options_;
@@ -91,6 +96,11 @@ class Worker::Impl {
   std::unique_ptr<BundleSceneBuilder> builder_;
   std::unique_ptr<RenderPool> pool_;
   std::unique_ptr<SceneProvider> provider_;
+  // Started last in Start and stopped first in Stop, each time without mu_ (a scrape takes it,
+  // and stopping waits for a scrape in progress).
+  std::unique_ptr<metrics::MetricsEndpoint> metrics_;
+  // Tile result pixels written on the stream; only the pump thread adds to it.
+  std::atomic<int64_t> result_bytes_sent_{0};
 
   mutable Mutex mu_;
   std::optional<WorkerSession> session_ ABSL_GUARDED_BY(mu_);
@@ -109,6 +119,10 @@ class Worker::Impl {
   bool stopped_ ABSL_GUARDED_BY(mu_) = false;  // Stop() ran (or runs) to its end once.
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
   absl::Status final_status_ ABSL_GUARDED_BY(mu_);
+  // The metrics the session does not count: render time per tile and the scene lookups.
+  metrics::HistogramCounts tile_render_ ABSL_GUARDED_BY(mu_){metrics::LatencyBucketsSeconds()};
+  int64_t scene_cache_hits_ ABSL_GUARDED_BY(mu_) = 0;
+  int64_t scene_cache_misses_ ABSL_GUARDED_BY(mu_) = 0;
 
   std::thread pump_thread_;  // Started by Start(), joined by Stop().
 };
@@ -198,6 +212,13 @@ absl::Status Worker::Impl::Start() {
     session_->Start(now);
     ExecuteLocked();
   }
+  if (!options_.metrics_listen.empty()) {
+    absl::StatusOr<std::unique_ptr<metrics::MetricsEndpoint>> endpoint =
+        metrics::MetricsEndpoint::Start(options_.metrics_listen, "--metrics-listen",
+                                        [this] { return WorkerMetricFamilies(MetricsSnapshot()); });
+    if (!endpoint.ok()) return endpoint.status();
+    metrics_ = *std::move(endpoint);
+  }
   pump_thread_ = std::thread([this] { PumpLoop(); });
   spdlog::info("event=worker_started health_port={} {}", health_port_, options_.ToString());
   return absl::OkStatus();
@@ -218,6 +239,7 @@ void Worker::Impl::ExecuteLocked() {
 void Worker::Impl::OnRenderDone(RenderOutcome outcome) {
   MutexLock lock(&mu_);
   if (stopping_) return;
+  if (outcome.status.ok()) tile_render_.Observe(double(outcome.render_micros) * 1e-6);
   session_->OnRenderDone(std::move(outcome), absl::Now());
   ExecuteLocked();
 }
@@ -227,6 +249,13 @@ void Worker::Impl::OnSceneDone(BuildTicket ticket,
                                bool built) {
   MutexLock lock(&mu_);
   if (stopping_) return;
+  // A hit: the cache held the scene (or another job's request was building it); a miss: this
+  // request loaded and built it, or failed to.
+  if (scene.ok() && !built) {
+    ++scene_cache_hits_;
+  } else {
+    ++scene_cache_misses_;
+  }
   if (scene.ok()) {
     session_->OnSceneReady(ticket, *std::move(scene), built, absl::Now());
   } else {
@@ -270,6 +299,7 @@ void Worker::Impl::Stop() {
     // Unblocks the reader's Read and a Write the pump may be blocked in.
     if (context_ != nullptr) context_->TryCancel();
   }
+  metrics_.reset();  // Without mu_: it waits for a scrape in progress, which takes mu_.
   if (pump_thread_.joinable()) pump_thread_.join();
   // Tiles in progress are abandoned; the coordinator requeues them when the stream ends.
   if (provider_ != nullptr) provider_->Stop();
@@ -314,6 +344,32 @@ void Worker::Impl::AddStorageCounters(v1::AttachRequest& heartbeat) const {
   c->set_cache_evictions(cache_.evictions());
   c->set_disk_cache_bytes(builder_->disk().bytes());
   c->set_disk_cache_evictions(builder_->disk().evictions());
+}
+
+WorkerMetricsSnapshot Worker::Impl::MetricsSnapshot() const {
+  WorkerMetricsSnapshot s;
+  s.render_threads = options_.threads;
+  // The caches and the builder are thread-safe on their own.
+  s.cached_scenes = cache_.size();
+  s.scene_cache_bytes = cache_.bytes();
+  s.scene_cache_evictions = cache_.evictions();
+  s.disk_cache_bytes = builder_->disk().bytes();
+  s.disk_cache_evictions = builder_->disk().evictions();
+  s.files_fetched = builder_->files_fetched();
+  s.bytes_received = builder_->bytes_fetched();
+  s.bytes_sent = result_bytes_sent_.load(std::memory_order_relaxed);
+  MutexLock lock(&mu_);
+  const WorkerSession::Counters& counters = session_->counters();
+  s.registered = session_->registered();
+  s.render_threads_busy = session_->running_tiles();
+  s.tiles_queued = session_->queued_tiles();
+  s.tiles_rendered = counters.tiles_rendered;
+  s.tiles_cancelled = counters.tiles_cancelled;
+  s.rays = counters.rays;
+  s.scene_cache_hits = scene_cache_hits_;
+  s.scene_cache_misses = scene_cache_misses_;
+  s.tile_render = tile_render_;
+  return s;
 }
 
 void Worker::Impl::PumpLoop() {
@@ -394,10 +450,14 @@ void Worker::Impl::PumpLoop() {
     for (v1::AttachRequest& m : writes) {
       if (stream == nullptr || write_failed) break;
       if (m.has_heartbeat()) AddStorageCounters(m);
+      int64_t pixel_bytes = 0;
+      for (const v1::TileResult& r : m.results().results()) pixel_bytes += int64_t(r.rgba().size());
       if (!stream->Write(m)) {
         // The stream broke; cancelling it makes the reader see the end at once.
         write_failed = true;
         context->TryCancel();
+      } else {
+        result_bytes_sent_.fetch_add(pixel_bytes, std::memory_order_relaxed);
       }
     }
     if (half_close && stream != nullptr && !write_failed) stream->WritesDone();
@@ -421,5 +481,6 @@ Worker::~Worker() = default;
 void Worker::Drain() { impl_->Drain(); }
 absl::Status Worker::Wait() { return impl_->Wait(); }
 int Worker::health_port() const { return impl_->health_port(); }
+int Worker::metrics_port() const { return impl_->metrics_port(); }
 
 }  // namespace tilecast::worker

@@ -42,6 +42,9 @@ struct WorkerOptions {
   absl::Duration keepalive_time = absl::Seconds(20);
   absl::Duration keepalive_timeout = absl::Seconds(10);
   std::string health_listen;  // Optional HOST:PORT for grpc.health.v1 + reflection.
+  // Optional HOST:PORT serving Prometheus metrics on GET /metrics, plain HTTP
+  // (docs/operations.md, "Metrics"); port 0 picks a free port (see metrics_port()).
+  std::string metrics_listen;
   // Optional open channel to the coordinator, used instead of dialling `coordinator` (which
   // then only names it in logs): the embedded default passes its in-process channel.
   std::shared_ptr<grpc::Channel> channel;
@@ -60,7 +63,8 @@ class Worker {
   void Drain();
   // Blocks until the worker has drained, stopped, or given up reconnecting.
   absl::Status Wait();
-  int health_port() const;  // 0 without health_listen.
+  int health_port() const;   // 0 without health_listen.
+  int metrics_port() const;  // 0 without metrics_listen.
 
   class Impl;  // Internal.
 
