@@ -3,7 +3,8 @@
 add_executable(tilecast_integration_tests
   harness.cpp
   render_service_test.cpp
-  errors_test.cpp)
+  errors_test.cpp
+  metrics_test.cpp)
 target_include_directories(tilecast_integration_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(tilecast_integration_tests PRIVATE
   tilecast::client_lib tilecast::rpc tilecast::wire tilecast::proto tilecast::core tilecast::scene
