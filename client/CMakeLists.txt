@@ -17,3 +17,5 @@ add_library(tilecast::client_lib ALIAS tilecast_client_lib)
 
 add_executable(tilecast main.cpp)
 target_link_libraries(tilecast PRIVATE tilecast::client_lib tilecast::warnings tilecast::opt)
+
+install(TARGETS tilecast RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <iostream>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
 #include "client/client.h"
@@ -212,6 +213,14 @@ struct HealthArgs {
 };
 
 int RunHealth(const HealthArgs& a) {
+  // Checked here rather than by MakeChannel, whose message names the coordinator flags.
+  if (a.security.ca_file.empty() && !a.security.insecure_plaintext) {
+    return Fail(absl::InvalidArgumentError(absl::StrCat(
+        "health ", a.address,
+        ": no TLS: give --tls-ca FILE (env TILECAST_HEALTH_TLS_CA), or --insecure-plaintext "
+        "(env TILECAST_HEALTH_INSECURE_PLAINTEXT) for a plaintext server such as a worker's "
+        "--health-listen")));
+  }
   absl::StatusOr<std::string> answer =
       CheckHealth(a.address, a.security, a.service, absl::Seconds(a.timeout_s));
   if (!answer.ok()) return Fail(answer.status());

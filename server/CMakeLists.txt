@@ -24,3 +24,5 @@ add_library(tilecast::coordinator_lib ALIAS tilecast_coordinator_lib)
 add_executable(tilecast-coordinator main.cpp)
 target_link_libraries(tilecast-coordinator PRIVATE tilecast::coordinator_lib tilecast::rpc
   CLI11::CLI11 spdlog::spdlog tilecast::warnings tilecast::opt)
+
+install(TARGETS tilecast-coordinator RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -13,3 +13,5 @@ add_library(tilecast::worker_lib ALIAS tilecast_worker_lib)
 add_executable(tilecast-worker main.cpp)
 target_link_libraries(tilecast-worker PRIVATE tilecast::worker_lib tilecast::rpc CLI11::CLI11
   spdlog::spdlog tilecast::warnings tilecast::opt)
+
+install(TARGETS tilecast-worker RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
