@@ -4,18 +4,23 @@
 # when nothing is missing.
 set -euo pipefail
 
-build_packages=(
-  build-essential cmake ninja-build pkg-config git
+# What building the three programs needs (TILECAST_DEPS=programs installs only these: the build
+# stage of deploy/Dockerfile).
+program_packages=(
+  build-essential cmake ninja-build pkg-config
   # openimageio-tools: Debian's OpenImageIO CMake package refers to its command-line tools
   # (/usr/bin/iconvert, ...), and find_package(OpenImageIO) fails without them.
   libglm-dev libembree-dev libopenimageio-dev openimageio-tools libimath-dev
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev libssl-dev
-  libgtest-dev libgmock-dev
   libcli11-dev nlohmann-json3-dev libspdlog-dev libassimp-dev
   # The coordinator's job store (server/sqlite_job_store.cpp).
   libsqlite3-dev
   # --metrics-listen: the Prometheus text format of common/metrics (prometheus-cpp's core).
   prometheus-cpp-dev
+)
+# What the test suite needs besides.
+test_packages=(
+  git libgtest-dev libgmock-dev
   # promtool (from Debian's prometheus package; it also brings the server and its systemd unit,
   # which the tests do not use): tests/integration runs `promtool check metrics` on every
   # scrape, and fails without it.
@@ -26,14 +31,22 @@ build_packages=(
   # runtimes, which Debian ships in libclang-rt-14-dev: TSAN, ASan, UBSan and libFuzzer
   # (-fsanitize=fuzzer links its libclang_rt.fuzzer, so no separate libfuzzer-14-dev is needed).
   clang libclang-rt-14-dev
+  # ccache: deploy/build.sh uses it when present, and the containers tests lend its cache to the
+  # image's build stage, so deploy/Dockerfile does not compile everything a second time.
+  ccache
 )
+build_packages=("${program_packages[@]}" "${test_packages[@]}")
 # Tools for the benchmarks and development: Embree's own viewer (side-by-side benchmark),
 # GNU time (peak memory), matplotlib (accuracy plots), clang-format. Building, rendering and
 # the tests need none of them, so they are installed only with TILECAST_WITH_TOOLS=1 (see
 # bench/README.md).
 tool_packages=(embree-tools python3 python3-matplotlib time clang-format)
 
-wanted=("${build_packages[@]}")
+if [[ "${TILECAST_DEPS:-all}" == programs ]]; then
+  wanted=("${program_packages[@]}")
+else
+  wanted=("${build_packages[@]}")
+fi
 if [[ "${TILECAST_WITH_TOOLS:-0}" == 1 ]]; then
   wanted+=("${tool_packages[@]}")
 fi
