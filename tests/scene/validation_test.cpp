@@ -550,6 +550,23 @@ TEST(SceneValidation, UnknownMeshFormatNamesTheFile) {
                        "mesh \"model.xyz123\": ", "unknown mesh format"));
 }
 
+// A file whose contents are not its extension's format is refused before assimp guesses
+// another format for it (one of its importers reads past the end of this very input,
+// tests/fuzz/regressions/mesh_glb).
+TEST(SceneValidation, MeshContentsOfAnotherFormatAreRefusedNamingTheFile) {
+  TempDir dir;
+  dir.Write("model.glb", "indexarrayn ");
+  dir.Write("model.gltf", "solid cube\nendsolid cube\n");
+  for (const std::string file : {"model.glb", "model.gltf"}) {
+    json scene = MinimalScene();
+    scene["objects"] = {json{{"type", "mesh"}, {"file", file}, {"material", "white"}}};
+    const std::string format = file.substr(file.find('.') + 1);
+    EXPECT_TRUE(HasError(Parse(scene, dir.path()).status(), absl::StatusCode::kInvalidArgument,
+                         "mesh \"" + file + "\": is not a " + format + " file"))
+        << file;
+  }
+}
+
 TEST(SceneValidation, UnparsableMeshFileNamesTheFile) {
   TempDir dir;
   dir.Write("broken.ply", "ply\nformat ascii 1.0\nelement vertex 3\nend_header\nzzz\n");

@@ -1,5 +1,6 @@
 #include "worker/scene/mesh_import.h"
 
+#include <assimp/BaseImporter.h>
 #include <assimp/DefaultIOSystem.h>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
@@ -231,6 +232,31 @@ absl::Status CheckHeaderBeforeAssimp(const std::filesystem::path& path,
 
 }  // namespace
 
+// assimp 5.2's ReadFile takes the one importer that claims a file's extension without looking at
+// the contents. When several claim it (.glb and .gltf: its glTF 1 and glTF 2 importers) and none
+// recognises the contents, it tries every other importer on them, so a file named .glb can reach
+// any of its forty parsers; one of those reads past the end of a 12-byte text file (found by
+// tests/fuzz/mesh_glb). This refuses exactly that case, so only an importer of the file's own
+// format ever reads it, and nothing ReadFile would read by its extension is refused.
+absl::Status RefuseFormatSniffing(const Assimp::Importer& importer,
+                                  const std::filesystem::path& path, const std::string& extension,
+                                  absl::string_view subject) {
+  const std::string bare = extension.substr(1);  // GetExtensionList has no dots.
+  std::vector<Assimp::BaseImporter*> claimants;
+  for (size_t i = 0; i < importer.GetImporterCount(); ++i) {
+    Assimp::BaseImporter* candidate = importer.GetImporter(i);
+    std::set<std::string> extensions;
+    candidate->GetExtensionList(extensions);
+    if (extensions.count(bare) != 0) claimants.push_back(candidate);
+  }
+  if (claimants.size() == 1) return absl::OkStatus();
+  for (const Assimp::BaseImporter* claimant : claimants) {
+    if (claimant->CanRead(path.string(), importer.GetIOHandler(), true)) return absl::OkStatus();
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat(subject, ": is not a ", bare, " file (its contents are not that format)"));
+}
+
 absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolved_path,
                                             absl::string_view mesh_name,
                                             const std::filesystem::path& root) {
@@ -244,6 +270,7 @@ absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolve
         "\": assimp cannot read it (supported formats include .obj, .ply, .gltf, .glb, .stl)"));
   }
   SCENE_RETURN_IF_ERROR(CheckHeaderBeforeAssimp(resolved_path, extension, subject));
+  SCENE_RETURN_IF_ERROR(RefuseFormatSniffing(importer, resolved_path, extension, subject));
   // Two passes: read and validate, then post-process. assimp 5.2's triangulation asserts, and
   // aborts the whole process, when a mesh claims polygons (mPrimitiveTypes) that none of its
   // faces has, which its PLY reader leaves behind on malformed files (found by
