@@ -124,7 +124,7 @@ int main(int argc, char** argv) {
       ->envname("TILECAST_LOG_LEVEL")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  tilecast::rpc::SetupLogging("coordinator", log_level);
+  tilecast::rpc::SetupLogging("coordinator", log_level, tilecast::rpc::LogStream::kStdout);
   if (!metrics_port_file.empty() && o.metrics_listen.empty()) {
     std::cerr << "tilecast-coordinator: --metrics-port-file: needs --metrics-listen\n";
     return 1;

@@ -47,7 +47,7 @@ class Farm:
                 [f"{build}/worker/tilecast-worker", "--coordinator", self.address,
                  "--insecure-plaintext", "--threads", str(threads), "--name", f"bench-{i}",
                  "--cache-dir", os.path.join(work, f"cache-{i}")],
-                stdout=subprocess.DEVNULL, stderr=open(os.path.join(work, f"worker-{i}.log"), "w"))
+                stdout=open(os.path.join(work, f"worker-{i}.log"), "w"), stderr=subprocess.STDOUT)
             for i in range(workers)]
 
     def start_coordinator(self):
@@ -58,7 +58,7 @@ class Farm:
         self.coordinator = subprocess.Popen(
             [f"{self.build}/server/tilecast-coordinator", "--listen", self.address, "--data-dir",
              self.data, "--insecure-plaintext", "--no-auth", "--no-duplicates", "--port-file",
-             self.port_file], stdout=subprocess.DEVNULL, stderr=log)
+             self.port_file], stdout=log, stderr=subprocess.STDOUT)
         deadline = time.monotonic() + 20
         while not os.path.exists(self.port_file):
             if time.monotonic() > deadline or self.coordinator.poll() is not None:
