@@ -1,8 +1,9 @@
 // The operator documentation against the binaries it documents. docs/operations.md has one
 // flag table per binary; each row must name a flag that the binary's --help lists, with the same
 // default and environment variable, and every flag --help lists must have a row. The command
-// lines shown in README.md and docs/*.md may use only flags and subcommands that exist. The
-// binaries run as child processes; their paths come from CMake (tests/docs/CMakeLists.txt).
+// lines shown in README.md, deploy/README.md and docs/*.md may use only flags and subcommands
+// that exist. The binaries run as child processes; their paths come from CMake
+// (tests/docs/CMakeLists.txt).
 #include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -432,7 +433,8 @@ void ExpectValidCommand(const Binary& binary, const std::vector<std::string>& ar
 }
 
 TEST(DocCommandLines, UseOnlyFlagsAndSubcommandsThatExist) {
-  std::vector<std::filesystem::path> files = {kSourceDir / "README.md"};
+  std::vector<std::filesystem::path> files = {kSourceDir / "README.md",
+                                              kSourceDir / "deploy/README.md"};
   for (const auto& entry : std::filesystem::directory_iterator(kSourceDir / "docs")) {
     if (entry.path().extension() == ".md") files.push_back(entry.path());
   }
