@@ -12,6 +12,7 @@ foreach(test image farm compose kube)
     TIMEOUT 900
     ENVIRONMENT "TILECAST_SOURCE_DIR=${PROJECT_SOURCE_DIR};TILECAST_CLI=$<TARGET_FILE:tilecast>;TILECAST_IMAGE=${tilecast_test_image}")
 endforeach()
-set_tests_properties(containers.image PROPERTIES FIXTURES_SETUP tilecast_image)
+# COST: start the image build (about 200 s in CI) first, beside the short tests.
+set_tests_properties(containers.image PROPERTIES FIXTURES_SETUP tilecast_image COST 1000)
 set_tests_properties(containers.farm containers.compose containers.kube PROPERTIES
   FIXTURES_REQUIRED tilecast_image)

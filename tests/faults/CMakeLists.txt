@@ -21,9 +21,11 @@ gtest_discover_tests(tilecast_faults_limits_test
   TEST_FILTER "MemoryBound.*"
   PROPERTIES LABELS faults TIMEOUT 180
   DISCOVERY_TIMEOUT 30)
+# COST: ctest starts the costliest tests first; without it the soak (about 170 s under ASan)
+# started last in the ASan tier, after the fuzz targets, and ran alone at the end.
 gtest_discover_tests(tilecast_faults_limits_test
   TEST_FILTER "Soak.*"
-  PROPERTIES LABELS soak TIMEOUT 900
+  PROPERTIES LABELS soak TIMEOUT 900 COST 1000
   DISCOVERY_TIMEOUT 30)
 
 # The worker's disk: a cache on a full filesystem (mounts a tmpfs: needs root), leftovers of a
