@@ -48,10 +48,11 @@ if [[ -z "$mirror" ]]; then
 fi
 
 rootfs=$(mktemp -d /tmp/tilecast-rootfs.XXXXXX)
-trap 'rm -rf "$rootfs"' EXIT
+log=$(mktemp /tmp/tilecast-debootstrap.XXXXXX.log)
+trap 'rm -rf "$rootfs" "$log"' EXIT
 echo "podman-setup: bootstrapping bookworm from $mirror"
-debootstrap --variant=minbase bookworm "$rootfs" "$mirror" >/tmp/tilecast-debootstrap.log 2>&1 || {
-  tail -20 /tmp/tilecast-debootstrap.log >&2
+debootstrap --variant=minbase bookworm "$rootfs" "$mirror" >"$log" 2>&1 || {
+  tail -20 "$log" >&2
   exit 1
 }
 # The same package sources (and proxy, if any) as this machine, so apt inside the image sees
