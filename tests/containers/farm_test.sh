@@ -20,8 +20,9 @@ common=(--label "tilecast-test=$TEST_ID" --network "$network")
 log "coordinator on 127.0.0.1:$port"
 # shellcheck disable=SC2046
 run_container --name "$TEST_ID-coordinator" --network-alias coordinator "${common[@]}" \
-  -p "127.0.0.1:$port:7070" -p "127.0.0.1:$metrics_port:9464" $(secret server.pem) $(secret server.key) $(secret users.json) \
-  $(secret worker-tokens) $(secret ca.pem) -e TILECAST_HEALTH_TLS_CA=/run/secrets/ca.pem \
+  -p "127.0.0.1:$port:7070" -p "127.0.0.1:$metrics_port:9464" \
+  $(secret server.pem) $(secret server.key) $(secret users.json) $(secret worker-tokens) \
+  $(secret ca.pem) -e TILECAST_HEALTH_TLS_CA=/run/secrets/ca.pem \
   "$TILECAST_IMAGE" tilecast-coordinator --listen 0.0.0.0:7070 \
   --tls-cert /run/secrets/server.pem --tls-key /run/secrets/server.key \
   --users-file /run/secrets/users.json --worker-token-file /run/secrets/worker-tokens \

@@ -52,12 +52,25 @@ wait_until() {
   done
 }
 
-# A free TCP port on 127.0.0.1 (the kernel picks it; podman publishes there right after).
-free_port() {
+# A free TCP port on 127.0.0.1 (the kernel picks it; podman publishes there right after), never
+# one this test already handed out (each call runs in a subshell: the record is a file).
+pick_port() {
   python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])' 2>/dev/null ||
     for port in $(shuf -i 20000-60000 -n 50); do
       if ! (exec 3<>"/dev/tcp/127.0.0.1/$port") 2>/dev/null; then echo "$port" && return; fi
     done
+}
+free_port() {
+  local port
+  for _ in 1 2 3 4 5 6 7 8 9 10; do
+    port=$(pick_port)
+    if ! grep -qx "$port" "$WORK/ports" 2>/dev/null; then
+      echo "$port" >>"$WORK/ports"
+      echo "$port"
+      return
+    fi
+  done
+  fail "no free port"
 }
 
 # podman_quiet ARGS...: `podman ARGS` with its output, less one line: without systemd, podman
