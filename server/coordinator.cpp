@@ -317,7 +317,8 @@ void Coordinator::Impl::OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& mes
   std::vector<AcceptedTile> accepted;
   if (message.has_results()) {
     int64_t pixel_bytes = 0;
-    for (const v1::TileResult& r : message.results().results()) pixel_bytes += int64_t(r.rgba().size());
+    for (const v1::TileResult& r : message.results().results())
+      pixel_bytes += int64_t(r.rgba().size());
     CountBytesReceived(pixel_bytes);
   }
   {
