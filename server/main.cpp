@@ -4,11 +4,10 @@
 
 #include <CLI/CLI.hpp>
 #include <csignal>
-#include <cstdio>
-#include <fstream>
 #include <iostream>
 
 #include "common/rpc/logging.h"
+#include "common/rpc/port_file.h"
 #include "server/coordinator.h"
 
 int main(int argc, char** argv) {
@@ -154,16 +153,10 @@ int main(int argc, char** argv) {
   std::cout << "tilecast-coordinator listening port=" << (*coordinator)->port()
             << " worker_port=" << (*coordinator)->worker_port()
             << " metrics_port=" << (*coordinator)->metrics_port() << std::endl;
-  auto write_port = [](const std::string& file, int port) {
-    if (file.empty()) return;
-    const std::string tmp = file + ".tmp";
-    std::ofstream(tmp) << port << "\n";
-    std::rename(tmp.c_str(), file.c_str());  // Readers never see a partial file.
-  };
   // --port-file last: once it exists, the other two do too.
-  write_port(worker_port_file, (*coordinator)->worker_port());
-  write_port(metrics_port_file, (*coordinator)->metrics_port());
-  write_port(port_file, (*coordinator)->port());
+  tilecast::rpc::WritePortFile(worker_port_file, (*coordinator)->worker_port());
+  tilecast::rpc::WritePortFile(metrics_port_file, (*coordinator)->metrics_port());
+  tilecast::rpc::WritePortFile(port_file, (*coordinator)->port());
   int signal = 0;
   sigwait(&signals, &signal);
   spdlog::info("event=signal signal={} drain_timeout_s={}", signal, drain_s);

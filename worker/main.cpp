@@ -4,26 +4,14 @@
 
 #include <CLI/CLI.hpp>
 #include <csignal>
-#include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <iostream>
 #include <thread>
 
 #include "common/rpc/logging.h"
+#include "common/rpc/port_file.h"
 #include "common/sync/sync.h"
 #include "worker/worker.h"
-
-namespace {
-
-// Written beside its final name and renamed: a reader never sees a partial file.
-void WritePortFile(const std::string& file, int port) {
-  const std::string tmp = file + ".tmp";
-  std::ofstream(tmp) << port << "\n";
-  std::rename(tmp.c_str(), file.c_str());
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   tilecast::worker::WorkerOptions o;
@@ -129,7 +117,7 @@ int main(int argc, char** argv) {
     std::cerr << "tilecast-worker: " << worker.status().message() << "\n";
     return 1;
   }
-  if (!metrics_port_file.empty()) WritePortFile(metrics_port_file, (*worker)->metrics_port());
+  tilecast::rpc::WritePortFile(metrics_port_file, (*worker)->metrics_port());
   // The signal thread is never joined (it parks in sigwait), so it may call Drain() only while
   // the worker exists: main clears `worker_alive` under the same lock before destroying it.
   tilecast::Mutex worker_lifetime;
