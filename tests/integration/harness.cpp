@@ -119,8 +119,6 @@ bool WaitFor(const std::function<bool()>& done, absl::Duration timeout) {
   return done();
 }
 
-namespace {
-
 std::string ReadPortFile(const fs::path& port_file) {
   std::string port;
   WaitFor(
@@ -131,8 +129,6 @@ std::string ReadPortFile(const fs::path& port_file) {
       absl::Seconds(15));
   return port;
 }
-
-}  // namespace
 
 Cluster::Cluster(std::vector<std::string> coordinator_flags, ClusterSecurity security)
     : dir_(MakeTempDir("cluster")), security_(std::move(security)) {

@@ -51,6 +51,9 @@ absl::Duration ScaledTimeout(absl::Duration timeout);
 
 // Polls `done` every 20 ms until it is true or `timeout` passes.
 bool WaitFor(const std::function<bool()>& done, absl::Duration timeout);
+// The port a process wrote to its --port-file (or --metrics-port-file), waiting up to 15 s for
+// the file; empty if it never appeared.
+std::string ReadPortFile(const std::filesystem::path& port_file);
 
 // How a cluster's processes and the test's own stub connect. The default is what the suites
 // that are not about security use: every process gets the explicit plaintext / no-auth flags.

@@ -156,17 +156,6 @@ Samples Scrape(int port, const fs::path& dir, const std::string& what) {
   return ParseExposition(response.body, what);
 }
 
-int ReadPortFile(const fs::path& file) {
-  int port = 0;
-  WaitFor(
-      [&] {
-        std::ifstream in(file);
-        return bool(in >> port);
-      },
-      absl::Seconds(15));
-  return port;
-}
-
 TEST(Metrics, CoordinatorAndWorkerCountAJob) {
   const fs::path dir = MakeTempDir("metrics");
   const fs::path coordinator_port_file = dir / "coordinator.metrics-port";
@@ -177,8 +166,8 @@ TEST(Metrics, CoordinatorAndWorkerCountAJob) {
       2, {"--metrics-listen", "127.0.0.1:0", "--metrics-port-file", worker_port_file.string()});
   ASSERT_TRUE(cluster.WaitForWorkers(1)) << cluster.Logs();
   // The coordinator writes its metrics port before --port-file, which the cluster waited for.
-  const int coordinator_port = ReadPortFile(coordinator_port_file);
-  const int worker_port = ReadPortFile(worker_port_file);
+  const int coordinator_port = std::atoi(ReadPortFile(coordinator_port_file).c_str());
+  const int worker_port = std::atoi(ReadPortFile(worker_port_file).c_str());
   ASSERT_GT(coordinator_port, 0) << cluster.Logs();
   ASSERT_GT(worker_port, 0) << cluster.Logs();
   // The port is in the structured log too, for whoever has no port file.
