@@ -4,10 +4,12 @@ find_package(SQLite3 REQUIRED)
 add_library(tilecast_coordinator_logic STATIC
   tile_scheduler.cpp
   band_assembler.cpp
-  job_table.cpp)
+  job_table.cpp
+  tile_trace.cpp)
 target_include_directories(tilecast_coordinator_logic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(tilecast_coordinator_logic
-  PUBLIC absl::status absl::time tilecast::sync absl::flat_hash_map absl::inlined_vector absl::strings
+  PUBLIC absl::status absl::statusor absl::time tilecast::sync absl::flat_hash_map absl::inlined_vector absl::strings
+         absl::str_format
          tilecast::types
   PRIVATE tilecast::warnings tilecast::opt)
 add_library(tilecast::coordinator_logic ALIAS tilecast_coordinator_logic)

@@ -45,14 +45,15 @@ TileScheduler::Options SchedulerOptions(const CoordinatorOptions& o) {
 }  // namespace
 std::string CoordinatorOptions::ToString() const {
   return absl::StrFormat(
-      "listen=%s worker_listen=%s tls=%s worker_ca=%s auth=%s data_dir=%s default_tile=%d "
+      "listen=%s worker_listen=%s tls=%s worker_ca=%s auth=%s data_dir=%s default_tile=%s "
       "max_image_pixels=%d max_bundle_bytes=%d max_queued_jobs=%d memory_budget_bytes=%d "
       "retain_jobs=%d retain_age=%s store_sync=%s heartbeat_timeout=%s "
       "tile_lease=%s duplicates=%s bad_tile_limit=%d keepalive=%s/%s metrics_listen=%s",
       listen.empty() ? "none" : listen, worker_listen.empty() ? "shared" : worker_listen,
       tls.cert_file.empty() ? "off" : "on", tls.client_ca_file.empty() ? "none" : "verify",
-      no_auth ? "off" : "tokens", data_dir.string(), default_tile_size, max_image_pixels,
-      max_bundle_bytes, max_unfinished_jobs, memory_budget_bytes, retain_jobs,
+      no_auth ? "off" : "tokens", data_dir.string(),
+      default_tile_size == 0 ? std::string("auto") : std::to_string(default_tile_size),
+      max_image_pixels, max_bundle_bytes, max_unfinished_jobs, memory_budget_bytes, retain_jobs,
       absl::FormatDuration(retain_age), store_sync_full ? "full" : "normal",
       absl::FormatDuration(heartbeat_timeout), absl::FormatDuration(tile_lease),
       duplicates ? "on" : "off", bad_tile_limit, absl::FormatDuration(keepalive_time),
@@ -183,6 +184,11 @@ absl::Status Coordinator::Impl::Start() {
                                                  ": cannot bind (address in use or invalid)"));
     }
     worker_server_->GetHealthCheckService()->SetServingStatus(true);
+  }
+  if (!options_.tile_trace.empty()) {
+    absl::StatusOr<std::unique_ptr<TileTrace>> trace = TileTrace::Open(options_.tile_trace);
+    if (!trace.ok()) return trace.status();
+    tile_trace_ = *std::move(trace);
   }
   if (!options_.metrics_listen.empty()) {
     // A scrape reads the state under mu_ (MetricsSnapshot) and formats it without the lock.
@@ -571,7 +577,8 @@ void Coordinator::Impl::AcceptResultsLocked(WorkerRecord& worker, WorkerNumber n
                     sends);
       continue;
     }
-    auto result = scheduler_.Complete(number, ref, now);
+    auto result = scheduler_.Complete(number, ref, now, absl::Microseconds(r.render_micros()),
+                                      absl::Microseconds(r.held_micros()));
     if (result.outcome != TileScheduler::CompleteResult::kAccepted) continue;
     AcceptedTile& tile = accepted->emplace_back();
     tile.job = job->number;
@@ -582,6 +589,8 @@ void Coordinator::Impl::AcceptResultsLocked(WorkerRecord& worker, WorkerNumber n
     tile.rgba = std::move(*r.mutable_rgba());
     tile.rays = wire::FromProto(r.rays());
     tile.latency = std::max(absl::ZeroDuration(), now - result.assigned);
+    tile.assigned = result.assigned;
+    tile.render_micros = r.render_micros();
     auto [wb, we] = watchers_.equal_range(job->number);
     for (auto it = wb; it != we; ++it) {
       if (it->second.watcher->include_tiles) tile.preview_watchers.push_back(it->second.watcher);
@@ -648,6 +657,16 @@ void Coordinator::Impl::CountStoredLocked(std::vector<AcceptedTile>& accepted, S
     ++job->tiles_done;
     stats_.set_tiles_completed(stats_.tiles_completed() + 1);
     tile_latency_.Observe(absl::ToDoubleSeconds(tile.latency));
+    if (tile_trace_ != nullptr) {
+      tile_trace_->RecordTile({.job_id = job->id,
+                               .index = tile.index,
+                               .rect = tile.rect,
+                               .worker_id = tile.worker_id,
+                               .assigned = tile.assigned,
+                               .accepted = options_.clock(),
+                               .render_micros = tile.render_micros,
+                               .bytes = int64_t(tile.rgba.size())});
+    }
     job->rays += tile.rays;
     ++job->worker_tiles[tile.worker_id];
     if (auto worker = workers_.find(tile.worker); worker != workers_.end()) {
@@ -918,8 +937,8 @@ CoordinatorMetricsSnapshot Coordinator::Impl::MetricsSnapshot() {
 // ---- Coordinator --------------------------------------------------------------------------
 
 absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Start(CoordinatorOptions options) {
-  if (options.default_tile_size < 1) {
-    return absl::InvalidArgumentError("--default-tile: must be >= 1");
+  if (options.default_tile_size < 0) {
+    return absl::InvalidArgumentError("--default-tile: must be >= 1 or auto");
   }
   if (options.max_unfinished_jobs < 1) {
     return absl::InvalidArgumentError("--max-queued-jobs: must be >= 1");

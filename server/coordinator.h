@@ -42,7 +42,9 @@ struct CoordinatorOptions {
   // folder resumes its jobs. Empty: a fresh temp dir, removed at exit.
   std::filesystem::path data_dir;
   bool store_sync_full = false;  // Each store commit waits for the disk (--store-sync full).
-  int default_tile_size = 32;    // Pixels, for jobs that leave tile_size at 0.
+  // Pixels, for jobs that leave tile_size at 0; 0: `auto`, AutoTileSize for the worker threads
+  // registered when the job is submitted.
+  int default_tile_size = 32;
   int64_t max_image_pixels = int64_t(1) << 28;  // width * height; RESOURCE_EXHAUSTED above.
   int64_t max_tile_pixels = int64_t(1) << 22;   // One tile must fit one message.
   int64_t max_tiles_per_job = int64_t(1) << 22;
@@ -67,6 +69,8 @@ struct CoordinatorOptions {
   // HOST:PORT serving Prometheus metrics on GET /metrics, plain HTTP (docs/operations.md,
   // "Metrics"); port 0 picks a free port (see metrics_port()). Empty: no metrics endpoint.
   std::string metrics_listen;
+  // Appends a JSON line per accepted tile and per ended job (server/tile_trace.h). Empty: none.
+  std::filesystem::path tile_trace;
   std::string ToString() const;
 };
 

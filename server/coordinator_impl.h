@@ -27,6 +27,7 @@
 #include "server/job_table.h"
 #include "server/metrics.h"
 #include "server/tile_scheduler.h"
+#include "server/tile_trace.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
 
@@ -255,6 +256,8 @@ class Coordinator::Impl {
     std::string rgba;
     RenderStats rays;
     absl::Duration latency;  // From the accepted holder's assignment to its result.
+    absl::Time assigned;     // That assignment.
+    int64_t render_micros = 0;
     std::vector<std::shared_ptr<Watcher>> preview_watchers;
     absl::Status stored;
   };
@@ -331,6 +334,7 @@ class Coordinator::Impl {
   // Started last in Start and stopped first in Shutdown, each time without mu_ (a scrape takes
   // it, and stopping waits for a scrape in progress).
   std::unique_ptr<metrics::MetricsEndpoint> metrics_;
+  std::unique_ptr<TileTrace> tile_trace_;  // --tile-trace; null without it.
 
   Mutex mu_;
   CondVar cv_;  // Signals job state changes, new finisher work, shutdown.

@@ -204,14 +204,17 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
   }
   if (request.tile_size() < 0) return absl::InvalidArgumentError("tile_size: must be >= 0");
   spec->tile_size = request.tile_size() == 0 ? options_.default_tile_size : request.tile_size();
+  // `auto` (0) is sized in SubmitJob, which knows the workers; AutoTileSize's sizes are 16 to
+  // 256, within the limits below whenever 16 is.
+  const int checked_tile = spec->tile_size == 0 ? 16 : spec->tile_size;
   const int64_t tile_pixels =
-      int64_t(std::min(spec->tile_size, s.width())) * std::min(spec->tile_size, s.height());
+      int64_t(std::min(checked_tile, s.width())) * std::min(checked_tile, s.height());
   if (tile_pixels > options_.max_tile_pixels) {
     return absl::ResourceExhaustedError(
         absl::StrCat("tile_size: tiles of ", tile_pixels, " pixels exceed the limit of ",
                      options_.max_tile_pixels, " pixels per tile message"));
   }
-  const int64_t tiles = TileCount(s.width(), s.height(), spec->tile_size);
+  const int64_t tiles = TileCount(s.width(), s.height(), checked_tile);
   if (tiles > options_.max_tiles_per_job) {
     return absl::ResourceExhaustedError(absl::StrCat("tile_size: ", tiles,
                                                      " tiles exceed the limit of ",
@@ -291,6 +294,13 @@ absl::Status Coordinator::Impl::SubmitJob(const Principal& caller,
       return absl::ResourceExhaustedError(absl::StrCat(
           "jobs: ", options_.max_unfinished_jobs,
           " queued or running jobs is the coordinator's limit (--max-queued-jobs); retry later"));
+    }
+    if (spec.tile_size == 0) {
+      int64_t threads = 0;
+      for (const auto& [number, worker] : workers_) {
+        if (!worker.draining) threads += worker.threads;
+      }
+      spec.tile_size = AutoTileSize(spec.settings.width, spec.settings.height, threads);
     }
     const int64_t tiles_total =
         TileCount(spec.settings.width, spec.settings.height, spec.tile_size);
@@ -500,6 +510,18 @@ void Coordinator::Impl::EndJobLocked(JobRecord& job, JobState to, std::string er
     SendLocked(worker, std::move(msg), sends);
   }
   cv_.SignalAll();
+  if (tile_trace_ != nullptr) {
+    tile_trace_->RecordJobEnd({.job_id = job.id,
+                               .state = JobStateName(job.state),
+                               .created = job.create_time,
+                               .started = job.start_time,
+                               .ended = job.end_time,
+                               .tiles_total = job.tiles_total,
+                               .tiles_done = job.tiles_done,
+                               .width = job.spec.settings.width,
+                               .height = job.spec.settings.height,
+                               .tile_size = job.spec.tile_size});
+  }
   spdlog::info(
       "event=job_ended job={} state={} tiles_done={}/{} seconds={:.3f} rays={} error=\"{}\"",
       job.id, JobStateName(job.state), job.tiles_done, job.tiles_total,

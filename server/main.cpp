@@ -6,6 +6,7 @@
 #include <csignal>
 #include <iostream>
 
+#include "absl/strings/numbers.h"
 #include "common/rpc/logging.h"
 #include "common/rpc/port_file.h"
 #include "server/coordinator.h"
@@ -56,9 +57,10 @@ int main(int argc, char** argv) {
          "started again on it resumes its jobs (default: a temporary folder removed at "
          "exit)")
       ->envname("TILECAST_DATA_DIR");
-  app.add_option("--default-tile", o.default_tile_size,
-                 "Tile size in pixels for jobs that "
-                 "do not choose one")
+  std::string default_tile = "32";
+  app.add_option("--default-tile", default_tile,
+                 "Tile size in pixels for jobs that do not choose one, or auto (sized from the "
+                 "image and the registered worker threads)")
       ->envname("TILECAST_DEFAULT_TILE")
       ->capture_default_str();
   app.add_option("--max-image-pixels", o.max_image_pixels, "Largest width*height accepted")
@@ -112,6 +114,10 @@ int main(int argc, char** argv) {
   app.add_option("--drain-timeout", drain_s, "On SIGTERM, seconds to let running jobs finish")
       ->envname("TILECAST_DRAIN_TIMEOUT")
       ->capture_default_str();
+  app.add_option("--tile-trace", o.tile_trace,
+                 "Append a JSON line per accepted tile and per ended job to this file (who "
+                 "rendered what, when, how long; read by bench/loadtest)")
+      ->envname("TILECAST_TILE_TRACE");
   app.add_option("--metrics-listen", o.metrics_listen,
                  "HOST:PORT serving Prometheus metrics on GET /metrics (plain HTTP, no auth); "
                  "port 0 picks a free port; default: none")
@@ -123,6 +129,13 @@ int main(int argc, char** argv) {
       ->envname("TILECAST_LOG_LEVEL")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  if (default_tile == "auto") {
+    o.default_tile_size = 0;
+  } else if (!absl::SimpleAtoi(default_tile, &o.default_tile_size) || o.default_tile_size < 1) {
+    std::cerr << "tilecast-coordinator: --default-tile: '" << default_tile
+              << "' is not a positive integer or auto\n";
+    return 1;
+  }
   tilecast::rpc::SetupLogging("coordinator", log_level, tilecast::rpc::LogStream::kStdout);
   if (!metrics_port_file.empty() && o.metrics_listen.empty()) {
     std::cerr << "tilecast-coordinator: --metrics-port-file: needs --metrics-listen\n";

@@ -6,6 +6,15 @@
 
 namespace tilecast::server {
 
+int AutoTileSize(int width, int height, int64_t worker_threads) {
+  // bench/results/loadtest.md, "Cost model" and "--default-tile auto".
+  constexpr double kTilesPerThread = 8.0;
+  const double pixels = double(width) * double(height);
+  const double threads = double(std::max<int64_t>(worker_threads, 1));
+  const double largest = std::sqrt(pixels / (kTilesPerThread * threads));
+  return std::clamp(int(largest / 8.0) * 8, 16, 256);
+}
+
 std::vector<TileRect> OrderTilesCenterOut(int width, int height, int tile_size) {
   std::vector<TileRect> tiles;
   if (width <= 0 || height <= 0 || tile_size <= 0) return tiles;
@@ -194,7 +203,27 @@ void TileScheduler::UpdateRate(Worker& w, absl::Time now) {
   w.rate = w.rate == 0.0 ? inst : 0.5 * w.rate + 0.5 * inst;
   w.rate_count = 0;
   w.rate_start = now;
+  if (w.render_seconds > 0.0) return;  // UpdateWindow sizes it from render times.
   const double ahead = std::ceil(w.rate * absl::ToDoubleSeconds(options_.window_target));
+  const int cap = std::min(w.max_in_flight, options_.max_window);
+  w.window = std::clamp(w.threads + int(std::min(ahead, 1e6)), std::min(w.threads + 1, cap), cap);
+}
+
+// The completion rate alone under-sizes the window of a worker far away: a window too small for
+// the round trip caps the rate at window / round trip, and that rate keeps the window small
+// (bench/results/loadtest.md). With the worker's own times the window covers what the worker can
+// render in one round trip plus window_target:
+// threads + ceil(threads / render_seconds * (round_trip + window_target)). The round trip leaves
+// out the time a tile waits in the worker, so a larger window's queueing does not feed back.
+void TileScheduler::UpdateWindow(Worker& w, absl::Duration round_trip, absl::Duration render_time) {
+  const double render = absl::ToDoubleSeconds(render_time);
+  const double trip = absl::ToDoubleSeconds(round_trip);
+  const bool first = w.render_seconds == 0.0;
+  w.render_seconds = first ? render : 0.8 * w.render_seconds + 0.2 * render;
+  w.round_trip = first ? trip : 0.8 * w.round_trip + 0.2 * trip;
+  const double rate = double(w.threads) / std::max(w.render_seconds, 1e-6);
+  const double ahead =
+      std::ceil(rate * (w.round_trip + absl::ToDoubleSeconds(options_.window_target)));
   const int cap = std::min(w.max_in_flight, options_.max_window);
   w.window = std::clamp(w.threads + int(std::min(ahead, 1e6)), std::min(w.threads + 1, cap), cap);
 }
@@ -213,7 +242,8 @@ TileScheduler::ResultCheck TileScheduler::CheckResult(WorkerNumber worker, TileR
 }
 
 TileScheduler::CompleteResult TileScheduler::Complete(WorkerNumber worker, TileRef ref,
-                                                      absl::Time now) {
+                                                      absl::Time now, absl::Duration render_time,
+                                                      absl::Duration held_time) {
   CompleteResult result;
   auto jit = jobs_.find(ref.job);
   if (jit == jobs_.end() || ref.tile < 0 || ref.tile >= int32_t(jit->second.tiles.size())) {
@@ -230,6 +260,10 @@ TileScheduler::CompleteResult TileScheduler::Complete(WorkerNumber worker, TileR
       wit->second.leases.erase(lease);
       wit->second.last_seen = std::max(wit->second.last_seen, now);
       UpdateRate(wit->second, now);
+      if (render_time > absl::ZeroDuration() && held_time >= render_time) {
+        UpdateWindow(wit->second, std::max(absl::ZeroDuration(), now - assigned - held_time),
+                     render_time);
+      }
     }
   }
   if (job.done[ref.tile]) {

@@ -46,6 +46,16 @@ inline int64_t TileCount(int width, int height, int tile_size) {
 }
 std::vector<TileRect> OrderTilesCenterOut(int width, int height, int tile_size);
 
+// The tile size `--default-tile auto` gives a job that leaves tile_size at 0: the largest
+// multiple of 8 that still cuts the image into at least 8 tiles per render thread, within
+// [16, 256]. The load tests' cost model (bench/results/loadtest.md) found a tile's fixed cost
+// (dispatch, round trip, encode, assembly: about 0.05 ms on 2 cores) worth only a few dozen
+// pixels of rendering, so tiles should be as large as load balance allows; the end of a job
+// waits for its last tiles, and 8 per thread keeps that tail within about 1/8 of a thread's
+// share even in a scene of uneven cost. `worker_threads` counts the registered workers' threads
+// when the job is submitted; 0 (none yet) counts as 1.
+int AutoTileSize(int width, int height, int64_t worker_threads);
+
 struct TileRef {
   JobNumber job = 0;
   int32_t tile = 0;
@@ -112,7 +122,12 @@ class TileScheduler {
   std::vector<Assignment> Assign(WorkerNumber worker, absl::Time now);
   ResultCheck CheckResult(WorkerNumber worker, TileRef ref, const TileRect& rect) const;
   // Marks the tile done if the worker holds its lease (kNotHeld otherwise: nothing changes).
-  CompleteResult Complete(WorkerNumber worker, TileRef ref, absl::Time now);
+  // `render_time` and `held_time` (arrival at the worker to the end of the render), as the
+  // worker measured them, size the worker's window to cover its round trip (see UpdateWindow);
+  // zero when unknown.
+  CompleteResult Complete(WorkerNumber worker, TileRef ref, absl::Time now,
+                          absl::Duration render_time = absl::ZeroDuration(),
+                          absl::Duration held_time = absl::ZeroDuration());
   // The holder of `ref` sent an unusable result: that attempt fails and the tile is queued
   // again. Returns true when this made the worker reach bad_tile_limit in the job, which
   // blocklists it there (see Blocklist). False, and nothing changes, if it did not hold the tile.
@@ -171,7 +186,12 @@ class TileScheduler {
     absl::flat_hash_map<TileRef, Lease> leases;
     absl::Time rate_start;
     int64_t rate_count = 0;
-    double rate = 0.0;                              // Tiles per second, smoothed.
+    double rate = 0.0;  // Tiles per second, smoothed.
+    // From results that carry the worker's times: seconds per tile of one render thread, and
+    // the time a tile spends outside the worker (assignment and result in transit, batching,
+    // the coordinator's handling), both smoothed.
+    double render_seconds = 0.0;
+    double round_trip = 0.0;
     absl::flat_hash_map<JobNumber, int> bad_tiles;  // Unusable results sent, per job.
     absl::flat_hash_set<JobNumber> blocklist;       // Jobs it gets no more tiles of.
   };
@@ -180,6 +200,7 @@ class TileScheduler {
   bool PickDuplicate(WorkerNumber worker, const Worker& w, TileRef* ref);
   void Requeue(TileRef ref, WorkerNumber holder);  // Drops holder; requeues if none left.
   void UpdateRate(Worker& w, absl::Time now);
+  void UpdateWindow(Worker& w, absl::Duration round_trip, absl::Duration render_time);
 
   Options options_;
   std::map<JobNumber, Job> jobs_;

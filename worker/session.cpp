@@ -58,7 +58,7 @@ void WorkerSession::OnMessage(const v1::AttachResponse& message, absl::Time now)
   }
   if (state_ != State::kRegistered && state_ != State::kHalfClosed) return;
   if (message.has_assignments()) {
-    HandleAssignments(message.assignments());
+    HandleAssignments(message.assignments(), now);
   } else if (message.has_cancel()) {
     HandleCancel(message.cancel());
   }
@@ -82,7 +82,7 @@ void WorkerSession::HandleRegistered(const v1::WorkerRegistered& registered, abs
   }
 }
 
-void WorkerSession::HandleAssignments(const v1::TileAssignments& assignments) {
+void WorkerSession::HandleAssignments(const v1::TileAssignments& assignments, absl::Time now) {
   for (const v1::JobSpec& spec : assignments.jobs()) {
     if (jobs_.contains(spec.job_id())) continue;
     Job& job = jobs_[spec.job_id()];
@@ -109,7 +109,7 @@ void WorkerSession::HandleAssignments(const v1::TileAssignments& assignments) {
       back.push_back(Ref(t.job_id(), t.tile_index()));
       continue;
     }
-    queue_.push_back(QueuedTile{t.job_id(), t.tile_index(), wire::FromProto(t.rect())});
+    queue_.push_back(QueuedTile{t.job_id(), t.tile_index(), wire::FromProto(t.rect()), now});
   }
   ReturnTiles(std::move(back));
 }
@@ -179,7 +179,7 @@ void WorkerSession::Dispatch() {
     }
     Job& j = job->second;
     const RenderTicket ticket = next_render_++;
-    running_[ticket] = RunningTile{it->job_id, it->tile, it->rect, stream_};
+    running_[ticket] = RunningTile{it->job_id, it->tile, it->rect, it->received, stream_};
     // A scene this job built counts once as a build; every other tile found it ready.
     if (j.scene_built_here && !j.first_tile_dispatched) {
       j.first_tile_dispatched = true;
@@ -246,6 +246,7 @@ void WorkerSession::OnRenderDone(RenderOutcome outcome, absl::Time now) {
       result.set_rgba(std::move(outcome.rgba));
       *result.mutable_rays() = wire::ToProto(outcome.stats);
       result.set_render_micros(outcome.render_micros);
+      result.set_held_micros(absl::ToInt64Microseconds(now - running.received));
       if (results_out_.empty()) first_result_time_ = now;
       results_bytes_ += result.rgba().size();
       results_out_.push_back(std::move(result));

@@ -167,18 +167,20 @@ class WorkerSession {
     std::string job_id;
     int32_t tile = 0;
     TileRect rect;
+    absl::Time received;
   };
   struct RunningTile {
     std::string job_id;
     int32_t tile = 0;
     TileRect rect;
+    absl::Time received;
     uint64_t stream = 0;     // Results of an earlier stream are not sent.
     bool cancelled = false;  // Asked to stop: its result, if it still comes, is not sent.
   };
 
   void OpenStream(absl::Time now);
   void HandleRegistered(const v1::WorkerRegistered& registered, absl::Time now);
-  void HandleAssignments(const v1::TileAssignments& assignments);
+  void HandleAssignments(const v1::TileAssignments& assignments, absl::Time now);
   void HandleCancel(const v1::CancelWork& cancel);
   void FailJob(Job& job, const absl::Status& status);
   // Drops queued tiles matching `match`, counting them cancelled.

@@ -11,8 +11,9 @@ add_executable(tilecast_service_tests
   worker_session_test.cpp
   render_pool_test.cpp
   scene_provider_test.cpp
-  disk_cache_test.cpp)
-target_link_libraries(tilecast_service_tests PRIVATE
+  disk_cache_test.cpp
+  tile_trace_test.cpp)
+target_link_libraries(tilecast_service_tests PRIVATE nlohmann_json::nlohmann_json
   tilecast::coordinator_logic tilecast::worker_lib tilecast::wire tilecast::core absl::synchronization GTest::gmock GTest::gtest_main tilecast::warnings tilecast::opt)
 gtest_discover_tests(tilecast_service_tests
   PROPERTIES LABELS service TIMEOUT 60

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <deque>
 #include <map>
+#include <optional>
 #include <set>
 
 namespace tilecast::server {
@@ -21,6 +23,34 @@ std::vector<TileRect> Tiles(int n) {
   std::vector<TileRect> t;
   for (int i = 0; i < n; ++i) t.push_back({i, 0, i + 1, 1});
   return t;
+}
+
+// --default-tile auto: multiples of 8 in [16, 256], never larger for more threads, at least 8
+// tiles per thread wherever the image allows it, and the largest size that does.
+TEST(AutoTileSize, StaysInRangeAndShrinksWithMoreThreads) {
+  for (auto [w, h] : {std::pair{1, 1}, {7, 3}, {640, 360}, {1920, 1080}, {16384, 16384}}) {
+    int previous = 1 << 30;
+    for (int64_t threads : {0, 1, 2, 8, 64, 1000, 100000}) {
+      const int size = AutoTileSize(w, h, threads);
+      EXPECT_GE(size, 16) << w << "x" << h << " " << threads;
+      EXPECT_LE(size, 256) << w << "x" << h << " " << threads;
+      EXPECT_EQ(size % 8, 0) << w << "x" << h << " " << threads;
+      EXPECT_LE(size, previous) << w << "x" << h << " " << threads;
+      previous = size;
+      if (size > 16) {
+        EXPECT_GE(TileCount(w, h, size), 8 * std::max<int64_t>(threads, 1))
+            << w << "x" << h << " " << threads;
+      }
+    }
+  }
+  // No worker yet counts as one thread.
+  EXPECT_EQ(AutoTileSize(1920, 1080, 0), AutoTileSize(1920, 1080, 1));
+  // 640x360 on 2 threads: sqrt(230400 / 16) = 120 gives 6 x 3 = 18 tiles (>= 16); 128 would
+  // give 5 x 3 = 15.
+  EXPECT_EQ(AutoTileSize(640, 360, 2), 120);
+  EXPECT_EQ(AutoTileSize(3840, 2160, 1000), 32);
+  EXPECT_EQ(AutoTileSize(16384, 16384, 4), 256);
+  EXPECT_EQ(AutoTileSize(96, 64, 2), 16);
 }
 
 TEST(OrderTilesCenterOut, CoversEveryPixelOnceCentreFirst) {
@@ -407,6 +437,63 @@ TEST(TileScheduler, WindowGrowsForTrivialTiles) {
     for (auto& a : s.Assign(1, now)) s.Complete(1, a.ref, now);
   }
   EXPECT_EQ(s.Window(1), 256);
+}
+
+// One render thread 10 ms away from the coordinator (each way), rendering a tile in 1 ms, in
+// steps of 1 ms: what the worker's window lets it finish in `duration` from a fresh start.
+int TilesFinishedByAFarWorker(bool report_times, absl::Duration duration) {
+  TileScheduler::Options options = TestOptions();
+  options.window_target = absl::Milliseconds(50);
+  TileScheduler s(options);
+  s.AddJob(1, 0, Tiles(100000));
+  s.AddWorker(1, 1, 512, kT0);
+  const absl::Duration one_way = absl::Milliseconds(10), render = absl::Milliseconds(1);
+  struct InTransit {
+    absl::Time at;
+    TileRef ref;
+    absl::Duration held;
+  };
+  std::deque<InTransit> to_worker, to_coordinator;
+  std::deque<std::pair<TileRef, absl::Time>> queue;  // Arrived, with the arrival time.
+  std::optional<std::pair<TileRef, absl::Time>> rendering;
+  absl::Time render_end;
+  int finished = 0;
+  for (absl::Time now = kT0; now < kT0 + duration; now += absl::Milliseconds(1)) {
+    for (const auto& a : s.Assign(1, now)) to_worker.push_back({now + one_way, a.ref, {}});
+    while (!to_worker.empty() && to_worker.front().at <= now) {
+      queue.emplace_back(to_worker.front().ref, now);
+      to_worker.pop_front();
+    }
+    if (rendering && now >= render_end) {
+      to_coordinator.push_back({now + one_way, rendering->first, now - rendering->second});
+      rendering.reset();
+    }
+    if (!rendering && !queue.empty()) {
+      rendering = queue.front();
+      queue.pop_front();
+      render_end = now + render;
+    }
+    while (!to_coordinator.empty() && to_coordinator.front().at <= now) {
+      const InTransit& r = to_coordinator.front();
+      const auto result =
+          report_times ? s.Complete(1, r.ref, now, render, r.held) : s.Complete(1, r.ref, now);
+      if (result.outcome == TileScheduler::CompleteResult::kAccepted) ++finished;
+      to_coordinator.pop_front();
+    }
+  }
+  return finished;
+}
+
+// The completion rate alone under-sizes a far worker's window at the start of a job (a window
+// of 2 lets 2 tiles through per 20 ms round trip, and that rate keeps the window small for
+// several 100 ms periods); with the worker's render and held times the window covers the round
+// trip after the first result.
+TEST(TileScheduler, WindowCoversTheRoundTripOfAFarWorker) {
+  const int with_times = TilesFinishedByAFarWorker(true, absl::Milliseconds(300));
+  const int rate_only = TilesFinishedByAFarWorker(false, absl::Milliseconds(300));
+  // 300 ms at 1 ms per tile, less the first round trip and the ramp: >= 240.
+  EXPECT_GE(with_times, 240);
+  EXPECT_GT(with_times, 2 * rate_only) << "rate only: " << rate_only;
 }
 
 }  // namespace
