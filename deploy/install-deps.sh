@@ -34,13 +34,16 @@ test_packages=(
   # ccache: deploy/build.sh uses it when present, and the containers tests lend its cache to the
   # image's build stage, so deploy/Dockerfile does not compile everything a second time.
   ccache
+  # The load-test tool and its test (tests/loadtest): Debian's python3 with matplotlib (which
+  # brings numpy) for the cost model, the simulation and the plots, and iproute2 for the netem
+  # probe.
+  python3 python3-matplotlib iproute2
 )
 build_packages=("${program_packages[@]}" "${test_packages[@]}")
 # Tools for the benchmarks and development: Embree's own viewer (side-by-side benchmark),
-# GNU time (peak memory), matplotlib (accuracy plots), clang-format. Building, rendering and
-# the tests need none of them, so they are installed only with TILECAST_WITH_TOOLS=1 (see
-# bench/README.md).
-tool_packages=(embree-tools python3 python3-matplotlib time clang-format)
+# GNU time (peak memory), clang-format. Building, rendering and the tests need none of them, so
+# they are installed only with TILECAST_WITH_TOOLS=1 (see bench/README.md).
+tool_packages=(embree-tools time clang-format)
 
 if [[ "${TILECAST_DEPS:-all}" == programs ]]; then
   wanted=("${program_packages[@]}")
