@@ -2,6 +2,7 @@
 // sleeps, no network: every input is a call, every consequence an action or a message.
 #include <gtest/gtest.h>
 
+#include <map>
 #include <set>
 
 #include "worker/session.h"
@@ -455,6 +456,30 @@ TEST_F(WorkerSessionTest, ResultsLingerThenGoTogether) {
   SessionActions a = session_.TakeActions();
   EXPECT_EQ(ResultTiles(a), (std::vector<int>{0, 1}));
   EXPECT_EQ(Messages(a, v1::AttachRequest::kResults).size(), 1u) << "one message for both";
+}
+
+// held_micros: from the assignment's arrival to the end of its render, waiting for the scene
+// and a thread included; the coordinator subtracts it from the tile's latency to size the
+// worker's window.
+TEST_F(WorkerSessionTest, ResultsCarryHowLongTheWorkerHeldEachTile) {
+  Connect();
+  session_.OnMessage(Assign("A", {0, 1}), now_);
+  // The scene is ready 3 ms later; one tile renders until 8 ms, the other after it.
+  session_.OnSceneReady(session_.TakeActions().build.at(0).ticket, nullptr, true,
+                        now_ + absl::Milliseconds(3));
+  RenderedTiles(session_.TakeActions());
+  session_.OnRenderDone(Rendered(Ticket(0)), now_ + absl::Milliseconds(8));
+  RenderedTiles(session_.TakeActions());
+  session_.OnRenderDone(Rendered(Ticket(1)), now_ + absl::Milliseconds(12));
+  session_.Tick(now_ + absl::Milliseconds(12) + kResultLinger);
+  std::map<int, v1::TileResult> results;
+  for (const auto& m : Messages(session_.TakeActions(), v1::AttachRequest::kResults)) {
+    for (const auto& r : m.results().results()) results[r.tile_index()] = r;
+  }
+  ASSERT_EQ(results.size(), 2u);
+  EXPECT_EQ(results[0].held_micros(), 8000);
+  EXPECT_EQ(results[1].held_micros(), 12000);
+  EXPECT_EQ(results[1].render_micros(), 5);
 }
 
 TEST_F(WorkerSessionTest, ResultsGoAtOnceWhenTheWorkerIsIdle) {
