@@ -205,7 +205,9 @@ class Farm:
                 process = subprocess.Popen(
                     [str(build / "worker/tilecast-worker"), "--coordinator", target,
                      "--insecure-plaintext", "--threads", str(threads), "--name", f"load-{i}",
-                     "--log-level", "warn"],
+                     # Inside the farm's folder, which the tool removes: a worker killed
+                     # with SIGKILL does not remove its own.
+                     "--cache-dir", str(self.dir / f"worker-{i}-cache"), "--log-level", "warn"],
                     stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
             self.processes.append(process)
             self.worker_processes.append(process)
