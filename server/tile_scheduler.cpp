@@ -204,7 +204,12 @@ void TileScheduler::UpdateRate(Worker& w, absl::Time now) {
   w.rate_count = 0;
   w.rate_start = now;
   if (w.render_seconds > 0.0) return;  // UpdateWindow sizes it from render times.
-  const double ahead = std::ceil(w.rate * absl::ToDoubleSeconds(options_.window_target));
+  SetWindow(w, std::ceil(w.rate * absl::ToDoubleSeconds(options_.window_target)));
+}
+
+// threads + `ahead` tiles, at least one more than threads, at most what the worker and the
+// coordinator allow.
+void TileScheduler::SetWindow(Worker& w, double ahead) const {
   const int cap = std::min(w.max_in_flight, options_.max_window);
   w.window = std::clamp(w.threads + int(std::min(ahead, 1e6)), std::min(w.threads + 1, cap), cap);
 }
@@ -222,10 +227,7 @@ void TileScheduler::UpdateWindow(Worker& w, absl::Duration round_trip, absl::Dur
   w.render_seconds = first ? render : 0.8 * w.render_seconds + 0.2 * render;
   w.round_trip = first ? trip : 0.8 * w.round_trip + 0.2 * trip;
   const double rate = double(w.threads) / std::max(w.render_seconds, 1e-6);
-  const double ahead =
-      std::ceil(rate * (w.round_trip + absl::ToDoubleSeconds(options_.window_target)));
-  const int cap = std::min(w.max_in_flight, options_.max_window);
-  w.window = std::clamp(w.threads + int(std::min(ahead, 1e6)), std::min(w.threads + 1, cap), cap);
+  SetWindow(w, std::ceil(rate * (w.round_trip + absl::ToDoubleSeconds(options_.window_target))));
 }
 
 TileScheduler::ResultCheck TileScheduler::CheckResult(WorkerNumber worker, TileRef ref,

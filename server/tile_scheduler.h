@@ -201,6 +201,7 @@ class TileScheduler {
   void Requeue(TileRef ref, WorkerNumber holder);  // Drops holder; requeues if none left.
   void UpdateRate(Worker& w, absl::Time now);
   void UpdateWindow(Worker& w, absl::Duration round_trip, absl::Duration render_time);
+  void SetWindow(Worker& w, double ahead) const;
 
   Options options_;
   std::map<JobNumber, Job> jobs_;
