@@ -36,7 +36,16 @@ namespace fs = std::filesystem;
 
 // Long enough on two shared cores (about 7 render-thread seconds) that three kills land
 // mid-job; the image is small enough to render again locally as the reference.
-constexpr int kWidth = 384, kHeight = 288, kSpp = 128, kTile = 16;
+constexpr int kWidth = 384, kHeight = 288, kTile = 16;
+// 128 samples, fewer by the factor TILECAST_TEST_TIMEOUT_SCALE stretches the waits: the
+// ThreadSanitizer tier renders about ten times slower (69 render-thread seconds for this job),
+// and the job, plus the local reference after it, outlasted the CLI's wait beside another
+// restart test. A third of the samples still lasts long enough for the kills.
+int Spp() {
+  static const int spp = std::max(
+      16, int(std::lround(128.0 / absl::ToDoubleSeconds(ScaledTimeout(absl::Seconds(1))))));
+  return spp;
+}
 constexpr int kTiles = (kWidth / kTile) * (kHeight / kTile);
 // Each worker may hold at most this many tiles: what a kill can make it render twice.
 constexpr int kMaxInFlight = 4;
@@ -71,7 +80,7 @@ std::vector<std::string> JobArgs(const fs::path& scene, const fs::path& out) {
   return {"submit", scene.string(),
           "-o",     out.string(),
           "--size", absl::StrCat(kWidth, "x", kHeight),
-          "--spp",  std::to_string(kSpp),
+          "--spp",  std::to_string(Spp()),
           "--tile", std::to_string(kTile)};
 }
 
@@ -80,7 +89,7 @@ client::JobRequest JobRequestFor(const fs::path& scene) {
   request.scene = scene;
   request.width = kWidth;
   request.height = kHeight;
-  request.spp = kSpp;
+  request.spp = Spp();
   request.tile_size = kTile;
   return request;
 }
@@ -113,7 +122,7 @@ int UnusedPort() {
 void ExpectFileSameAsLocal(const fs::path& file, const fs::path& scene) {
   absl::StatusOr<Image> image = ReadImage(file);
   ASSERT_TRUE(image.ok()) << image.status();
-  absl::StatusOr<Image> local = RenderLocally(scene, kWidth, kHeight, kSpp, /*max_depth=*/3);
+  absl::StatusOr<Image> local = RenderLocally(scene, kWidth, kHeight, Spp(), /*max_depth=*/3);
   ASSERT_TRUE(local.ok()) << local.status();
   EXPECT_EQ(CompareBits(*local, *image), "") << file;
 }
@@ -201,7 +210,7 @@ TEST(RestartFaultsTest, SubmitAndWaitRidesThroughAKillAndRestart) {
   ASSERT_TRUE(cluster.WaitForWorkers(2)) << cluster.Logs();
   const fs::path out = cluster.dir() / "out.exr";
   std::vector<std::string> args = JobArgs(scene, out);
-  args.insert(args.end(), {"--timeout", "50", "--retry-timeout", "20"});
+  args.insert(args.end(), {"--timeout", ScaledSeconds(50), "--retry-timeout", ScaledSeconds(20)});
   std::unique_ptr<Process> cli = StartCli(cluster, args, "submit");
 
   std::string job_id;
@@ -268,10 +277,11 @@ TEST(RestartFaultsTest, SubmitRidesThroughACoordinatorThatIsDownBeforeTheSubmiss
   ASSERT_TRUE(cluster.WaitForWorkers(1)) << cluster.Logs();
   cluster.KillCoordinator();
   const fs::path out = cluster.dir() / "out.png";
-  std::unique_ptr<Process> cli = StartCli(
-      cluster,
-      {"submit", scene.string(), "-o", out.string(), "--timeout", "50", "--retry-timeout", "30"},
-      "submit");
+  std::unique_ptr<Process> cli =
+      StartCli(cluster,
+               {"submit", scene.string(), "-o", out.string(), "--timeout", ScaledSeconds(50),
+                "--retry-timeout", ScaledSeconds(30)},
+               "submit");
   ASSERT_TRUE(
       WaitFor([&] { return absl::StrContains(cli->log_text(), "retrying in"); }, absl::Seconds(10)))
       << cli->log_text();
@@ -358,7 +368,9 @@ TEST(RestartFaultsTest, WatchOfAJobGoneAfterARestartFailsClearly) {
   absl::StatusOr<client::Submitted> job = client::Submit(Call(cluster), JobRequestFor(scene));
   ASSERT_TRUE(job.ok()) << job.status();
   std::unique_ptr<Process> cli = StartCli(
-      cluster, {"watch", job->job_id, "--timeout", "50", "--retry-timeout", "20"}, "watch");
+      cluster,
+      {"watch", job->job_id, "--timeout", ScaledSeconds(50), "--retry-timeout", ScaledSeconds(20)},
+      "watch");
   std::this_thread::sleep_for(std::chrono::seconds(1));  // The stream is open.
   ASSERT_TRUE(cli->running()) << cli->log_text();
   cluster.KillCoordinator();

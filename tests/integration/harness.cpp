@@ -110,6 +110,11 @@ absl::Duration ScaledTimeout(absl::Duration timeout) {
   return timeout * factor;
 }
 
+std::string ScaledSeconds(int seconds) {
+  return std::to_string(
+      absl::ToInt64Seconds(absl::Ceil(ScaledTimeout(absl::Seconds(seconds)), absl::Seconds(1))));
+}
+
 bool WaitFor(const std::function<bool()>& done, absl::Duration timeout) {
   const absl::Time deadline = absl::Now() + ScaledTimeout(timeout);
   while (absl::Now() < deadline) {
@@ -191,7 +196,7 @@ int Cluster::AddWorker(int threads, std::vector<std::string> flags) {
   std::vector<std::string> args{
       "--coordinator",       worker_address_,
       "--threads",           std::to_string(threads),
-      "--reconnect-timeout", "10",
+      "--reconnect-timeout", ScaledSeconds(10),
       "--cache-dir",         (dir_ / absl::StrCat("worker", index)).string()};
   args.insert(args.end(), security_.worker_flags.begin(), security_.worker_flags.end());
   args.insert(args.end(), flags.begin(), flags.end());

@@ -48,6 +48,10 @@ class Process {
 // `timeout` stretched by TILECAST_TEST_TIMEOUT_SCALE (the ThreadSanitizer tier's instrumented
 // processes run several times slower). WaitFor and the Cluster's waits apply it themselves.
 absl::Duration ScaledTimeout(absl::Duration timeout);
+// ScaledTimeout as a flag value in whole seconds, for the timeouts the test's processes keep
+// themselves (a worker's --reconnect-timeout, the CLI's --timeout): left unscaled, they expire
+// while the stretched waits of the test around them still run.
+std::string ScaledSeconds(int seconds);
 
 // Polls `done` every 20 ms until it is true or `timeout` passes.
 bool WaitFor(const std::function<bool()>& done, absl::Duration timeout);
