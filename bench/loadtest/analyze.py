@@ -41,6 +41,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from loadtest import Cell  # noqa: E402  (the run keys of runs.csv)
+
 
 def label_order(label: str) -> int:
     """Sorts tile labels by size: numbers, then whole, then auto."""
@@ -204,8 +207,10 @@ def load_edges(tiles_path: Path, rows: list[dict]) -> dict:
 
 
 def cell_key_r0(cell: tuple, label: str) -> str:
+    """The runs.csv key of the cell's first repeat, whose tiles went to tiles.csv.gz."""
     scene, workers, jobs, latency, bandwidth, precision = cell
-    return f"{scene}|{label}|w{workers}|j{jobs}|l{latency}|b{bandwidth}|{precision}|r0"
+    return Cell(scene, "auto" if label == "auto" else "fixed", label, workers, jobs, latency,
+                bandwidth, precision).key(0)
 
 
 def worker_overhead_per_tile(rows: list[dict], scene: str) -> float:
