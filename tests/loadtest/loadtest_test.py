@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
 """ctest loadtest.tiny_matrix: bench/loadtest end to end on a matrix small enough for a minute.
 
-Runs loadtest.py (2 scenes x 2 tile sizes + auto x 1 and 2 workers x 0 and 5 ms) in two passes
-(the second resumes the first), runs analyze.py, and checks what a user reads: every run in runs.csv succeeded,
-its numbers are consistent with each other, every tile size gave the same pixels, the plots are
-PNG images, the report has the tables; and that bad arguments fail with a message naming the
-flag.
+Runs loadtest.py (the uneven scene x 2 tile sizes + auto x 1 and 2 workers x 0 and 5 ms) in two
+passes (the second resumes the first), runs analyze.py, and checks what a user reads: every run
+in runs.csv succeeded, its numbers are consistent with each other, every tile size gave the same
+pixels, the plots are PNG images, the report has the tables; and that bad arguments fail with a
+message naming the flag. One scene, the uneven one (its glass corner is the costly case): each
+farm's start and scene warm-up cost more than its runs, and a second scene doubled the test to
+about 50 s alone and 78 s beside CI's container build.
 """
 
 import argparse
@@ -43,7 +45,7 @@ def main():
         out = Path(tmp) / "out"
         def matrix(workers):
             return [python, str(tool / "loadtest.py"), "--build", args.build, "--out",
-                    str(out), "--scenes", "even,uneven", "--tile-sizes", "16,whole", "--auto",
+                    str(out), "--scenes", "uneven", "--tile-sizes", "16,whole", "--auto",
                     "--workers", workers, "--latency-ms", "0,5", "--size", "96x64", "--spp",
                     "1", "--repeats", "1", "--seed", "7", "--budget-s", "120"]
 
@@ -52,12 +54,12 @@ def main():
         check(first.returncode == 0, f"first pass failed: {first.stderr[-2000:]}")
         second = subprocess.run(matrix("1,2"), capture_output=True, text=True, timeout=150)
         check(second.returncode == 0, f"resumed pass failed: {second.stderr[-2000:]}")
-        check("12 runs now, 12 from before" in second.stderr,
-              f"the resumed pass did not skip the first 12 runs: {second.stderr[-300:]}")
+        check("6 runs now, 6 from before" in second.stderr,
+              f"the resumed pass did not skip the first 6 runs: {second.stderr[-300:]}")
         with open(out / "runs.csv") as f:
             runs = list(csv.DictReader(f))
         keys = [r["key"] for r in runs]
-        check(len(runs) == 24, f"expected 24 runs (2 scenes x 3 tile policies x 2 x 2), got "
+        check(len(runs) == 12, f"expected 12 runs (3 tile policies x 2 workers x 2 latencies), got "
               f"{len(runs)}")
         check(len(set(keys)) == len(keys), "a run was repeated after resuming")
         digests = defaultdict(set)
@@ -103,8 +105,8 @@ def main():
                   f"and latencies: {d}")
         with gzip.open(out / "tiles.csv.gz", "rt") as f:
             tile_rows = list(csv.DictReader(f))
-        check(sum(1 for t in tile_rows if t["key"].startswith("even|16|w1|j1|l0")) == 24,
-              "tiles.csv.gz does not hold the 24 tiles of even|16|w1|l0")
+        check(sum(1 for t in tile_rows if t["key"].startswith("uneven|16|w1|j1|l0")) == 24,
+              "tiles.csv.gz does not hold the 24 tiles of uneven|16|w1|l0")
 
         plots = Path(tmp) / "plots"
         report = plots / "loadtest.md"
