@@ -44,7 +44,7 @@ struct CoordinatorOptions {
   bool store_sync_full = false;  // Each store commit waits for the disk (--store-sync full).
   // Pixels, for jobs that leave tile_size at 0; 0: `auto`, AutoTileSize for the worker threads
   // registered when the job is submitted.
-  int default_tile_size = 32;
+  int default_tile_size = 0;
   int64_t max_image_pixels = int64_t(1) << 28;  // width * height; RESOURCE_EXHAUSTED above.
   int64_t max_tile_pixels = int64_t(1) << 22;   // One tile must fit one message.
   int64_t max_tiles_per_job = int64_t(1) << 22;

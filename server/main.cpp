@@ -57,7 +57,7 @@ int main(int argc, char** argv) {
          "started again on it resumes its jobs (default: a temporary folder removed at "
          "exit)")
       ->envname("TILECAST_DATA_DIR");
-  std::string default_tile = "32";
+  std::string default_tile = "auto";
   app.add_option("--default-tile", default_tile,
                  "Tile size in pixels for jobs that do not choose one, or auto (sized from the "
                  "image and the registered worker threads)")

@@ -12,7 +12,7 @@ int AutoTileSize(int width, int height, int64_t worker_threads) {
   const double pixels = double(width) * double(height);
   const double threads = double(std::max<int64_t>(worker_threads, 1));
   const double largest = std::sqrt(pixels / (kTilesPerThread * threads));
-  return std::clamp(int(largest / 8.0) * 8, 16, 256);
+  return std::clamp(int(largest / 8.0) * 8, kSmallestAutoTile, kLargestAutoTile);
 }
 
 std::vector<TileRect> OrderTilesCenterOut(int width, int height, int tile_size) {

@@ -46,14 +46,20 @@ inline int64_t TileCount(int width, int height, int tile_size) {
 }
 std::vector<TileRect> OrderTilesCenterOut(int width, int height, int tile_size);
 
-// The tile size `--default-tile auto` gives a job that leaves tile_size at 0: the largest
-// multiple of 8 that still cuts the image into at least 8 tiles per render thread, within
-// [16, 256]. The load tests' cost model (bench/results/loadtest.md) found a tile's fixed cost
+// The tile size `--default-tile auto` (the default) gives a job that leaves tile_size at 0: the
+// largest multiple of 8 that still cuts the image into at least 8 tiles per render thread, within
+// [16, 64]. The load tests' cost model (bench/results/loadtest.md) found a tile's fixed cost
 // (dispatch, round trip, encode, assembly: about 0.05 ms on 2 cores) worth only a few dozen
 // pixels of rendering, so tiles should be as large as load balance allows; the end of a job
 // waits for its last tiles, and 8 per thread keeps that tail within about 1/8 of a thread's
-// share even in a scene of uneven cost. `worker_threads` counts the registered workers' threads
-// when the job is submitted; 0 (none yet) counts as 1.
+// share when cost is even. Past 64 px that fixed cost is under 0.5 % of a tile's render even at
+// 4 spp, so larger tiles buy nothing measurable, while one costly feature (the uneven scene's
+// glass sphere fits one 80-px tile at 12x the mean cost) then bounds the job. `worker_threads`
+// counts the registered workers' threads when the job is submitted; 0 (none yet) counts as 1,
+// which gives 64 px for any frame of 32,768 pixels or more, so workers that register after the
+// job change nothing there.
+inline constexpr int kSmallestAutoTile = 16;
+inline constexpr int kLargestAutoTile = 64;
 int AutoTileSize(int width, int height, int64_t worker_threads);
 
 struct TileRef {

@@ -25,19 +25,19 @@ std::vector<TileRect> Tiles(int n) {
   return t;
 }
 
-// --default-tile auto: multiples of 8 in [16, 256], never larger for more threads, at least 8
-// tiles per thread wherever the image allows it, and the largest size that does.
+// --default-tile auto: multiples of 8 in [16, 64], never larger for more threads, at least 8
+// tiles per thread wherever the image allows it.
 TEST(AutoTileSize, StaysInRangeAndShrinksWithMoreThreads) {
   for (auto [w, h] : {std::pair{1, 1}, {7, 3}, {640, 360}, {1920, 1080}, {16384, 16384}}) {
     int previous = 1 << 30;
     for (int64_t threads : {0, 1, 2, 8, 64, 1000, 100000}) {
       const int size = AutoTileSize(w, h, threads);
-      EXPECT_GE(size, 16) << w << "x" << h << " " << threads;
-      EXPECT_LE(size, 256) << w << "x" << h << " " << threads;
+      EXPECT_GE(size, kSmallestAutoTile) << w << "x" << h << " " << threads;
+      EXPECT_LE(size, kLargestAutoTile) << w << "x" << h << " " << threads;
       EXPECT_EQ(size % 8, 0) << w << "x" << h << " " << threads;
       EXPECT_LE(size, previous) << w << "x" << h << " " << threads;
       previous = size;
-      if (size > 16) {
+      if (size > kSmallestAutoTile) {
         EXPECT_GE(TileCount(w, h, size), 8 * std::max<int64_t>(threads, 1))
             << w << "x" << h << " " << threads;
       }
@@ -45,12 +45,17 @@ TEST(AutoTileSize, StaysInRangeAndShrinksWithMoreThreads) {
   }
   // No worker yet counts as one thread.
   EXPECT_EQ(AutoTileSize(1920, 1080, 0), AutoTileSize(1920, 1080, 1));
-  // 640x360 on 2 threads: sqrt(230400 / 16) = 120 gives 6 x 3 = 18 tiles (>= 16); 128 would
-  // give 5 x 3 = 15.
-  EXPECT_EQ(AutoTileSize(640, 360, 2), 120);
+  // The load tests' frame: sqrt(230400 / 32) = 84.9 would give 80 px on 4 threads; the cap keeps
+  // 64. On 8 threads sqrt(230400 / 64) = 60 gives 56 px (12 x 7 = 84 tiles >= 64).
+  EXPECT_EQ(AutoTileSize(640, 360, 1), 64);
+  EXPECT_EQ(AutoTileSize(640, 360, 4), 64);
+  EXPECT_EQ(AutoTileSize(640, 360, 8), 56);
   EXPECT_EQ(AutoTileSize(3840, 2160, 1000), 32);
-  EXPECT_EQ(AutoTileSize(16384, 16384, 4), 256);
+  EXPECT_EQ(AutoTileSize(16384, 16384, 4), 64);
   EXPECT_EQ(AutoTileSize(96, 64, 2), 16);
+  // 32,768 pixels on one thread: sqrt(32768 / 8) = 64 exactly; one pixel less gives 56.
+  EXPECT_EQ(AutoTileSize(256, 128, 0), 64);
+  EXPECT_EQ(AutoTileSize(32767, 1, 0), 56);
 }
 
 TEST(OrderTilesCenterOut, CoversEveryPixelOnceCentreFirst) {
