@@ -84,15 +84,20 @@ class LinkEmulator:
         async def stop():
             for server in self._servers:
                 server.close()
-            for task in asyncio.all_tasks():
-                if task is not asyncio.current_task():
-                    task.cancel()
+            tasks = [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
+            for task in tasks:
+                task.cancel()
+            # Let the cancelled connections run their cleanup before the loop stops, or they
+            # are destroyed pending and print tracebacks at exit.
+            await asyncio.gather(*tasks, return_exceptions=True)
         try:
             asyncio.run_coroutine_threadsafe(stop(), self._loop).result(timeout=10)
         except Exception:  # noqa: BLE001 (closing: nothing left to report to)
             pass
         self._loop.call_soon_threadsafe(self._loop.stop)
         self._thread.join(timeout=10)
+        if not self._thread.is_alive():
+            self._loop.close()
 
     async def _listen(self) -> int:
         server = await asyncio.start_server(self._connection, "127.0.0.1", 0)
