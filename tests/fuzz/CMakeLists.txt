@@ -23,7 +23,12 @@ function(tilecast_add_fuzz_target name source)
   add_test(NAME fuzz_replay.${name}
            COMMAND ${name}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name}
                    ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
-  set_tests_properties(fuzz_replay.${name} PROPERTIES LABELS fuzz_replay TIMEOUT 120)
+  # A target's scratch folder (fuzz_support.h) lives under TMPDIR and is removed at exit; a
+  # crash skips the exit handlers, so TMPDIR points into the build tree, not /tmp.
+  set(scratch ${CMAKE_CURRENT_BINARY_DIR}/tmp/${name})
+  file(MAKE_DIRECTORY ${scratch})
+  set_tests_properties(fuzz_replay.${name} PROPERTIES LABELS fuzz_replay TIMEOUT 120
+    ENVIRONMENT "TMPDIR=${scratch}")
   if(tilecast_fuzz_libfuzzer)
     add_executable(${name}_fuzzer ${source})
     target_include_directories(${name}_fuzzer PRIVATE ${PROJECT_SOURCE_DIR})
@@ -50,7 +55,7 @@ function(tilecast_add_fuzz_target name source)
                      ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name} ${regressions})
     math(EXPR fuzz_timeout "${TILECAST_FUZZ_SECONDS} * 3 + 60")
     set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT ${fuzz_timeout}
-      ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp")
+      ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp;TMPDIR=${scratch}")
   endif()
 endfunction()
 
