@@ -52,12 +52,12 @@ std::vector<TileRect> OrderTilesCenterOut(int width, int height, int tile_size);
 // (dispatch, round trip, encode, assembly: about 0.05 ms on 2 cores) worth only a few dozen
 // pixels of rendering, so tiles should be as large as load balance allows; the end of a job
 // waits for its last tiles, and 8 per thread keeps that tail within about 1/8 of a thread's
-// share when cost is even. Past 64 px that fixed cost is under 0.5 % of a tile's render even at
-// 4 spp, so larger tiles buy nothing measurable, while one costly feature (the uneven scene's
-// glass sphere fits one 80-px tile at 12x the mean cost) then bounds the job. `worker_threads`
-// counts the registered workers' threads when the job is submitted; 0 (none yet) counts as 1,
-// which gives 64 px for any frame of 32,768 pixels or more, so workers that register after the
-// job change nothing there.
+// share when cost is even. At 64 px that fixed cost is about 0.5 % of a mean tile's render at
+// 4 spp (10.6-11.6 ms), so larger tiles buy nothing measurable, while one costly feature (the
+// uneven scene's glass sphere fits one 80-px tile at 12x the mean cost) then bounds the job.
+// `worker_threads` counts the registered workers' threads when the job is submitted; 0 (none yet)
+// counts as 1, which gives 64 px for any frame of 32,768 pixels or more, so workers that register
+// after the job change nothing there.
 inline constexpr int kSmallestAutoTile = 16;
 inline constexpr int kLargestAutoTile = 64;
 int AutoTileSize(int width, int height, int64_t worker_threads);
