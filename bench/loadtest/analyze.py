@@ -845,6 +845,16 @@ def medians_section(title: str, matrix: dict, rows: list[dict]) -> tuple[list[st
         lines += ["", f"auto / best fixed, held out: at most **{max(held):.3f}**, geometric mean "
                   f"**{math.exp(statistics.mean(math.log(h) for h in held)):.3f}**, within "
                   f"10 % in {sum(h <= 1.10 for h in held)} of {len(held)} cells."]
+        # The same test for every fixed size, as if it were the policy: how far apart sizes of
+        # equal merit land in these runs, and which fixed default would have passed.
+        per_label = []
+        for label in fixed_labels:
+            ratios = [held_out_ratio(rows, cell, label) for cell in sorted(by_cell)]
+            ratios = [r for r in ratios if not math.isnan(r)]
+            if ratios:
+                per_label.append(f"{label} at most {max(ratios):.3f}, within 10 % in "
+                                 f"{sum(r <= 1.10 for r in ratios)} of {len(ratios)}")
+        lines += ["", "Each fixed size judged the same way: " + "; ".join(per_label) + "."]
     return lines + [""], ok
 
 
