@@ -293,7 +293,7 @@ TEST(RenderService, Float16PreviewTilesHaveHalfTheBytes) {
 
 // Without speculative duplicates only requeueing can finish the tiles the lost workers held.
 TEST(RenderService, SigkillAndSigstopMidJobStillCompleteWithSameBits) {
-  Cluster cluster({"--heartbeat-timeout", "1", "--no-duplicates"});
+  Cluster cluster({"--heartbeat-timeout", ScaledSeconds(1), "--no-duplicates"});
   for (int i = 0; i < 3; ++i) cluster.AddWorker(1);
   ASSERT_TRUE(cluster.WaitForWorkers(3)) << cluster.Logs();
   const fs::path scene = SourceDir() / "scenes" / "cornell_box.json";
@@ -393,9 +393,10 @@ TEST(RenderService, TwoJobsBothCompleteHigherPriorityFirst) {
 }
 
 TEST(RenderService, CancelStopsWorkOnWorkers) {
-  // Fast heartbeats bring the workers' counters in quickly; no duplicates, so every dispatched
-  // tile went to exactly one worker and must end there as rendered or cancelled.
-  Cluster cluster({"--heartbeat-timeout", "1", "--no-duplicates"});
+  // Fast heartbeats bring the workers' counters in quickly (stretched under TSAN, where a
+  // CPU-starved worker once missed 1 s of them and was dropped mid-test); no duplicates, so every
+  // dispatched tile went to exactly one worker and must end there as rendered or cancelled.
+  Cluster cluster({"--heartbeat-timeout", ScaledSeconds(1), "--no-duplicates"});
   cluster.AddWorker(1);
   cluster.AddWorker(1);
   ASSERT_TRUE(cluster.WaitForWorkers(2));
