@@ -204,9 +204,9 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
   }
   if (request.tile_size() < 0) return absl::InvalidArgumentError("tile_size: must be >= 0");
   spec->tile_size = request.tile_size() == 0 ? options_.default_tile_size : request.tile_size();
-  // `auto` (0) is sized in SubmitJob, which knows the workers; AutoTileSize's sizes are 16 to
-  // 64, within the limits below whenever 16 is.
-  const int checked_tile = spec->tile_size == 0 ? 16 : spec->tile_size;
+  // `auto` (0) is sized in SubmitJob, which knows the workers; AutoTileSize's sizes are
+  // kSmallestAutoTile to kLargestAutoTile, within the limits below whenever the smallest is.
+  const int checked_tile = spec->tile_size == 0 ? kSmallestAutoTile : spec->tile_size;
   const int64_t tile_pixels =
       int64_t(std::min(checked_tile, s.width())) * std::min(checked_tile, s.height());
   if (tile_pixels > options_.max_tile_pixels) {
