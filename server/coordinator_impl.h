@@ -104,6 +104,7 @@ class Watcher final : public grpc::ServerWriteReactor<v1::WatchJobResponse>,
   bool writing_ ABSL_GUARDED_BY(mu_) = false;
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
   bool terminal_sent_ ABSL_GUARDED_BY(mu_) = false;
+  bool cancelled_ ABSL_GUARDED_BY(mu_) = false;  // OnCancel ran.
 };
 
 class RenderServiceImpl final : public v1::RenderService::CallbackService {

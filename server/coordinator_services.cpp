@@ -333,20 +333,26 @@ void Watcher::Fail(const grpc::Status& status) {
 }
 
 void Watcher::OnWriteDone(bool ok) {
+  bool cancelled = false;
   {
     MutexLock lock(&mu_);
     writing_ = false;
     if (finished_) return;
-    if (ok && !terminal_sent_) return;
+    cancelled = cancelled_ || !ok;
+    if (!cancelled && !terminal_sent_) return;
     finished_ = true;
   }
-  Finish(ok ? grpc::Status::OK : grpc::Status::CANCELLED);
+  Finish(cancelled ? grpc::Status::CANCELLED : grpc::Status::OK);
 }
 
 void Watcher::OnCancel() {
   {
     MutexLock lock(&mu_);
-    if (finished_ || writing_) return;  // A write in flight fails and finishes in OnWriteDone.
+    cancelled_ = true;
+    // A write in flight finishes in OnWriteDone. It may still succeed (the cancel can arrive
+    // while its completion is queued), so OnWriteDone reads cancelled_ rather than trusting ok:
+    // waiting for a failing next write could wait forever, as no further write may be offered.
+    if (finished_ || writing_) return;
     finished_ = true;
   }
   Finish(grpc::Status::CANCELLED);

@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <filesystem>
@@ -206,8 +208,8 @@ class CoordinatorTest : public ::testing::Test {
     const std::string digest = rpc::Sha256Hex(scene);
     {
       grpc::ClientContext ctx;
-      v1::UploadBlobResponse response;
-      auto writer = render_->UploadBlob(&ctx, &response);
+      v1::UploadBlobResponse uploaded;
+      auto writer = render_->UploadBlob(&ctx, &uploaded);
       v1::UploadBlobRequest chunk;
       chunk.set_digest(digest);
       chunk.set_size_bytes(int64_t(scene.size()));
@@ -486,6 +488,42 @@ TEST_F(CoordinatorTest, ResultsForEveryTileOfAQueuedJobAreRefusedAndItCompletesL
   const v1::JobStatus done = WaitState(job, v1::JOB_STATE_COMPLETED);
   ASSERT_EQ(done.state(), v1::JOB_STATE_COMPLETED) << done.error();
   EXPECT_EQ(done.tiles_done(), 2);
+}
+
+// A watcher whose client cancels right after reading a message must still finish: if the
+// cancel arrived while that write was completing (OnCancel, then OnWriteDone(ok)), the reactor
+// used to wait for a next write that a queued job under a still clock never offers, and
+// shutdown waited for it forever (a 60-s CI timeout in ~1 of 2,000 runs of a test above).
+// Many watchers make that ordering likely in one run; shutdown must end in bounded time.
+TEST_F(CoordinatorTest, ShutdownEndsAfterWatchersAreCancelledRightAfterAMessage) {
+  StartCoordinator(/*duplicates=*/false);
+  const std::string job = Submit(16, 8, 8);  // No worker: it stays queued, sent once per watch.
+  for (int i = 0; i < 200; ++i) {
+    grpc::ClientContext ctx;
+    v1::WatchJobRequest watch;
+    watch.set_job_id(job);
+    watch.set_interval_ms(20);
+    auto reader = render_->WatchJob(&ctx, watch);
+    v1::WatchJobResponse progress;
+    ASSERT_TRUE(reader->Read(&progress));
+    ASSERT_EQ(progress.status().state(), v1::JOB_STATE_QUEUED);
+    ctx.TryCancel();
+    reader->Finish();
+  }
+  std::atomic<bool> stopped{false};
+  std::thread stopper([&] {
+    coordinator_->Shutdown();
+    stopped = true;
+  });
+  const absl::Time deadline = absl::Now() + kWait;
+  while (!stopped && absl::Now() < deadline) absl::SleepFor(absl::Milliseconds(10));
+  if (!stopped) {
+    // The fixture could not tear down a coordinator stuck in Shutdown; end the process.
+    std::fprintf(stderr, "FAILED: Coordinator::Shutdown still waiting after %s\n",
+                 absl::FormatDuration(kWait).c_str());
+    std::abort();
+  }
+  stopper.join();
 }
 
 TEST_F(CoordinatorTest, ABadTileFailsThatAttemptNotTheJob) {
