@@ -512,6 +512,45 @@ def tile_costs_in_order(cmap: CostMap, size: int) -> tuple[list, list]:
     return [cmap.rect_cost(*r) / 1e6 for r in rects], rects
 
 
+def auto_tile_size(width: int, height: int, threads: int) -> int:
+    """The coordinator's --default-tile auto (server/tile_scheduler.cpp, AutoTileSize)."""
+    largest = math.sqrt(width * height / (8.0 * max(threads, 1)))
+    return min(max(int(largest / 8.0) * 8, 16), 64)
+
+
+def cost_aware_tiles(cmap: CostMap, size: int, threads: int, split: bool,
+                     smallest: int = 8, share_fraction: float = 0.125) -> tuple[list, list]:
+    """A policy not built: tiles sized and ordered by the cost a previous frame of the same scene
+    measured (taken here as exactly this cost map, so an upper bound on what it buys).
+
+    With `split`, a tile that would cost more than `share_fraction` of one thread's share of the
+    frame is cut into quarters, again and again down to `smallest` px. Then the costliest tile
+    goes first (longest processing time first), so no expensive tile starts late."""
+    share_us = cmap.total_us / max(threads, 1)
+    rects = centre_out(cmap, size)
+    if split:
+        out = []
+        stack = list(reversed(rects))
+        while stack:
+            x0, y0, x1, y1 = stack.pop()
+            w, h = x1 - x0, y1 - y0
+            # A side is halved (on the 8-px grid) only when both halves keep `smallest` px.
+            xm = x0 + (w // 2 + 7) // 8 * 8 if w >= 2 * smallest else x1
+            ym = y0 + (h // 2 + 7) // 8 * 8 if h >= 2 * smallest else y1
+            if cmap.rect_cost(x0, y0, x1, y1) <= share_fraction * share_us or \
+                    (xm == x1 and ym == y1):
+                out.append((x0, y0, x1, y1))
+                continue
+            for part in ((x0, y0, min(xm, x1), min(ym, y1)), (xm, y0, x1, min(ym, y1)),
+                         (x0, ym, min(xm, x1), y1), (xm, ym, x1, y1)):
+                if part[0] < part[2] and part[1] < part[3]:
+                    stack.append(part)
+        rects = out
+    costs = [cmap.rect_cost(*r) / 1e6 for r in rects]
+    order = sorted(range(len(rects)), key=lambda i: -costs[i])  # Stable for equal costs.
+    return [costs[i] for i in order], [rects[i] for i in order]
+
+
 # ---- Report ---------------------------------------------------------------------------------
 
 
@@ -650,8 +689,16 @@ def main() -> int:
         big.set_grid(big.grid)
         for workers in (64, 256, 1000):
             for latency in (1, 10, 50, 100):
-                for size in (16, 32, 64, 128, 256):
-                    costs, rects = tile_costs_in_order(big, size)
+                auto = auto_tile_size(big.width, big.height, workers)
+                layouts = [(str(size), size, tile_costs_in_order(big, size))
+                           for size in (16, 32, 64, 128, 256)]
+                layouts += [
+                    (f"auto ({auto})", auto, tile_costs_in_order(big, auto)),
+                    (f"auto ({auto}), costliest first", auto,
+                     cost_aware_tiles(big, auto, workers, split=False)),
+                    (f"auto ({auto}), slow tiles split, costliest first", auto,
+                     cost_aware_tiles(big, auto, workers, split=True))]
+                for label, size, (costs, rects) in layouts:
                     tile_bytes = [(r[2] - r[0]) * (r[3] - r[1]) * 8 for r in rects]
                     # 1 Gbit/s per worker, 10 Gbit/s into the coordinator.
                     sim = Simulation(costs, tile_bytes, workers, 1, workers, latency / 1000.0,
@@ -660,7 +707,8 @@ def main() -> int:
                     result = sim.run()
                     ideal = big.total_us / 1e6 / workers
                     extrapolation.append({"workers": workers, "latency_ms": latency,
-                                          "tile": size, "tiles": len(costs),
+                                          "tile": label, "size": size, "tiles": len(costs),
+                                          "policy": not label.isdigit(),
                                           "simulated_s": result["wall_s"], "ideal_s": ideal,
                                           "efficiency": ideal / result["wall_s"],
                                           "coordinator_busy": result["coordinator_busy"]})
@@ -767,14 +815,20 @@ def main() -> int:
             ax = axes[0][k]
             for latency, colour in zip((1, 10, 50, 100), plt.cm.plasma(np.linspace(0, 0.8, 4))):
                 pts = [e for e in extrapolation if e["workers"] == workers and
-                       e["latency_ms"] == latency]
-                ax.plot([e["tile"] for e in pts], [e["efficiency"] for e in pts], "o-",
+                       e["latency_ms"] == latency and not e["policy"]]
+                ax.plot([e["size"] for e in pts], [e["efficiency"] for e in pts], "o-",
                         color=colour, label=f"{latency} ms")
+                policies = [e for e in extrapolation if e["workers"] == workers and
+                            e["latency_ms"] == latency and e["policy"]]
+                if policies:  # The split policy (the last one), a star at its base size.
+                    ax.plot([policies[-1]["size"]], [policies[-1]["efficiency"]], "*",
+                            color=colour, markersize=12)
             ax.set_xscale("log", base=2)
             ax.set_ylim(0, 1.05)
             ax.set_xlabel("tile size (px)")
             ax.set_ylabel("parallel efficiency (ideal / simulated)")
-            ax.set_title(f"{workers} workers, 4K frame (simulated)")
+            ax.set_title(f"{workers} workers, 4K frame (simulated; star: slow tiles split)",
+                         fontsize=9)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
         fig.tight_layout()
@@ -974,12 +1028,22 @@ def write_report(path, notes, matrix, rows, summary, params, validation, extrapo
     if extrapolation:
         lines += ["## Past this machine (simulated)", "",
                   "![extrapolation](" + rel(plots / "loadtest_extrapolation.png") + ")", "",
+                  "The row \"auto (N)\" is the coordinator's rule at that thread count. The "
+                  "two rows after it are a policy not built, which uses the tile costs of a "
+                  "previous frame of the same scene (here exactly this frame's, so a bound): "
+                  "auto's tiles with the costliest first, and then also with every tile that "
+                  "costs more than an eighth of one thread's share of the frame split into "
+                  "quarters, down to 8 px. "
+                  "\"vs best fixed\" is the simulated time over the best fixed size's.", "",
                   "| workers | latency | tile | tiles | simulated s | ideal s | efficiency | "
-                  "coordinator busy |", "|---|---|---|---|---|---|---|---|"]
+                  "vs best fixed | coordinator busy |", "|---|---|---|---|---|---|---|---|---|"]
         for e in extrapolation:
+            best = min(o["simulated_s"] for o in extrapolation if not o["policy"] and
+                       o["workers"] == e["workers"] and o["latency_ms"] == e["latency_ms"])
             lines.append(f"| {e['workers']} | {e['latency_ms']} ms | {e['tile']} | {e['tiles']} "
                          f"| {e['simulated_s']:.3f} | {e['ideal_s']:.3f} | "
-                         f"{e['efficiency']:.2f} | {e['coordinator_busy']:.2f} |")
+                         f"{e['efficiency']:.2f} | {e['simulated_s'] / best:.2f} | "
+                         f"{e['coordinator_busy']:.2f} |")
         lines.append("")
     for section in extra_sections:
         lines += section
