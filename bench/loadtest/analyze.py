@@ -541,8 +541,8 @@ def cost_aware_tiles(cmap: CostMap, size: int, threads: int, split: bool,
                     (xm == x1 and ym == y1):
                 out.append((x0, y0, x1, y1))
                 continue
-            for part in ((x0, y0, min(xm, x1), min(ym, y1)), (xm, y0, x1, min(ym, y1)),
-                         (x0, ym, min(xm, x1), y1), (xm, ym, x1, y1)):
+            # xm and ym never pass x1 and y1; a side that is not halved leaves empty parts.
+            for part in ((x0, y0, xm, ym), (xm, y0, x1, ym), (x0, ym, xm, y1), (xm, ym, x1, y1)):
                 if part[0] < part[2] and part[1] < part[3]:
                     stack.append(part)
         rects = out
