@@ -3,6 +3,7 @@
 find_package(SQLite3 REQUIRED)
 add_library(tilecast_coordinator_logic STATIC
   tile_scheduler.cpp
+  tile_plan.cpp
   band_assembler.cpp
   job_table.cpp
   tile_trace.cpp)

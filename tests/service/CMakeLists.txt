@@ -4,6 +4,7 @@
 # test writes real files in a temp folder.
 add_executable(tilecast_service_tests
   tile_scheduler_test.cpp
+  tile_plan_test.cpp
   job_table_test.cpp
   band_assembler_test.cpp
   scene_cache_test.cpp
