@@ -46,6 +46,7 @@ TileScheduler::Options SchedulerOptions(const CoordinatorOptions& o) {
 std::string CoordinatorOptions::ToString() const {
   return absl::StrFormat(
       "listen=%s worker_listen=%s tls=%s worker_ca=%s auth=%s data_dir=%s default_tile=%s "
+      "tile_costs=%s "
       "max_image_pixels=%d max_bundle_bytes=%d max_queued_jobs=%d memory_budget_bytes=%d "
       "retain_jobs=%d retain_age=%s store_sync=%s heartbeat_timeout=%s "
       "tile_lease=%s duplicates=%s bad_tile_limit=%d keepalive=%s/%s metrics_listen=%s",
@@ -53,11 +54,12 @@ std::string CoordinatorOptions::ToString() const {
       tls.cert_file.empty() ? "off" : "on", tls.client_ca_file.empty() ? "none" : "verify",
       no_auth ? "off" : "tokens", data_dir.string(),
       default_tile_size == 0 ? std::string("auto") : std::to_string(default_tile_size),
-      max_image_pixels, max_bundle_bytes, max_unfinished_jobs, memory_budget_bytes, retain_jobs,
-      absl::FormatDuration(retain_age), store_sync_full ? "full" : "normal",
-      absl::FormatDuration(heartbeat_timeout), absl::FormatDuration(tile_lease),
-      duplicates ? "on" : "off", bad_tile_limit, absl::FormatDuration(keepalive_time),
-      absl::FormatDuration(keepalive_timeout), metrics_listen.empty() ? "none" : metrics_listen);
+      tile_costs ? "on" : "off", max_image_pixels, max_bundle_bytes, max_unfinished_jobs,
+      memory_budget_bytes, retain_jobs, absl::FormatDuration(retain_age),
+      store_sync_full ? "full" : "normal", absl::FormatDuration(heartbeat_timeout),
+      absl::FormatDuration(tile_lease), duplicates ? "on" : "off", bad_tile_limit,
+      absl::FormatDuration(keepalive_time), absl::FormatDuration(keepalive_timeout),
+      metrics_listen.empty() ? "none" : metrics_listen);
 }
 
 Coordinator::Impl::Impl(CoordinatorOptions options)
@@ -220,11 +222,10 @@ absl::Status Coordinator::Impl::RecoverLocked() {
     ++unfinished;
     tiles += int64_t(recovered.stored_tiles.size());
     memory_reserved_ += JobMemoryBytes(job.spec, job.tiles_total);
-    if (TileCount(job.spec.settings.width, job.spec.settings.height, job.spec.tile_size) !=
-        job.tiles_total) {
+    if (std::string damage = TilesDamage(job); !damage.empty()) {
       // Not a record this coordinator wrote; nothing sensible can be resumed from it.
       (void)jobs_.Transition(job, JobState::kFailed, options_.clock(),
-                             "job store: the stored tile count does not match the job's size");
+                             absl::StrCat("job store: ", damage));
       PersistLocked(job);
       memory_reserved_ -= JobMemoryBytes(job.spec, job.tiles_total);
       to_purge_.push_back({job.number, false, {}});
@@ -237,10 +238,7 @@ absl::Status Coordinator::Impl::RecoverLocked() {
     if (job.tiles_done == job.tiles_total) {
       to_finish_.push_back(job.number);  // Stopped while its image was being written.
     } else {
-      scheduler_.AddJob(job.number, job.spec.priority,
-                        OrderTilesCenterOut(job.spec.settings.width, job.spec.settings.height,
-                                            job.spec.tile_size),
-                        recovered.stored_tiles);
+      scheduler_.AddJob(job.number, job.spec.priority, JobTiles(job.spec), recovered.stored_tiles);
     }
     spdlog::info("event=job_recovered job={} state={} tiles_stored={}/{}", job.id,
                  JobStateName(job.state), job.tiles_done, job.tiles_total);
@@ -655,6 +653,7 @@ void Coordinator::Impl::CountStoredLocked(std::vector<AcceptedTile>& accepted, S
       PersistLocked(*job);
     }
     ++job->tiles_done;
+    RecordTileCostLocked(*job, tile.rect, tile.render_micros);
     stats_.set_tiles_completed(stats_.tiles_completed() + 1);
     tile_latency_.Observe(absl::ToDoubleSeconds(tile.latency));
     if (tile_trace_ != nullptr) {

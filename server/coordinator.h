@@ -45,6 +45,9 @@ struct CoordinatorOptions {
   // Pixels, for jobs that leave tile_size at 0; 0: `auto`, AutoTileSize for the worker threads
   // registered when the job is submitted.
   int default_tile_size = 0;
+  // `auto` jobs of a scene and image size rendered before are cut by the last one's measured
+  // tile costs (server/tile_plan.h, --tile-costs).
+  bool tile_costs = true;
   int64_t max_image_pixels = int64_t(1) << 28;  // width * height; RESOURCE_EXHAUSTED above.
   int64_t max_tile_pixels = int64_t(1) << 22;   // One tile must fit one message.
   int64_t max_tiles_per_job = int64_t(1) << 22;

@@ -26,6 +26,7 @@
 #include "server/job_store.h"
 #include "server/job_table.h"
 #include "server/metrics.h"
+#include "server/tile_plan.h"
 #include "server/tile_scheduler.h"
 #include "server/tile_trace.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
@@ -286,7 +287,19 @@ class Coordinator::Impl {
   // after a restart resumes from the last record that was written).
   void PersistLocked(const JobRecord& job) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Memory the coordinator holds for an unfinished job (docs/operations.md, memory budget).
-  static int64_t JobMemoryBytes(const JobSpec& spec, int64_t tiles);
+  int64_t JobMemoryBytes(const JobSpec& spec, int64_t tiles) const;
+  // The job's tiles in dispatch order: its plan, or the grid of its tile size.
+  static std::vector<TileRect> JobTiles(const JobSpec& spec);
+  // Why a stored job's tiles cannot be resumed (a record this coordinator did not write), or "".
+  static std::string TilesDamage(const JobRecord& job);
+  // For an `auto` job of a scene rendered before (--tile-costs): the tiles cut by the last
+  // render's costs, in spec->tile_plan; nothing when there are none. Returns the grid tiles
+  // that were cut.
+  int64_t PlanTilesLocked(JobSpec* spec, int64_t threads) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Adds an accepted tile's render time to its job's cost grid; the last one seals the grid
+  // into tile_costs_.
+  void RecordTileCostLocked(const JobRecord& job, const TileRect& rect, int64_t render_micros)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Takes over the store's jobs at start: unfinished ones are scheduled again without their
   // stored tiles.
   absl::Status RecoverLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
@@ -352,6 +365,10 @@ class Coordinator::Impl {
   std::map<std::string, std::set<std::string>> blob_users_ ABSL_GUARDED_BY(mu_);
   std::deque<JobNumber> to_finish_ ABSL_GUARDED_BY(mu_);
   std::deque<Purge> to_purge_ ABSL_GUARDED_BY(mu_);
+  // --tile-costs: each running job's measured costs so far (jobs submitted here, not
+  // recovered ones, whose earlier tiles' times are gone), and the last completed job's per scene.
+  absl::flat_hash_map<JobNumber, TileCostGrid> cost_recorders_ ABSL_GUARDED_BY(mu_);
+  TileCostCache tile_costs_ ABSL_GUARDED_BY(mu_);
   // Sum of JobMemoryBytes over unfinished jobs, against options_.memory_budget_bytes.
   int64_t memory_reserved_ ABSL_GUARDED_BY(mu_) = 0;
   absl::Time next_retention_check_ ABSL_GUARDED_BY(mu_) = absl::InfinitePast();

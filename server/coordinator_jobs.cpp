@@ -295,15 +295,19 @@ absl::Status Coordinator::Impl::SubmitJob(const Principal& caller,
           "jobs: ", options_.max_unfinished_jobs,
           " queued or running jobs is the coordinator's limit (--max-queued-jobs); retry later"));
     }
+    int64_t split = 0;  // Grid tiles cut by earlier costs.
     if (spec.tile_size == 0) {
       int64_t threads = 0;
       for (const auto& [number, worker] : workers_) {
         if (!worker.draining) threads += worker.threads;
       }
       spec.tile_size = AutoTileSize(spec.settings.width, spec.settings.height, threads);
+      if (options_.tile_costs) split = PlanTilesLocked(&spec, threads);
     }
     const int64_t tiles_total =
-        TileCount(spec.settings.width, spec.settings.height, spec.tile_size);
+        spec.tile_plan.empty()
+            ? TileCount(spec.settings.width, spec.settings.height, spec.tile_size)
+            : int64_t(spec.tile_plan.size());
     const int64_t memory = JobMemoryBytes(spec, tiles_total);
     constexpr int64_t kMiB = int64_t(1) << 20;
     if (memory > options_.memory_budget_bytes - memory_reserved_) {
@@ -320,8 +324,7 @@ absl::Status Coordinator::Impl::SubmitJob(const Principal& caller,
     }
     const absl::Time now = options_.clock();
     // The big allocation comes first, so that running out of memory leaves nothing behind.
-    std::vector<TileRect> tiles =
-        OrderTilesCenterOut(spec.settings.width, spec.settings.height, spec.tile_size);
+    std::vector<TileRect> tiles = JobTiles(spec);
     JobRecord record = jobs_.NewRecord(std::move(spec), tiles_total, now);
     record.owner = caller.name;
     record.request_id = request.request_id();
@@ -341,14 +344,19 @@ absl::Status Coordinator::Impl::SubmitJob(const Principal& caller,
     JobRecord& job = jobs_.Insert(std::move(record));
     memory_reserved_ += memory;
     scheduler_.AddJob(job.number, job.spec.priority, std::move(tiles));
+    if (options_.tile_costs &&
+        TileCostGrid::Fits(job.spec.settings.width, job.spec.settings.height)) {
+      cost_recorders_.try_emplace(job.number, job.spec.settings.width, job.spec.settings.height);
+    }
     stats_.set_jobs_submitted(stats_.jobs_submitted() + 1);
     spdlog::info(
         "event=job_submitted job={} owner={} scene={} size={}x{} spp={} depth={} tile={} "
-        "tiles={} priority={} tile_precision={} bundle={} memory_bytes={}",
+        "tiles={} tiles_planned={} split={} priority={} tile_precision={} bundle={} "
+        "memory_bytes={}",
         job.id, job.owner, job.spec.scene_path, job.spec.settings.width, job.spec.settings.height,
         job.spec.settings.spp, job.spec.settings.max_depth, job.spec.tile_size, job.tiles_total,
-        job.spec.priority, TilePrecisionName(job.spec.tile_precision),
-        job.spec.bundle_digest.substr(0, 12), memory);
+        job.spec.tile_plan.empty() ? "grid" : "costs", split, job.spec.priority,
+        TilePrecisionName(job.spec.tile_precision), job.spec.bundle_digest.substr(0, 12), memory);
     PumpLocked(now, &sends);
     response->set_job_id(job.id);
     FillStatusLocked(job, response->mutable_status());
@@ -357,7 +365,67 @@ absl::Status Coordinator::Impl::SubmitJob(const Principal& caller,
   return absl::OkStatus();
 }
 
-int64_t Coordinator::Impl::JobMemoryBytes(const JobSpec& spec, int64_t tiles) {
+std::vector<TileRect> Coordinator::Impl::JobTiles(const JobSpec& spec) {
+  if (!spec.tile_plan.empty()) return spec.tile_plan;
+  return OrderTilesCenterOut(spec.settings.width, spec.settings.height, spec.tile_size);
+}
+
+std::string Coordinator::Impl::TilesDamage(const JobRecord& job) {
+  const int width = job.spec.settings.width, height = job.spec.settings.height;
+  const std::vector<TileRect>& plan = job.spec.tile_plan;
+  if (plan.empty()) {
+    return TileCount(width, height, job.spec.tile_size) == job.tiles_total
+               ? ""
+               : "the stored tile count does not match the job's size";
+  }
+  if (int64_t(plan.size()) != job.tiles_total) {
+    return "the stored tile plan does not match the stored tile count";
+  }
+  // Overlaps would also show when the image is assembled (BandAssembler), but then only after
+  // the whole job was rendered again.
+  int64_t pixels = 0;
+  for (const TileRect& t : plan) {
+    if (t.empty() || t.x0 < 0 || t.y0 < 0 || t.x1 > width || t.y1 > height ||
+        t.y0 / job.spec.tile_size != (t.y1 - 1) / job.spec.tile_size) {
+      return absl::StrCat("the stored tile plan has a tile [", t.x0, ",", t.x1, ") x [", t.y0, ",",
+                          t.y1, ") outside the image or across a band of ", job.spec.tile_size,
+                          " rows");
+    }
+    pixels += t.pixel_count();
+  }
+  if (pixels != int64_t(width) * height) {
+    return absl::StrCat("the stored tile plan covers ", pixels, " pixels of ",
+                        int64_t(width) * height);
+  }
+  return "";
+}
+
+int64_t Coordinator::Impl::PlanTilesLocked(JobSpec* spec, int64_t threads) {
+  const int width = spec->settings.width, height = spec->settings.height;
+  const TileCostGrid* costs =
+      tile_costs_.Find(TileCostCache::Key(spec->bundle_digest, spec->scene_path, width, height));
+  if (costs == nullptr) return 0;
+  TilePlan plan = PlanTilesByCost(width, height, spec->tile_size, threads, *costs);
+  // Quarters of 8 px and more always fit the tile limits SubmitJob checked for the grid, but
+  // not always the tile count; the plain grid is then the job's tiles.
+  if (int64_t(plan.tiles.size()) > options_.max_tiles_per_job) return 0;
+  spec->tile_plan = std::move(plan.tiles);
+  return plan.split;
+}
+
+void Coordinator::Impl::RecordTileCostLocked(const JobRecord& job, const TileRect& rect,
+                                             int64_t render_micros) {
+  auto recorder = cost_recorders_.find(job.number);
+  if (recorder == cost_recorders_.end()) return;
+  recorder->second.Record(rect, double(render_micros) * 1e-6);
+  if (job.tiles_done < job.tiles_total) return;
+  tile_costs_.Put(TileCostCache::Key(job.spec.bundle_digest, job.spec.scene_path,
+                                     job.spec.settings.width, job.spec.settings.height),
+                  std::move(recorder->second));
+  cost_recorders_.erase(recorder);
+}
+
+int64_t Coordinator::Impl::JobMemoryBytes(const JobSpec& spec, int64_t tiles) const {
   // Measured shape of the scheduler's per-tile state (rectangle, done and queued flags, queue
   // entry, plus slack for the outstanding map), the band the finisher fills when the job's image
   // is assembled, one decoded tile, and the record itself.
@@ -365,7 +433,12 @@ int64_t Coordinator::Impl::JobMemoryBytes(const JobSpec& spec, int64_t tiles) {
   constexpr int64_t kRecordBytes = 16 << 10;
   const int64_t tile_pixels = int64_t(std::min(spec.tile_size, spec.settings.width)) *
                               std::min(spec.tile_size, spec.settings.height);
-  return kRecordBytes + tiles * kSchedulerBytesPerTile +
+  // A plan is held twice (the record, the scheduler); the cost grid only while the job runs.
+  const int64_t plan_bytes = int64_t(spec.tile_plan.size() * sizeof(TileRect)) * 2;
+  const int64_t cost_bytes =
+      options_.tile_costs ? TileCostGrid::RecordingBytes(spec.settings.width, spec.settings.height)
+                          : 0;
+  return kRecordBytes + tiles * kSchedulerBytesPerTile + plan_bytes + cost_bytes +
          BandAssembler::BandBytes(spec.settings.width, spec.settings.height, spec.tile_size) +
          tile_pixels * 4 * int64_t(sizeof(float));
 }
@@ -497,9 +570,13 @@ absl::Status Coordinator::Impl::ListJobs(const Principal& caller,
 void Coordinator::Impl::EndJobLocked(JobRecord& job, JobState to, std::string error, Sends* sends) {
   const absl::Time now = options_.clock();
   if (!jobs_.Transition(job, to, now, std::move(error)).ok()) return;
+  memory_reserved_ -= JobMemoryBytes(job.spec, job.tiles_total);
+  // Only an unfinished job is resumed from its plan; a retained one would hold it for nothing
+  // (16 bytes a tile), in memory and in the store.
+  job.spec.tile_plan = {};
   PersistLocked(job);
   scheduler_.RemoveJob(job.number);
-  memory_reserved_ -= JobMemoryBytes(job.spec, job.tiles_total);
+  cost_recorders_.erase(job.number);
   // Its tiles are of no more use (a COMPLETED job's are in its image); the finisher drops them.
   to_purge_.push_back({job.number, false, {}});
   // Every worker that saw the job drops what it still holds of it and forgets it.

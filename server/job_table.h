@@ -18,6 +18,7 @@
 
 #include "absl/status/status.h"
 #include "absl/time/time.h"
+#include "common/types/image.h"
 #include "common/types/image_format.h"
 #include "common/types/job_state.h"
 #include "common/types/render_settings.h"
@@ -41,6 +42,9 @@ struct JobSpec {
   std::vector<BundleFileRef> files;
   RenderSettings settings;
   int tile_size = 32;
+  // The tiles in dispatch order when they were cut by a previous job's costs (tile_plan.h);
+  // empty: the grid of tile_size, centre-out (OrderTilesCenterOut). Tile numbers index it.
+  std::vector<TileRect> tile_plan;
   int priority = 0;
   ImageFormat format = ImageFormat::kExr;
   TilePrecision tile_precision = TilePrecision::kFloat32;  // Of tile results and previews.

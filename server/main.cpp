@@ -63,6 +63,13 @@ int main(int argc, char** argv) {
                  "image and the registered worker threads)")
       ->envname("TILECAST_DEFAULT_TILE")
       ->capture_default_str();
+  std::string tile_costs = "on";
+  app.add_option("--tile-costs", tile_costs,
+                 "on: an auto job of a scene and size rendered before has the tiles that cost "
+                 "most then cut smaller and sent first; off: auto's grid only")
+      ->envname("TILECAST_TILE_COSTS")
+      ->check(CLI::IsMember({"on", "off"}))
+      ->capture_default_str();
   app.add_option("--max-image-pixels", o.max_image_pixels, "Largest width*height accepted")
       ->envname("TILECAST_MAX_IMAGE_PIXELS")
       ->capture_default_str();
@@ -141,6 +148,7 @@ int main(int argc, char** argv) {
     std::cerr << "tilecast-coordinator: --metrics-port-file: needs --metrics-listen\n";
     return 1;
   }
+  o.tile_costs = tile_costs == "on";
   o.data_dir = data_dir;
   o.max_bundle_bytes = int64_t(max_bundle_mb * 1024 * 1024);
   o.heartbeat_timeout = absl::Seconds(heartbeat_s);

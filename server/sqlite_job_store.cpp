@@ -109,6 +109,10 @@ store::v1::StoredJob ToStored(const JobRecord& job) {
   }
   *s.mutable_settings() = wire::ToProto(job.spec.settings);
   s.set_tile_size(job.spec.tile_size);
+  s.mutable_tile_plan()->Reserve(int(job.spec.tile_plan.size() * 4));
+  for (const TileRect& t : job.spec.tile_plan) {
+    for (int v : {t.x0, t.y0, t.x1, t.y1}) s.add_tile_plan(v);
+  }
   s.set_priority(job.spec.priority);
   s.set_format(wire::ToProto(job.spec.format));
   s.set_tile_precision(wire::ToProto(job.spec.tile_precision));
@@ -147,10 +151,16 @@ absl::Status FromStored(const store::v1::StoredJob& s, JobRecord* job) {
   absl::StatusOr<ImageFormat> format = wire::FromProto(s.format());
   absl::StatusOr<TilePrecision> precision = wire::FromProto(s.tile_precision());
   absl::StatusOr<JobState> state = wire::FromProto(s.state());
-  if (!format.ok() || !precision.ok() || !state.ok() || job->spec.tile_size < 1) {
+  if (!format.ok() || !precision.ok() || !state.ok() || job->spec.tile_size < 1 ||
+      s.tile_plan_size() % 4 != 0) {
     return absl::DataLossError(absl::StrCat("job ", s.id(), ": stored record is damaged"));
   }
   job->spec.format = *format;
+  job->spec.tile_plan.reserve(size_t(s.tile_plan_size() / 4));
+  for (int i = 0; i + 3 < s.tile_plan_size(); i += 4) {
+    job->spec.tile_plan.push_back(
+        {s.tile_plan(i), s.tile_plan(i + 1), s.tile_plan(i + 2), s.tile_plan(i + 3)});
+  }
   job->spec.tile_precision = *precision;
   job->spec.label = s.label();
   job->state = *state;

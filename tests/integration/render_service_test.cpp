@@ -494,6 +494,33 @@ TEST(RenderService, RepeatedJobUploadsNothingAndBuildsNoBvh) {
   ExpectSameAsLocal(cluster, second->job_id, scene);
 }
 
+// --tile-costs (on by default): the second `auto` job of a scene with one costly spot (glass
+// spheres in a corner) is cut by the first one's measured costs, and still has the local
+// render's bits.
+TEST(RenderService, AnAutoJobRenderedAgainIsCutByItsCostsWithTheSameBits) {
+  Cluster cluster;
+  cluster.AddWorker(1);
+  cluster.AddWorker(1);
+  ASSERT_TRUE(cluster.WaitForWorkers(2));
+  const fs::path scene = SourceDir() / "bench" / "loadtest" / "scenes" / "uneven.json";
+  // auto on 2 threads: 32 px, 6 x 4 tiles.
+  auto first = client::Submit(Call(cluster), Job(scene, 192, 108, 0, 2));
+  ASSERT_TRUE(first.ok()) << first.status();
+  auto first_done = cluster.WaitForJob(first->job_id);
+  ASSERT_TRUE(first_done.ok()) << first_done.status() << cluster.Logs();
+  EXPECT_EQ(first_done->tile_size(), 32);
+  EXPECT_EQ(first_done->tiles_total(), 24);
+  ExpectSameAsLocal(cluster, first->job_id, scene);
+
+  auto second = client::Submit(Call(cluster), Job(scene, 192, 108, 0, 2));
+  ASSERT_TRUE(second.ok()) << second.status();
+  auto second_done = cluster.WaitForJob(second->job_id);
+  ASSERT_TRUE(second_done.ok()) << second_done.status() << cluster.Logs();
+  EXPECT_EQ(second_done->tile_size(), 32);
+  EXPECT_GT(second_done->tiles_total(), 24) << "the costly tiles were not cut";
+  ExpectSameAsLocal(cluster, second->job_id, scene);
+}
+
 // A draining worker hands its queued tiles back at once; the other worker renders them long
 // before the heartbeat timeout or the tile lease could have requeued them.
 TEST(RenderService, WorkerDrainsOnSigterm) {

@@ -72,10 +72,15 @@ def main():
             tiles = int(r["tiles"])
             check(wall > 0, f"{r['key']}: wall_s {wall}")
             # auto (--default-tile auto): the largest multiple of 8 giving >= 8 tiles per
-            # thread: 24 px (4 x 3 tiles) on 1 worker, 16 px (6 x 4) on 2.
-            expected_tiles = {"16": 6 * 4, "whole": 1,
-                              "auto": 4 * 3 if r["workers"] == "1" else 6 * 4}.get(r["tile_size"])
-            if expected_tiles:
+            # thread: 24 px (4 x 3 tiles) on 1 worker, 16 px (6 x 4) on 2. Each farm's warm-up
+            # job rendered the scene before, so --tile-costs (on by default) cuts the tiles of
+            # the glass corner further: more tiles than auto's grid.
+            if r["tile_size"] == "auto":
+                grid = 4 * 3 if r["workers"] == "1" else 6 * 4
+                check(tiles > grid, f"{r['key']}: {tiles} tiles, expected more than auto's grid "
+                      f"of {grid} (--tile-costs)")
+            else:
+                expected_tiles = {"16": 6 * 4, "whole": 1}[r["tile_size"]]
                 check(tiles == expected_tiles, f"{r['key']}: {tiles} tiles, expected "
                       f"{expected_tiles}")
             check(abs(float(r["tiles_per_s"]) - tiles / wall) <= 0.02 * tiles / wall + 0.01,
@@ -107,6 +112,11 @@ def main():
             tile_rows = list(csv.DictReader(f))
         check(sum(1 for t in tile_rows if t["key"].startswith("uneven|16|w1|j1|l0")) == 24,
               "tiles.csv.gz does not hold the 24 tiles of uneven|16|w1|l0")
+        # auto's tiles of several sizes still cover the image once.
+        auto_pixels = sum((int(t["x1"]) - int(t["x0"])) * (int(t["y1"]) - int(t["y0"]))
+                          for t in tile_rows if t["key"].startswith("uneven|auto|w2|j1|l0"))
+        check(auto_pixels == 96 * 64, f"the tiles of uneven|auto|w2|l0 cover {auto_pixels} "
+              f"pixels, not 96 x 64")
 
         plots = Path(tmp) / "plots"
         report = plots / "loadtest.md"

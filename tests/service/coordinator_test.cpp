@@ -3,6 +3,7 @@
 // clock, never by sleeping for the timeout. Every wait is bounded.
 #include "server/coordinator.h"
 
+#include <gmock/gmock.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
@@ -14,7 +15,9 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -124,8 +127,10 @@ class FakeWorker {
     return WaitUntilLocked([&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return closed_; });
   }
 
-  // Sends one finished tile, every pixel `value` (float32 RGBA, as the worker would).
-  void SendResult(const v1::TileAssignment& tile, float value, int64_t rgba_bytes = -1) {
+  // Sends one finished tile, every pixel `value` (float32 RGBA, as the worker would), with the
+  // render time a worker would have measured.
+  void SendResult(const v1::TileAssignment& tile, float value, int64_t rgba_bytes = -1,
+                  int64_t render_micros = 0) {
     const int64_t pixels =
         int64_t(tile.rect().x1() - tile.rect().x0()) * (tile.rect().y1() - tile.rect().y0());
     std::vector<float> rgba(size_t(pixels) * 4, value);
@@ -138,6 +143,7 @@ class FakeWorker {
     if (rgba_bytes >= 0) bytes.resize(size_t(rgba_bytes));
     r->set_rgba(bytes);
     r->mutable_rays()->set_primary_rays(pixels);
+    r->set_render_micros(render_micros);
     ASSERT_TRUE(stream_->Write(msg));
   }
   void Send(const v1::AttachRequest& msg) { ASSERT_TRUE(stream_->Write(msg)); }
@@ -915,6 +921,153 @@ TEST_F(DurableCoordinatorTest, AJobWhoseImageWasBeingWrittenIsAssembledAgainAtSt
   EXPECT_EQ(image.pixel(0, 0)[0], 0.25f);
   EXPECT_EQ(image.pixel(15, 7)[0], 0.75f);
   EXPECT_FALSE(fs::exists(data_dir_ / "images" / (id + ".exr.part")));
+}
+
+// --tile-costs: an `auto` job of a scene rendered before is cut by the last render's measured
+// costs, the costliest tiles first; its plan is durable like the job, and the image is the same
+// pixels wherever the tiles' edges fall.
+TEST_F(DurableCoordinatorTest, AnAutoJobRenderedAgainIsCutByTheLastRendersCosts) {
+  Start();
+  std::optional<FakeWorker> worker;
+  worker.emplace(channel_, 2);
+  ASSERT_EQ(worker->WaitRegistered(), "w-1");
+  struct Sent {
+    v1::PixelRect rect;
+    float value;
+  };
+  std::map<int, Sent> sent;  // Of the job being rendered, by tile number.
+  size_t seen = 0;           // The worker's assignments answered so far, over all jobs.
+  // Answers up to `count` tiles as they are assigned: a tile in [0, 32) x [0, 32) took 100 ms
+  // to render, any other 1 ms. Returns their rectangles in the order they were assigned.
+  auto render = [&](size_t count) {
+    std::vector<v1::PixelRect> order;
+    while (order.size() < count) {
+      const auto tiles = worker->WaitAssigned(seen + 1);
+      if (tiles.size() <= seen) break;
+      for (; seen < tiles.size() && order.size() < count; ++seen) {
+        const v1::TileAssignment& t = tiles[seen];
+        const bool hot = t.rect().x0() < 32 && t.rect().y0() < 32;
+        const float value = 0.001f * float(t.tile_index() + 1);
+        sent[t.tile_index()] = {t.rect(), value};
+        worker->SendResult(t, value, -1, hot ? 100'000 : 1'000);
+        order.push_back(t.rect());
+      }
+    }
+    return order;
+  };
+  auto is_hot_cell = [](const v1::PixelRect& r) {
+    return r.x1() - r.x0() == 8 && r.y1() - r.y0() == 8 && r.x0() < 32 && r.y0() < 32;
+  };
+  // 128 x 128 on 2 threads: auto gives 32 px, 16 tiles. The first job has nothing to go by.
+  const std::string first = Submit(128, 128, 0);
+  EXPECT_EQ(Job(first).tile_size(), 32);
+  EXPECT_EQ(Job(first).tiles_total(), 16);
+  EXPECT_EQ(render(16).size(), 16u);
+  ASSERT_EQ(WaitState(first, v1::JOB_STATE_COMPLETED).state(), v1::JOB_STATE_COMPLETED);
+
+  // The second: one thread's share is (15 x 1 + 100) / 2 ms, the limit an eighth of it (7.2 ms),
+  // so the hot tile is cut into quarters (25 ms each) and again into 8-px tiles (6.25 ms).
+  sent.clear();
+  const std::string second = Submit(128, 128, 0);
+  EXPECT_EQ(Job(second).tile_size(), 32);
+  ASSERT_EQ(Job(second).tiles_total(), 15 + 16);
+  const std::vector<v1::PixelRect> before = render(10);
+  ASSERT_EQ(before.size(), 10u);
+  for (const v1::PixelRect& r : before) {
+    EXPECT_TRUE(is_hot_cell(r)) << "not the costliest first: " << r.ShortDebugString();
+  }
+  const absl::Time deadline = absl::Now() + kWait;
+  while (Job(second).tiles_done() < 10 && absl::Now() < deadline) {
+  }
+  ASSERT_EQ(Job(second).tiles_done(), 10);
+
+  // A restart resumes the planned tiles: only those not stored are rendered, with their rects.
+  worker.reset();
+  Restart();
+  EXPECT_EQ(Job(second).tiles_total(), 31);
+  worker.emplace(channel_, 2);
+  seen = 0;
+  const std::vector<v1::PixelRect> after = render(21);
+  ASSERT_EQ(after.size(), 21u);
+  for (size_t i = 0; i < 6; ++i) EXPECT_TRUE(is_hot_cell(after[i])) << i;
+  const v1::JobStatus done = WaitState(second, v1::JOB_STATE_COMPLETED);
+  ASSERT_EQ(done.state(), v1::JOB_STATE_COMPLETED) << done.error();
+  absl::SleepFor(absl::Milliseconds(50));
+  EXPECT_EQ(worker->assigned_count(), 21u) << "a stored tile was assigned again";
+  // Every pixel holds the value sent for the tile that covers it: 31 tiles of three sizes were
+  // assembled in place, none twice, none missing.
+  ASSERT_EQ(sent.size(), 31u);
+  const Image image = Fetch(second);
+  ASSERT_EQ(image.width, 128);
+  int64_t pixels = 0;
+  for (const auto& [index, tile] : sent) {
+    const v1::PixelRect& r = tile.rect;
+    pixels += int64_t(r.x1() - r.x0()) * (r.y1() - r.y0());
+    for (int y = r.y0(); y < r.y1(); ++y) {
+      for (int x = r.x0(); x < r.x1(); ++x) {
+        ASSERT_EQ(image.pixel(x, y)[0], tile.value) << "tile " << index << " at " << x << "," << y;
+      }
+    }
+  }
+  EXPECT_EQ(pixels, 128 * 128);
+}
+
+TEST_F(DurableCoordinatorTest, FixedTileSizesAndTileCostsOffKeepTheGrid) {
+  for (const bool tile_costs : {true, false}) {
+    SCOPED_TRACE(tile_costs);
+    Start([&](CoordinatorOptions& o) { o.tile_costs = tile_costs; });
+    FakeWorker worker(channel_, 2);
+    ASSERT_FALSE(worker.WaitRegistered().empty());
+    const std::string first = Submit(64, 64, 0);
+    size_t seen = 0;
+    while (Job(first).tiles_done() < Job(first).tiles_total()) {
+      const auto tiles = worker.WaitAssigned(seen + 1);
+      ASSERT_GT(tiles.size(), seen);
+      for (; seen < tiles.size(); ++seen) {
+        const bool hot = tiles[seen].rect().x0() == 0 && tiles[seen].rect().y0() == 0;
+        worker.SendResult(tiles[seen], 0.5f, -1, hot ? 100'000 : 1'000);
+      }
+      const absl::Time deadline = absl::Now() + kWait;
+      while (Job(first).tiles_done() < int64_t(seen) && absl::Now() < deadline) {
+      }
+    }
+    ASSERT_EQ(WaitState(first, v1::JOB_STATE_COMPLETED).state(), v1::JOB_STATE_COMPLETED);
+    const int64_t grid = Job(first).tiles_total();
+    EXPECT_EQ(Job(Submit(64, 64, 16)).tiles_total(), 16) << "a fixed tile size was cut";
+    EXPECT_EQ(Job(Submit(64, 64, 0)).tiles_total() > grid, tile_costs);
+    EXPECT_EQ(Job(Submit(64, 72, 0)).tiles_total(), grid + 4) << "another size has no costs";
+    render_.reset();
+    channel_.reset();
+    coordinator_.reset();
+    fs::remove_all(data_dir_);
+  }
+}
+
+// A plan that does not partition the image into tiles of one band each fails its job at start,
+// with the reason, instead of rendering for nothing and failing at assembly.
+TEST_F(DurableCoordinatorTest, AStoredTilePlanThatDoesNotCoverTheImageFailsTheJob) {
+  fs::create_directories(data_dir_);
+  std::string id;
+  {
+    absl::StatusOr<std::unique_ptr<JobStore>> store = OpenSqliteJobStore(data_dir_ / "jobs.db");
+    ASSERT_TRUE(store.ok()) << store.status();
+    JobTable table;
+    JobSpec spec;
+    spec.bundle_digest = std::string(64, 'a');
+    spec.scene_path = "scene.json";
+    spec.settings.width = 16;
+    spec.settings.height = 8;
+    spec.settings.spp = 1;
+    spec.tile_size = 8;
+    spec.tile_plan = {{0, 0, 8, 8}, {8, 0, 16, 4}};  // [8, 16) x [4, 8) is missing.
+    JobRecord job = table.NewRecord(spec, 2, clock_.Now());
+    id = job.id;
+    ASSERT_TRUE((*store)->InsertJob(job).ok());
+  }
+  Start();
+  const v1::JobStatus failed = Job(id);
+  EXPECT_EQ(failed.state(), v1::JOB_STATE_FAILED);
+  EXPECT_THAT(failed.error(), ::testing::HasSubstr("tile plan covers 96 pixels of 128"));
 }
 
 }  // namespace
