@@ -518,14 +518,27 @@ def auto_tile_size(width: int, height: int, threads: int) -> int:
     return min(max(int(largest / 8.0) * 8, 16), 64)
 
 
+def half_point(start: int, length: int, smallest: int) -> int:
+    """Where a side is halved: on the 8-px grid from its start, both parts at least `smallest` px
+    (server/tile_plan.cpp, HalfPoint); start + length when that cannot be."""
+    if length < 2 * smallest:
+        return start + length
+    half = (length // 2 + 7) // 8 * 8
+    if length - half < smallest:
+        half = length // 2 // 8 * 8
+    return start + half
+
+
 def cost_aware_tiles(cmap: CostMap, size: int, threads: int, split: bool,
                      smallest: int = 8, share_fraction: float = 0.125) -> tuple[list, list]:
-    """A policy not built: tiles sized and ordered by the cost a previous frame of the same scene
-    measured (taken here as exactly this cost map, so an upper bound on what it buys).
+    """The coordinator's --tile-costs (server/tile_plan.cpp, PlanTilesByCost): tiles cut and
+    ordered by the costs a previous job of the same scene measured (taken here as exactly this
+    cost map, so an upper bound on what it buys).
 
     With `split`, a tile that would cost more than `share_fraction` of one thread's share of the
     frame is cut into quarters, again and again down to `smallest` px. Then the costliest tile
-    goes first (longest processing time first), so no expensive tile starts late."""
+    goes first (longest processing time first), so no expensive tile starts late. Without it
+    (ordering alone, not built), only the order changes."""
     share_us = cmap.total_us / max(threads, 1)
     rects = centre_out(cmap, size)
     if split:
@@ -534,9 +547,8 @@ def cost_aware_tiles(cmap: CostMap, size: int, threads: int, split: bool,
         while stack:
             x0, y0, x1, y1 = stack.pop()
             w, h = x1 - x0, y1 - y0
-            # A side is halved (on the 8-px grid) only when both halves keep `smallest` px.
-            xm = x0 + (w // 2 + 7) // 8 * 8 if w >= 2 * smallest else x1
-            ym = y0 + (h // 2 + 7) // 8 * 8 if h >= 2 * smallest else y1
+            xm = half_point(x0, w, smallest)
+            ym = half_point(y0, h, smallest)
             if cmap.rect_cost(x0, y0, x1, y1) <= share_fraction * share_us or \
                     (xm == x1 and ym == y1):
                 out.append((x0, y0, x1, y1))
@@ -696,7 +708,7 @@ def main() -> int:
                     (f"auto ({auto})", auto, tile_costs_in_order(big, auto)),
                     (f"auto ({auto}), costliest first", auto,
                      cost_aware_tiles(big, auto, workers, split=False)),
-                    (f"auto ({auto}), slow tiles split, costliest first", auto,
+                    (f"auto ({auto}), --tile-costs", auto,
                      cost_aware_tiles(big, auto, workers, split=True))]
                 for label, size, (costs, rects) in layouts:
                     tile_bytes = [(r[2] - r[0]) * (r[3] - r[1]) * 8 for r in rects]
@@ -820,14 +832,14 @@ def main() -> int:
                         color=colour, label=f"{latency} ms")
                 policies = [e for e in extrapolation if e["workers"] == workers and
                             e["latency_ms"] == latency and e["policy"]]
-                if policies:  # The split policy (the last one), a star at its base size.
+                if policies:  # --tile-costs (the last one), a star at its base size.
                     ax.plot([policies[-1]["size"]], [policies[-1]["efficiency"]], "*",
                             color=colour, markersize=12)
             ax.set_xscale("log", base=2)
             ax.set_ylim(0, 1.05)
             ax.set_xlabel("tile size (px)")
             ax.set_ylabel("parallel efficiency (ideal / simulated)")
-            ax.set_title(f"{workers} workers, 4K frame (simulated; star: slow tiles split)",
+            ax.set_title(f"{workers} workers, 4K frame (simulated; star: --tile-costs)",
                          fontsize=9)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
@@ -1028,12 +1040,13 @@ def write_report(path, notes, matrix, rows, summary, params, validation, extrapo
     if extrapolation:
         lines += ["## Past this machine (simulated)", "",
                   "![extrapolation](" + rel(plots / "loadtest_extrapolation.png") + ")", "",
-                  "The row \"auto (N)\" is the coordinator's rule at that thread count. The "
-                  "two rows after it are a policy not built, which uses the tile costs of a "
-                  "previous frame of the same scene (here exactly this frame's, so a bound): "
-                  "auto's tiles with the costliest first, and then also with every tile that "
-                  "costs more than an eighth of one thread's share of the frame split into "
-                  "quarters, down to 8 px. "
+                  "The row \"auto (N)\" is the coordinator's rule at that thread count for "
+                  "the first job of a scene. The two rows after it use the tile costs of a "
+                  "previous job of the same scene (here exactly this frame's, so a bound): "
+                  "auto's tiles with the costliest first (not built), and then what "
+                  "`--tile-costs on` (the default) does, every tile that costs more than an "
+                  "eighth of one thread's share of the frame also split into quarters, down "
+                  "to 8 px. "
                   "\"vs best fixed\" is the simulated time over the best fixed size's.", "",
                   "| workers | latency | tile | tiles | simulated s | ideal s | efficiency | "
                   "vs best fixed | coordinator busy |", "|---|---|---|---|---|---|---|---|---|"]
