@@ -139,7 +139,7 @@ TEST(ConfinementSubmit, AMeshOutsideTheSceneFailsAlikeWhetherOrNotItExists) {
   std::string job_errors[2], cli_outputs[2];
   int i = 0;
   for (const std::string name : {"secret.obj", "absent.obj"}) {
-    for (const std::string written : {(outside / name).string(), "../outside/" + name}) {
+    for (const std::string& written : {(outside / name).string(), "../outside/" + name}) {
       const std::string scene = absl::StrCat(
           R"({"camera": {"eye": [0, 0, 5], "look_at": [0, 0, 0]},
               "materials": {"white": {"diffuse": 0.8}},

@@ -697,6 +697,17 @@ class DurableCoordinatorTest : public CoordinatorTest {
       if (configure) configure(o);
     });
   }
+  // A 16 x 8 job in two tiles of 8 px, as a coordinator would have stored it.
+  static JobSpec TwoTileSpec() {
+    JobSpec spec;
+    spec.bundle_digest = std::string(64, 'a');
+    spec.scene_path = "scene.json";
+    spec.settings.width = 16;
+    spec.settings.height = 8;
+    spec.settings.spp = 1;
+    spec.tile_size = 8;
+    return spec;
+  }
   void Restart() {
     render_.reset();
     channel_.reset();
@@ -891,13 +902,7 @@ TEST_F(DurableCoordinatorTest, AJobWhoseImageWasBeingWrittenIsAssembledAgainAtSt
     absl::StatusOr<std::unique_ptr<JobStore>> store = OpenSqliteJobStore(data_dir_ / "jobs.db");
     ASSERT_TRUE(store.ok()) << store.status();
     JobTable table;
-    JobSpec spec;
-    spec.bundle_digest = std::string(64, 'a');
-    spec.scene_path = "scene.json";
-    spec.settings.width = 16;
-    spec.settings.height = 8;
-    spec.settings.spp = 1;
-    spec.tile_size = 8;
+    JobSpec spec = TwoTileSpec();
     spec.format = ImageFormat::kExr;
     JobRecord job = table.NewRecord(spec, 2, clock_.Now());
     job.state = JobState::kRunning;
@@ -1052,13 +1057,7 @@ TEST_F(DurableCoordinatorTest, AStoredTilePlanThatDoesNotCoverTheImageFailsTheJo
     absl::StatusOr<std::unique_ptr<JobStore>> store = OpenSqliteJobStore(data_dir_ / "jobs.db");
     ASSERT_TRUE(store.ok()) << store.status();
     JobTable table;
-    JobSpec spec;
-    spec.bundle_digest = std::string(64, 'a');
-    spec.scene_path = "scene.json";
-    spec.settings.width = 16;
-    spec.settings.height = 8;
-    spec.settings.spp = 1;
-    spec.tile_size = 8;
+    JobSpec spec = TwoTileSpec();
     spec.tile_plan = {{0, 0, 8, 8}, {8, 0, 16, 4}};  // [8, 16) x [4, 8) is missing.
     JobRecord job = table.NewRecord(spec, 2, clock_.Now());
     id = job.id;
