@@ -53,6 +53,20 @@ int FindHash(const std::vector<std::string>& hashes, const std::string& hash) {
 
 }  // namespace
 
+std::string_view RoleName(Role role) {
+  switch (role) {
+    case Role::kUser:
+      return "user";
+    case Role::kViewer:
+      return "viewer";
+    case Role::kAdmin:
+      return "admin";
+    case Role::kWorker:
+      return "worker";
+  }
+  return "?";
+}
+
 absl::StatusOr<std::vector<UserEntry>> ParseUsers(std::string_view json) {
   nlohmann::json doc = nlohmann::json::parse(json, nullptr, /*allow_exceptions=*/false);
   if (doc.is_discarded()) return absl::InvalidArgumentError("not valid JSON");
@@ -77,11 +91,11 @@ absl::StatusOr<std::vector<UserEntry>> ParseUsers(std::string_view json) {
     entry.name = u["name"].get<std::string>();
     const nlohmann::json role_value = u.value("role", nlohmann::json("user"));
     const std::string role = role_value.is_string() ? role_value.get<std::string>() : "";
-    if (role != "user" && role != "admin") {
+    if (role != "user" && role != "viewer" && role != "admin") {
       return absl::InvalidArgumentError(
-          absl::StrCat(field, ".role: must be \"user\" or \"admin\""));
+          absl::StrCat(field, ".role: must be \"user\", \"viewer\" or \"admin\""));
     }
-    entry.role = role == "admin" ? Role::kAdmin : Role::kUser;
+    entry.role = role == "admin" ? Role::kAdmin : role == "viewer" ? Role::kViewer : Role::kUser;
     if (!u.contains("token_sha256") || !u["token_sha256"].is_string() ||
         !rpc::IsHexDigest(u["token_sha256"].get<std::string>())) {
       return absl::InvalidArgumentError(
@@ -197,6 +211,13 @@ absl::StatusOr<Principal> Authenticator::Authenticate(
             : absl::StrCat(api_name, ": a worker credential cannot call the client API"));
   }
   return *who;
+}
+
+absl::StatusOr<Principal> Authenticator::AuthenticateUserToken(std::string_view token) const {
+  const std::string header = "Bearer " + std::string(token);
+  const std::multimap<grpc::string_ref, grpc::string_ref> metadata = {
+      {grpc::string_ref("authorization"), grpc::string_ref(header)}};
+  return Authenticate(metadata, /*peer_certificate_verified=*/false, Api::kClient);
 }
 
 absl::StatusOr<Principal> Authenticator::Authenticate(const grpc::CallbackServerContext& context,

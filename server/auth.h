@@ -24,13 +24,19 @@
 namespace tilecast::server {
 
 enum class Api { kClient, kWorker };  // RenderService, WorkerService.
-enum class Role { kUser, kAdmin, kWorker };
+// kUser: submits jobs and sees and changes its own. kViewer: sees every job and worker and
+// changes nothing (a farm's monitor screen). kAdmin: sees and changes everything.
+enum class Role { kUser, kViewer, kAdmin, kWorker };
 
 struct Principal {
   std::string name;  // The user's name; "worker" for workers; "" with --no-auth.
   Role role = Role::kUser;
   bool admin() const { return role == Role::kAdmin; }
+  bool sees_every_job() const { return role == Role::kAdmin || role == Role::kViewer; }
+  bool read_only() const { return role == Role::kViewer; }
 };
+
+std::string_view RoleName(Role role);  // "user", "viewer", "admin", "worker".
 
 struct UserEntry {
   std::string name;
@@ -64,6 +70,8 @@ class Authenticator {
       const std::multimap<grpc::string_ref, grpc::string_ref>& metadata,
       bool peer_certificate_verified, Api api) const;
   absl::StatusOr<Principal> Authenticate(const grpc::CallbackServerContext& context, Api api) const;
+  // A user's token as the web dashboard's login receives it (same rules as RenderService).
+  absl::StatusOr<Principal> AuthenticateUserToken(std::string_view token) const;
 
  private:
   Authenticator() = default;

@@ -349,6 +349,8 @@ void Coordinator::Impl::OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& mes
       switch (message.kind_case()) {
         case v1::AttachRequest::kHeartbeat:
           record.counters = message.heartbeat().counters();
+          record.cached_bundles.assign(message.heartbeat().cached_bundles().begin(),
+                                       message.heartbeat().cached_bundles().end());
           break;
         case v1::AttachRequest::kResults:
           AcceptResultsLocked(record, number, *message.mutable_results(), &accepted, &sends);
@@ -626,7 +628,9 @@ void Coordinator::Impl::StoreTiles(std::vector<AcceptedTile>& accepted) {
   }
   for (AcceptedTile& tile : accepted) {
     if (!tile.stored.ok()) continue;
-    for (const auto& watcher : tile.preview_watchers) watcher->AddTile(tile.rect, tile.rgba);
+    for (const auto& watcher : tile.preview_watchers) {
+      watcher->AddTile(tile.rect, tile.rgba, tile.worker_id, tile.render_micros);
+    }
   }
 }
 
@@ -653,6 +657,16 @@ void Coordinator::Impl::CountStoredLocked(std::vector<AcceptedTile>& accepted, S
       PersistLocked(*job);
     }
     ++job->tiles_done;
+    // A replaying watcher that registered after this tile was accepted may have read the store
+    // before the tile was in it: it gets the copy here (rare, and at most once per such tile).
+    auto [wb, we] = watchers_.equal_range(job->number);
+    for (auto it = wb; it != we; ++it) {
+      const std::shared_ptr<Watcher>& watcher = it->second.watcher;
+      if (watcher->replay && std::find(tile.preview_watchers.begin(), tile.preview_watchers.end(),
+                                       watcher) == tile.preview_watchers.end()) {
+        watcher->AddTile(tile.rect, tile.rgba, tile.worker_id, tile.render_micros);
+      }
+    }
     RecordTileCostLocked(*job, tile.rect, tile.render_micros);
     stats_.set_tiles_completed(stats_.tiles_completed() + 1);
     tile_latency_.Observe(absl::ToDoubleSeconds(tile.latency));

@@ -78,23 +78,32 @@ class WorkerConn final : public grpc::ServerBidiReactor<v1::AttachRequest, v1::A
 class Watcher final : public grpc::ServerWriteReactor<v1::WatchJobResponse>,
                       public std::enable_shared_from_this<Watcher> {
  public:
+  // `replay`: with include_tiles, the job's stored tiles go out first, a page per message.
   static std::shared_ptr<Watcher> Create(Coordinator::Impl* impl, JobNumber job, bool include_tiles,
-                                         absl::Duration interval);
-  // Writes the snapshot unless a write is in flight (the next tick retries).
+                                         bool replay, absl::Duration interval);
+  // Writes the snapshot unless a write is in flight (the next tick retries). While a replay
+  // is pending, each snapshot carries its next page (read from the store on the caller's
+  // thread, the ticker); a job that ended ends the replay, as its tiles are being dropped.
   void Offer(const v1::JobStatus& status, bool terminal) ABSL_LOCKS_EXCLUDED(mu_);
-  // Queues a copy of a finished tile for the next snapshot (called outside Impl::mu_).
-  void AddTile(const TileRect& rect, const std::string& rgba) ABSL_LOCKS_EXCLUDED(mu_);
+  // Queues a copy of a finished tile for the next snapshot (called outside Impl::mu_, except for
+  // the rare tile accepted before a replaying watcher registered and stored after its replay
+  // read the store: see CountStoredLocked).
+  void AddTile(const TileRect& rect, const std::string& rgba, const std::string& worker_id,
+               int64_t render_micros) ABSL_LOCKS_EXCLUDED(mu_);
   void Fail(const grpc::Status& status) ABSL_LOCKS_EXCLUDED(mu_);
 
   const JobNumber job;
   const bool include_tiles;
+  const bool replay;
   const absl::Duration interval;
 
  private:
-  Watcher(Coordinator::Impl* impl, JobNumber job, bool include_tiles, absl::Duration interval);
+  Watcher(Coordinator::Impl* impl, JobNumber job, bool include_tiles, bool replay,
+          absl::Duration interval);
   void OnWriteDone(bool ok) override ABSL_LOCKS_EXCLUDED(mu_);
   void OnCancel() override ABSL_LOCKS_EXCLUDED(mu_);
   void OnDone() override;
+  bool ReplayPending() ABSL_LOCKS_EXCLUDED(mu_);
 
   Coordinator::Impl* const impl_;
   std::shared_ptr<Watcher> self_;  // The reactor's own reference; dropped in OnDone.
@@ -106,6 +115,8 @@ class Watcher final : public grpc::ServerWriteReactor<v1::WatchJobResponse>,
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
   bool terminal_sent_ ABSL_GUARDED_BY(mu_) = false;
   bool cancelled_ ABSL_GUARDED_BY(mu_) = false;  // OnCancel ran.
+  bool replay_pending_ ABSL_GUARDED_BY(mu_) = false;
+  int32_t replay_after_ ABSL_GUARDED_BY(mu_) = -1;  // Last tile index replayed.
 };
 
 class RenderServiceImpl final : public v1::RenderService::CallbackService {
@@ -130,6 +141,9 @@ class RenderServiceImpl final : public v1::RenderService::CallbackService {
   grpc::ServerUnaryReactor* CancelJob(grpc::CallbackServerContext* context,
                                       const v1::CancelJobRequest* request,
                                       v1::CancelJobResponse* response) override;
+  grpc::ServerUnaryReactor* SetJobPriority(grpc::CallbackServerContext* context,
+                                           const v1::SetJobPriorityRequest* request,
+                                           v1::SetJobPriorityResponse* response) override;
   grpc::ServerWriteReactor<v1::FetchImageResponse>* FetchImage(
       grpc::CallbackServerContext* context, const v1::FetchImageRequest* request) override;
   grpc::ServerUnaryReactor* ListWorkers(grpc::CallbackServerContext* context,
@@ -173,8 +187,8 @@ class Coordinator::Impl {
   }
 
   // Client-facing operations, each returning the status the RPC finishes with.
-  // `caller` (server/auth.h) sees only its own jobs (all of them if admin) and its own blobs:
-  // anything else answers as if it did not exist.
+  // `caller` (server/auth.h) sees only its own jobs (all of them if admin or viewer) and its
+  // own blobs: anything else answers as if it did not exist. A viewer changes nothing.
   absl::Status FindMissingBlobs(const Principal& caller, const v1::FindMissingBlobsRequest& request,
                                 v1::FindMissingBlobsResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
   absl::Status SubmitJob(const Principal& caller, const v1::SubmitJobRequest& request,
@@ -185,6 +199,8 @@ class Coordinator::Impl {
                         v1::ListJobsResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
   absl::Status CancelJob(const Principal& caller, const v1::CancelJobRequest& request,
                          v1::CancelJobResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status SetJobPriority(const Principal& caller, const v1::SetJobPriorityRequest& request,
+                              v1::SetJobPriorityResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
   absl::Status ListWorkers(v1::ListWorkersResponse* response) ABSL_LOCKS_EXCLUDED(mu_);
   // Validates and resolves the image of a COMPLETED job.
   absl::StatusOr<std::filesystem::path> ImagePath(const Principal& caller,
@@ -215,6 +231,11 @@ class Coordinator::Impl {
   void RemoveWatcher(const Watcher* watcher) ABSL_LOCKS_EXCLUDED(mu_);
   bool HasJob(const Principal& caller, const std::string& job_id, JobNumber* number)
       ABSL_LOCKS_EXCLUDED(mu_);
+  // A replaying watcher's next page of stored tiles (JobStore::ReadTilePage).
+  absl::StatusOr<bool> ReadTilePage(JobNumber job, int32_t after_index, int64_t max_bytes,
+                                    const JobStore::TilePageFunction& tile) {
+    return store_->ReadTilePage(job, after_index, max_bytes, tile);
+  }
 
   // Worker stream events (from the conn's reactor callbacks).
   void OnWorkerMessage(WorkerConn* conn, v1::AttachRequest& message) ABSL_LOCKS_EXCLUDED(mu_);
@@ -234,6 +255,7 @@ class Coordinator::Impl {
     std::set<JobNumber> known_jobs;
     int64_t tiles_credited = 0;
     v1::WorkerCounters counters;
+    std::vector<std::string> cached_bundles;  // From the latest heartbeat.
     absl::Time connect_time;
     absl::Time last_seen;
   };
@@ -324,6 +346,11 @@ class Coordinator::Impl {
   // The job if `caller` may see it (its owner, or an admin); nullptr otherwise, so another
   // user's job is indistinguishable from one that does not exist.
   JobRecord* FindVisibleLocked(const Principal& caller, std::string_view job_id)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // The job if `caller` may change it (`doing`, e.g. "cancel"): NOT_FOUND as above, and
+  // PERMISSION_DENIED for a viewer, who sees every job and changes none.
+  absl::StatusOr<JobRecord*> FindChangeableLocked(const Principal& caller, std::string_view job_id,
+                                                  std::string_view doing)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Whether `caller` uploaded the stored blob (or, with --no-auth, whether it is stored).
   bool BlobVisibleLocked(const Principal& caller, const std::string& digest)

@@ -23,6 +23,9 @@ namespace tilecast::server {
 
 namespace fs = std::filesystem;
 
+constexpr int kMinPriority = -100;
+constexpr int kMaxPriority = 100;
+
 // ---- Blobs -------------------------------------------------------------------------------
 
 bool Coordinator::Impl::BlobVisibleLocked(const Principal& caller, const std::string& digest) {
@@ -220,8 +223,9 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
                                                      " tiles exceed the limit of ",
                                                      options_.max_tiles_per_job, " per job"));
   }
-  if (request.priority() < -100 || request.priority() > 100) {
-    return absl::InvalidArgumentError("priority: must be in [-100, 100]");
+  if (request.priority() < kMinPriority || request.priority() > kMaxPriority) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("priority: must be in [", kMinPriority, ", ", kMaxPriority, "]"));
   }
   spec->priority = request.priority();
   absl::StatusOr<ImageFormat> format = wire::FromProto(request.format());
@@ -463,6 +467,7 @@ void Coordinator::Impl::FillStatusLocked(const JobRecord& job, v1::JobStatus* st
   st->set_bundle_digest(job.spec.bundle_digest);
   st->set_scene_path(job.spec.scene_path);
   st->set_label(job.spec.label);
+  st->set_owner(job.owner);
   st->set_tiles_total(job.tiles_total);
   st->set_tiles_done(job.tiles_done);
   st->set_tiles_in_flight(scheduler_.TilesInFlight(job.number));
@@ -495,7 +500,21 @@ void Coordinator::Impl::FillStatusLocked(const JobRecord& job, v1::JobStatus* st
 
 JobRecord* Coordinator::Impl::FindVisibleLocked(const Principal& caller, std::string_view job_id) {
   JobRecord* job = jobs_.Find(job_id);
-  if (job == nullptr || (!caller.admin() && job->owner != caller.name)) return nullptr;
+  if (job == nullptr || (!caller.sees_every_job() && job->owner != caller.name)) return nullptr;
+  return job;
+}
+
+absl::StatusOr<JobRecord*> Coordinator::Impl::FindChangeableLocked(const Principal& caller,
+                                                                   std::string_view job_id,
+                                                                   std::string_view doing) {
+  JobRecord* job = FindVisibleLocked(caller, job_id);
+  if (job == nullptr)
+    return absl::NotFoundError(absl::StrCat("job_id: no job \"", std::string(job_id), "\""));
+  if (caller.read_only()) {
+    return absl::PermissionDeniedError(absl::StrCat("job_id: user \"", caller.name,
+                                                    "\" is a viewer and may not ",
+                                                    std::string(doing), " ", job->id));
+  }
   return job;
 }
 
@@ -554,7 +573,7 @@ absl::Status Coordinator::Impl::ListJobs(const Principal& caller,
     if (state_mask != 0 && (state_mask & (uint32_t(1) << wire::ToProto(job.state))) == 0) {
       return true;
     }
-    if (!caller.admin() && job.owner != caller.name) return true;
+    if (!caller.sees_every_job() && job.owner != caller.name) return true;
     if (int(page.size()) == page_size) {
       // One more matches: the next page starts with it.
       response->set_next_page_token(PageToken(job.number + 1, state_mask));
@@ -611,15 +630,44 @@ absl::Status Coordinator::Impl::CancelJob(const Principal& caller,
   Sends sends;
   {
     MutexLock lock(&mu_);
-    JobRecord* job = FindVisibleLocked(caller, request.job_id());
-    if (job == nullptr) {
-      return absl::NotFoundError(absl::StrCat("job_id: no job \"", request.job_id(), "\""));
-    }
+    absl::StatusOr<JobRecord*> found = FindChangeableLocked(caller, request.job_id(), "cancel");
+    if (!found.ok()) return found.status();
+    JobRecord* job = *found;
     if (absl::Status s = CheckTransition(job->state, JobState::kCancelled); !s.ok()) {
       return absl::FailedPreconditionError(absl::StrCat("job_id: ", job->id, " ", s.message()));
     }
     EndJobLocked(*job, JobState::kCancelled, "", &sends);
     PumpLocked(options_.clock(), &sends);  // Its workers take other jobs' tiles.
+    FillStatusLocked(*job, response->mutable_status());
+  }
+  sends.Flush();
+  return absl::OkStatus();
+}
+
+absl::Status Coordinator::Impl::SetJobPriority(const Principal& caller,
+                                               const v1::SetJobPriorityRequest& request,
+                                               v1::SetJobPriorityResponse* response) {
+  if (request.priority() < kMinPriority || request.priority() > kMaxPriority) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("priority: must be in [", kMinPriority, ", ", kMaxPriority, "]"));
+  }
+  Sends sends;
+  {
+    MutexLock lock(&mu_);
+    absl::StatusOr<JobRecord*> found =
+        FindChangeableLocked(caller, request.job_id(), "change the priority of");
+    if (!found.ok()) return found.status();
+    JobRecord* job = *found;
+    if (IsTerminal(job->state)) {
+      return absl::FailedPreconditionError(absl::StrCat("job_id: ", job->id, " is ",
+                                                        JobStateName(job->state),
+                                                        "; only a job that has not ended has a "
+                                                        "priority to change"));
+    }
+    job->spec.priority = request.priority();
+    scheduler_.SetPriority(job->number, request.priority());
+    PersistLocked(*job);
+    PumpLocked(options_.clock(), &sends);  // Idle workers may now take this job's tiles.
     FillStatusLocked(*job, response->mutable_status());
   }
   sends.Flush();
@@ -643,6 +691,22 @@ absl::StatusOr<fs::path> Coordinator::Impl::ImagePath(const Principal& caller,
 
 absl::Status Coordinator::Impl::ListWorkers(v1::ListWorkersResponse* response) {
   MutexLock lock(&mu_);
+  // Which scene each cached bundle is, from the newest job that rendered it.
+  std::map<std::string, std::string> scene_of;
+  for (const auto& [n, worker] : workers_) {
+    for (const std::string& digest : worker.cached_bundles) scene_of.emplace(digest, "");
+  }
+  size_t named = 0;
+  if (!scene_of.empty()) {
+    jobs_.VisitNewestFirst(std::numeric_limits<uint64_t>::max(), [&](const JobRecord& job) {
+      auto it = scene_of.find(job.spec.bundle_digest);
+      if (it != scene_of.end() && it->second.empty()) {
+        it->second = absl::StrCat(job.spec.scene_path, "@", job.spec.bundle_digest.substr(0, 12));
+        ++named;
+      }
+      return named < scene_of.size();
+    });
+  }
   for (const auto& [n, worker] : workers_) {
     auto* w = response->add_workers();
     w->set_worker_id(worker.id);
@@ -654,6 +718,10 @@ absl::Status Coordinator::Impl::ListWorkers(v1::ListWorkersResponse* response) {
     w->set_window(scheduler_.Window(n));
     w->set_tiles_credited(worker.tiles_credited);
     *w->mutable_counters() = worker.counters;
+    for (const std::string& digest : worker.cached_bundles) {
+      const std::string& scene = scene_of[digest];
+      w->add_cached_scenes(scene.empty() ? digest : scene);
+    }
     *w->mutable_connect_time() = wire::ToProto(worker.connect_time);
     *w->mutable_last_seen_time() = wire::ToProto(worker.last_seen);
   }

@@ -283,17 +283,25 @@ void WorkerConn::OnDone() {
 
 // ---- Watcher ------------------------------------------------------------------------------
 
-Watcher::Watcher(Coordinator::Impl* impl, JobNumber job_number, bool tiles, absl::Duration every)
-    : job(job_number), include_tiles(tiles), interval(every), impl_(impl) {}
+Watcher::Watcher(Coordinator::Impl* impl, JobNumber job_number, bool tiles, bool replay_tiles,
+                 absl::Duration every)
+    : job(job_number),
+      include_tiles(tiles),
+      replay(tiles && replay_tiles),
+      interval(every),
+      impl_(impl) {
+  replay_pending_ = replay;
+}
 
 std::shared_ptr<Watcher> Watcher::Create(Coordinator::Impl* impl, JobNumber job, bool include_tiles,
-                                         absl::Duration interval) {
-  std::shared_ptr<Watcher> watcher(new Watcher(impl, job, include_tiles, interval));
+                                         bool replay, absl::Duration interval) {
+  std::shared_ptr<Watcher> watcher(new Watcher(impl, job, include_tiles, replay, interval));
   watcher->self_ = watcher;
   return watcher;
 }
 
-void Watcher::AddTile(const TileRect& rect, const std::string& rgba) {
+void Watcher::AddTile(const TileRect& rect, const std::string& rgba, const std::string& worker_id,
+                      int64_t render_micros) {
   MutexLock lock(&mu_);
   constexpr size_t kMaxPreviewBytes = 4 << 20;
   if (finished_ || rgba.size() > kMaxPreviewBytes) return;
@@ -304,16 +312,51 @@ void Watcher::AddTile(const TileRect& rect, const std::string& rgba) {
   v1::TilePixels& t = preview_.emplace_back();
   *t.mutable_rect() = wire::ToProto(rect);
   t.set_rgba(rgba);
+  t.set_worker_id(worker_id);
+  t.set_render_micros(render_micros);
   preview_bytes_ += rgba.size();
 }
 
 void Watcher::Offer(const v1::JobStatus& status, bool terminal) {
+  constexpr int64_t kMaxReplayBytes = 4 << 20;
   v1::WatchJobResponse* out = nullptr;
+  std::vector<v1::TilePixels> page;
+  int32_t last_replayed = -1;
+  bool more = false;
+  {
+    MutexLock lock(&mu_);
+    if (writing_ || finished_ || terminal_sent_) return;
+    if (terminal) replay_pending_ = false;
+    last_replayed = replay_after_;
+  }
+  // Offers come from the ticker alone, so no other Offer moves the replay meanwhile.
+  if (!terminal && ReplayPending()) {
+    absl::StatusOr<bool> read =
+        impl_->ReadTilePage(job, last_replayed, kMaxReplayBytes,
+                            [&](int32_t index, const TileRect& rect, std::string_view worker_id,
+                                std::string_view pixels) {
+                              v1::TilePixels& t = page.emplace_back();
+                              *t.mutable_rect() = wire::ToProto(rect);
+                              t.set_rgba(std::string(pixels));
+                              t.set_worker_id(std::string(worker_id));
+                              last_replayed = index;
+                            });
+    if (read.ok()) {
+      more = *read;
+    } else {
+      spdlog::warn("event=watch_replay_error error=\"{}\"", std::string(read.status().message()));
+    }
+  }
   {
     MutexLock lock(&mu_);
     if (writing_ || finished_ || terminal_sent_) return;
     out_.Clear();
     *out_.mutable_status() = status;
+    if (replay_pending_) {
+      for (auto& t : page) *out_.add_tiles() = std::move(t);
+      replay_after_ = last_replayed;
+      replay_pending_ = more;
+    }
     for (auto& t : preview_) *out_.add_tiles() = std::move(t);
     preview_.clear();
     preview_bytes_ = 0;
@@ -322,6 +365,11 @@ void Watcher::Offer(const v1::JobStatus& status, bool terminal) {
     out = &out_;  // Not touched again until OnWriteDone clears writing_.
   }
   StartWrite(out);
+}
+
+bool Watcher::ReplayPending() {
+  MutexLock lock(&mu_);
+  return replay_pending_;
 }
 
 void Watcher::Fail(const grpc::Status& status) {
@@ -363,19 +411,34 @@ void Watcher::OnDone() {
   self_.reset();  // May delete this.
 }
 
+namespace {
+
+// Viewers (server/auth.h) watch; they upload nothing and submit nothing.
+absl::StatusOr<Principal> MayWrite(absl::StatusOr<Principal> caller, const char* rpc) {
+  if (caller.ok() && caller->read_only()) {
+    return absl::PermissionDeniedError(absl::StrCat(
+        rpc, ": user \"", caller->name, "\" is a viewer and may not upload files or submit jobs"));
+  }
+  return caller;
+}
+
+}  // namespace
+
 // ---- RenderService ------------------------------------------------------------------------
 
 grpc::ServerUnaryReactor* RenderServiceImpl::FindMissingBlobs(
     grpc::CallbackServerContext* context, const v1::FindMissingBlobsRequest* request,
     v1::FindMissingBlobsResponse* response) {
-  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
+  absl::StatusOr<Principal> caller =
+      MayWrite(impl_->Authenticate(*context, Api::kClient), "FindMissingBlobs");
   if (!caller.ok()) return FinishUnary(context, caller.status());
   return FinishUnary(context, impl_->FindMissingBlobs(*caller, *request, response));
 }
 
 grpc::ServerReadReactor<v1::UploadBlobRequest>* RenderServiceImpl::UploadBlob(
     grpc::CallbackServerContext* context, v1::UploadBlobResponse* response) {
-  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
+  absl::StatusOr<Principal> caller =
+      MayWrite(impl_->Authenticate(*context, Api::kClient), "UploadBlob");
   if (!caller.ok())
     return new Refused<grpc::ServerReadReactor<v1::UploadBlobRequest>>(caller.status());
   return new UploadReader(impl_, *std::move(caller), response);
@@ -384,7 +447,8 @@ grpc::ServerReadReactor<v1::UploadBlobRequest>* RenderServiceImpl::UploadBlob(
 grpc::ServerUnaryReactor* RenderServiceImpl::SubmitJob(grpc::CallbackServerContext* context,
                                                        const v1::SubmitJobRequest* request,
                                                        v1::SubmitJobResponse* response) {
-  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
+  absl::StatusOr<Principal> caller =
+      MayWrite(impl_->Authenticate(*context, Api::kClient), "SubmitJob");
   if (!caller.ok()) return FinishUnary(context, caller.status());
   absl::Status s;
   try {
@@ -410,8 +474,8 @@ grpc::ServerWriteReactor<v1::WatchJobResponse>* RenderServiceImpl::WatchJob(
   JobNumber number = 0;
   const bool found = impl_->HasJob(*caller, request->job_id(), &number);
   const int ms = request->interval_ms() == 0 ? 200 : std::clamp(request->interval_ms(), 20, 10000);
-  std::shared_ptr<Watcher> watcher =
-      Watcher::Create(impl_, number, request->include_tiles(), absl::Milliseconds(ms));
+  std::shared_ptr<Watcher> watcher = Watcher::Create(
+      impl_, number, request->include_tiles(), request->replay_tiles(), absl::Milliseconds(ms));
   if (!found) {
     watcher->Fail(grpc::Status(grpc::StatusCode::NOT_FOUND,
                                absl::StrCat("job_id: no job \"", request->job_id(), "\"")));
@@ -444,6 +508,19 @@ grpc::ServerUnaryReactor* RenderServiceImpl::CancelJob(grpc::CallbackServerConte
   if (!caller.ok()) return FinishUnary(context, caller.status());
   absl::Status s = impl_->CancelJob(*caller, *request, response);
   if (s.ok()) spdlog::info("event=job_cancel_requested job={}", request->job_id());
+  return FinishUnary(context, s);
+}
+
+grpc::ServerUnaryReactor* RenderServiceImpl::SetJobPriority(
+    grpc::CallbackServerContext* context, const v1::SetJobPriorityRequest* request,
+    v1::SetJobPriorityResponse* response) {
+  absl::StatusOr<Principal> caller = impl_->Authenticate(*context, Api::kClient);
+  if (!caller.ok()) return FinishUnary(context, caller.status());
+  absl::Status s = impl_->SetJobPriority(*caller, *request, response);
+  if (s.ok()) {
+    spdlog::info("event=job_priority_set job={} priority={}", request->job_id(),
+                 request->priority());
+  }
   return FinishUnary(context, s);
 }
 

@@ -62,6 +62,13 @@ class JobStore {
   using TileRowFunction =
       std::function<absl::Status(const TileRect& rect, std::string_view pixels)>;
   virtual absl::Status ReadTiles(uint64_t job, const TileRowFunction& row) = 0;
+  // One page of the job's stored tiles by index, for a watcher that joins late: tiles with an
+  // index above `after_index`, in index order, until `max_bytes` of pixels were passed (at
+  // least one tile). Returns whether more tiles follow the last one passed.
+  using TilePageFunction = std::function<void(int32_t index, const TileRect& rect,
+                                              std::string_view worker_id, std::string_view pixels)>;
+  virtual absl::StatusOr<bool> ReadTilePage(uint64_t job, int32_t after_index, int64_t max_bytes,
+                                            const TilePageFunction& tile) = 0;
   // Drops a job's tiles (once its image is written, or it was cancelled or failed).
   virtual absl::Status DeleteTiles(uint64_t job) = 0;
   // Drops the job and its tiles (retention).

@@ -10,6 +10,7 @@
 //   blob_users(digest, user, PRIMARY KEY (digest, user))
 #include <sqlite3.h>
 
+#include <functional>
 #include <map>
 #include <mutex>
 #include <utility>
@@ -289,40 +290,47 @@ class SqliteJobStore final : public JobStore {
 
   absl::Status ReadTiles(uint64_t job, const TileRowFunction& row) override
       ABSL_LOCKS_EXCLUDED(mu_) {
-    // A connection of its own: WAL lets it read a consistent snapshot while tiles of other
-    // jobs keep being written on the main connection.
-    sqlite3* reader = nullptr;
-    if (sqlite3_open_v2(file_.string().c_str(), &reader, SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX,
-                        nullptr) != SQLITE_OK) {
-      std::string text = reader != nullptr ? sqlite3_errmsg(reader) : "out of memory";
-      sqlite3_close_v2(reader);
-      return absl::UnavailableError(
-          absl::StrCat("job store ", file_.string(), ": opening a reader: ", text));
-    }
-    sqlite3_busy_timeout(reader, 10000);
-    absl::Status status;
-    {
-      Statement s(reader,
-                  "SELECT x0, y0, x1, y1, pixels FROM tiles WHERE job = ?1 ORDER BY y0, x0");
-      if (!s.ok()) {
-        status = absl::InternalError(absl::StrCat("job store ", file_.string(),
-                                                  ": reading tiles: ", sqlite3_errmsg(reader)));
-      } else {
-        sqlite3_bind_int64(s.get(), 1, int64_t(job));
-        int rc;
-        while (status.ok() && (rc = sqlite3_step(s.get())) == SQLITE_ROW) {
-          const TileRect rect{sqlite3_column_int(s.get(), 0), sqlite3_column_int(s.get(), 1),
-                              sqlite3_column_int(s.get(), 2), sqlite3_column_int(s.get(), 3)};
-          status = row(rect, ColumnBytes(s.get(), 4));
-        }
-        if (status.ok() && rc != SQLITE_DONE) {
-          status = absl::InternalError(absl::StrCat("job store ", file_.string(),
-                                                    ": reading tiles: ", sqlite3_errmsg(reader)));
-        }
-      }
-    }
-    sqlite3_close_v2(reader);
-    return status;
+    return WithReader("SELECT x0, y0, x1, y1, pixels FROM tiles WHERE job = ?1 ORDER BY y0, x0",
+                      [&](sqlite3_stmt* s) -> absl::Status {
+                        sqlite3_bind_int64(s, 1, int64_t(job));
+                        int rc;
+                        while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
+                          const TileRect rect{sqlite3_column_int(s, 0), sqlite3_column_int(s, 1),
+                                              sqlite3_column_int(s, 2), sqlite3_column_int(s, 3)};
+                          absl::Status status = row(rect, ColumnBytes(s, 4));
+                          if (!status.ok()) return status;
+                        }
+                        return rc == SQLITE_DONE ? absl::OkStatus() : kStepFailed;
+                      });
+  }
+
+  absl::StatusOr<bool> ReadTilePage(uint64_t job, int32_t after_index, int64_t max_bytes,
+                                    const TilePageFunction& tile) override
+      ABSL_LOCKS_EXCLUDED(mu_) {
+    bool more = false;
+    absl::Status status = WithReader(
+        "SELECT tile, x0, y0, x1, y1, worker, pixels FROM tiles WHERE job = ?1 AND tile > ?2 "
+        "ORDER BY tile",
+        [&](sqlite3_stmt* s) -> absl::Status {
+          sqlite3_bind_int64(s, 1, int64_t(job));
+          sqlite3_bind_int(s, 2, after_index);
+          int64_t bytes = 0;
+          int rc;
+          while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
+            if (bytes >= max_bytes) {
+              more = true;
+              return absl::OkStatus();
+            }
+            const TileRect rect{sqlite3_column_int(s, 1), sqlite3_column_int(s, 2),
+                                sqlite3_column_int(s, 3), sqlite3_column_int(s, 4)};
+            const std::string_view pixels = ColumnBytes(s, 6);
+            tile(sqlite3_column_int(s, 0), rect, ColumnBytes(s, 5), pixels);
+            bytes += int64_t(pixels.size());
+          }
+          return rc == SQLITE_DONE ? absl::OkStatus() : kStepFailed;
+        });
+    if (!status.ok()) return status;
+    return more;
   }
 
   absl::Status DeleteTiles(uint64_t job) override ABSL_LOCKS_EXCLUDED(mu_) {
@@ -455,6 +463,35 @@ class SqliteJobStore final : public JobStore {
   }
 
  private:
+  // What a WithReader body returns when sqlite3_step failed; WithReader adds the reason.
+  static inline const absl::Status kStepFailed = absl::InternalError("step");
+
+  // Runs `body` on `sql` prepared on a connection of its own: WAL lets it read a consistent
+  // snapshot while tiles of other jobs keep being written on the main connection.
+  absl::Status WithReader(const char* sql,
+                          const std::function<absl::Status(sqlite3_stmt*)>& body) const {
+    sqlite3* reader = nullptr;
+    if (sqlite3_open_v2(file_.string().c_str(), &reader, SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX,
+                        nullptr) != SQLITE_OK) {
+      std::string text = reader != nullptr ? sqlite3_errmsg(reader) : "out of memory";
+      sqlite3_close_v2(reader);
+      return absl::UnavailableError(
+          absl::StrCat("job store ", file_.string(), ": opening a reader: ", text));
+    }
+    sqlite3_busy_timeout(reader, 10000);
+    absl::Status status;
+    {
+      Statement s(reader, sql);
+      status = s.ok() ? body(s.get()) : kStepFailed;
+      if (status == kStepFailed) {
+        status = absl::InternalError(absl::StrCat("job store ", file_.string(),
+                                                  ": reading tiles: ", sqlite3_errmsg(reader)));
+      }
+    }
+    sqlite3_close_v2(reader);
+    return status;
+  }
+
   absl::Status Error(const std::string& doing) const {
     const int code = sqlite3_errcode(db_);
     const std::string text =

@@ -55,6 +55,11 @@ void TileScheduler::AddJob(JobNumber job, int priority, std::vector<TileRect> ti
   j.tiles = std::move(tiles);
 }
 
+void TileScheduler::SetPriority(JobNumber job, int priority) {
+  auto it = jobs_.find(job);
+  if (it != jobs_.end()) it->second.priority = priority;
+}
+
 std::vector<WorkerNumber> TileScheduler::RemoveJob(JobNumber job) {
   std::vector<WorkerNumber> holders;
   auto it = jobs_.find(job);

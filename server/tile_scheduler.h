@@ -115,6 +115,8 @@ class TileScheduler {
   // they are never dispatched.
   void AddJob(JobNumber job, int priority, std::vector<TileRect> tiles,
               std::span<const int32_t> already_done = {});
+  // From the next assignment on; tiles already out stay where they are.
+  void SetPriority(JobNumber job, int priority);
   // Drops a job (cancelled, failed). Returns the workers that held its tiles.
   std::vector<WorkerNumber> RemoveJob(JobNumber job);
 

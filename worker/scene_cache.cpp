@@ -62,6 +62,16 @@ int64_t SceneCache::bytes() const {
   return bytes_;
 }
 
+std::vector<std::string> SceneCache::Digests(size_t limit) const {
+  MutexLock lock(&mu_);
+  std::vector<std::string> digests;
+  for (const auto& [digest, entry] : entries_) {
+    if (digests.size() == limit) break;
+    if (entry.scene != nullptr) digests.push_back(digest);
+  }
+  return digests;
+}
+
 int32_t SceneCache::size() const {
   MutexLock lock(&mu_);
   int32_t n = 0;

@@ -9,6 +9,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
@@ -39,6 +40,8 @@ class SceneCache {
 
   int64_t bytes() const;
   int32_t size() const;
+  // Digests of the built scenes, at most `limit` (the heartbeat reports them).
+  std::vector<std::string> Digests(size_t limit) const;
   int64_t evictions() const;
 
  private:

@@ -229,7 +229,14 @@ void Worker::Impl::ExecuteLocked() {
   for (RenderRequest& r : actions.render) pool_->Submit(std::move(r));
   for (RenderTicket t : actions.cancel) pool_->Cancel(t);
   for (SceneRequest& s : actions.build) provider_->Request(std::move(s));
-  for (v1::AttachRequest& m : actions.messages) outgoing_.push_back(std::move(m));
+  for (v1::AttachRequest& m : actions.messages) {
+    if (m.has_heartbeat()) {  // The session knows jobs, not the cache's contents.
+      for (std::string& digest : cache_.Digests(64)) {
+        m.mutable_heartbeat()->add_cached_bundles(std::move(digest));
+      }
+    }
+    outgoing_.push_back(std::move(m));
+  }
   open_stream_ |= actions.open_stream;
   cancel_stream_ |= actions.cancel_stream;
   half_close_ |= actions.half_close;

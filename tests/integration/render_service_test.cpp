@@ -491,6 +491,14 @@ TEST(RenderService, RepeatedJobUploadsNothingAndBuildsNoBvh) {
   EXPECT_EQ(warm.scene_builds(), cold.scene_builds()) << "the second job rebuilt a BVH";
   // Every tile of the second job was rendered on a scene already in a worker's cache.
   EXPECT_GE(warm.scene_cache_hits() - cold.scene_cache_hits(), second_done->tiles_total());
+  // And each worker says which scene it holds (the dashboard's workers page shows it).
+  absl::StatusOr<v1::ListWorkersResponse> workers = cluster.ListWorkers();
+  ASSERT_TRUE(workers.ok()) << workers.status();
+  ASSERT_EQ(workers->workers_size(), 2);
+  for (const v1::WorkerStatus& w : workers->workers()) {
+    ASSERT_EQ(w.cached_scenes_size(), 1) << w.ShortDebugString();
+    EXPECT_EQ(w.cached_scenes(0), "mesh_scene.json@" + second_done->bundle_digest().substr(0, 12));
+  }
   ExpectSameAsLocal(cluster, second->job_id, scene);
 }
 

@@ -87,6 +87,17 @@ struct ClientCalls {
     v1::CancelJobResponse out;
     return stub.CancelJob(&c.context, r, &out);
   }
+  grpc::Status SetJobPriority(const std::string& job_id, int priority,
+                              v1::JobStatus* status = nullptr) {
+    Context c;
+    v1::SetJobPriorityRequest r;
+    r.set_job_id(job_id);
+    r.set_priority(priority);
+    v1::SetJobPriorityResponse out;
+    grpc::Status s = stub.SetJobPriority(&c.context, r, &out);
+    if (status != nullptr) *status = out.status();
+    return s;
+  }
   grpc::Status FetchImage(const std::string& job_id, std::string* bytes = nullptr) {
     Context c;
     v1::FetchImageRequest r;
@@ -162,6 +173,7 @@ TEST(AuthCluster, EveryRpcWithoutACredentialIsUnauthenticated) {
   EXPECT_CODE(calls.GetJob(job), UNAUTHENTICATED, "RenderService: no valid credential");
   EXPECT_CODE(calls.ListJobs(&jobs), UNAUTHENTICATED, "RenderService: no valid credential");
   EXPECT_CODE(calls.CancelJob(job), UNAUTHENTICATED, "RenderService: no valid credential");
+  EXPECT_CODE(calls.SetJobPriority(job, 1), UNAUTHENTICATED, "RenderService: no valid credential");
   EXPECT_CODE(calls.FetchImage(job), UNAUTHENTICATED, "RenderService: no valid credential");
   EXPECT_CODE(calls.ListWorkers(), UNAUTHENTICATED, "--token-file or TILECAST_TOKEN");
   auto anonymous_worker = StubFor<v1::WorkerService>(cluster.address(), farm.Client(""));
@@ -277,6 +289,54 @@ TEST(AuthCluster, UsersSeeOnlyTheirOwnJobsAndBlobsAdminSeesAll) {
   absl::StatusOr<v1::JobStatus> bob_done = cluster.WaitForJob(bobs->job_id);
   ASSERT_TRUE(bob_done.ok());
   EXPECT_EQ(bob_done->state(), v1::JOB_STATE_COMPLETED);
+}
+
+// A viewer (a farm's monitor screen, the dashboard's read-only user) sees every job and worker
+// and changes nothing; a user still changes only its own jobs.
+TEST(AuthCluster, AViewerSeesEveryJobAndChangesNone) {
+  SecureFarm farm("auth-viewer");
+  Cluster cluster({}, farm.Security());
+  const fs::path scene = WriteTestScene(cluster.dir() / "scene");
+  auto carol_stub = StubFor<v1::RenderService>(cluster.address(), farm.Client("carol"));
+  auto bob_stub = StubFor<v1::RenderService>(cluster.address(), farm.Client("bob"));
+  auto alice_stub = StubFor<v1::RenderService>(cluster.address(), farm.Client("alice"));
+  ClientCalls carol{*carol_stub}, bob{*bob_stub}, alice{*alice_stub};
+
+  // No worker: the job stays QUEUED.
+  absl::StatusOr<client::Submitted> queued =
+      client::Submit(CallAs(cluster, farm, "alice"), SmallJob(scene));
+  ASSERT_TRUE(queued.ok()) << queued.status() << cluster.Logs();
+  const std::string& job = queued->job_id;
+  v1::JobStatus seen;
+  ASSERT_TRUE(carol.GetJob(job, &seen).ok());
+  EXPECT_EQ(seen.owner(), "alice");
+  v1::ListJobsResponse listed;
+  ASSERT_TRUE(carol.ListJobs(&listed).ok());
+  ASSERT_EQ(listed.jobs_size(), 1);
+  EXPECT_EQ(listed.jobs(0).job_id(), job);
+  EXPECT_TRUE(carol.ListWorkers().ok());
+
+  const std::string viewer = "user \"carol\" is a viewer and may not ";
+  EXPECT_CODE(carol.CancelJob(job), PERMISSION_DENIED, "job_id: " + viewer + "cancel " + job);
+  EXPECT_CODE(carol.SetJobPriority(job, 5), PERMISSION_DENIED,
+              "job_id: " + viewer + "change the priority of " + job);
+  EXPECT_CODE(carol.SubmitJob(), PERMISSION_DENIED,
+              "SubmitJob: " + viewer + "upload files or submit jobs");
+  EXPECT_CODE(carol.UploadBlob(), PERMISSION_DENIED, "UploadBlob: " + viewer);
+  EXPECT_CODE(carol.FindMissingBlobs(), PERMISSION_DENIED, "FindMissingBlobs: " + viewer);
+  absl::StatusOr<client::Submitted> refused =
+      client::Submit(CallAs(cluster, farm, "carol"), SmallJob(scene));
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kPermissionDenied) << refused.status();
+
+  // Another user's job does not exist for bob, whatever he asks; alice changes her own.
+  EXPECT_CODE(bob.SetJobPriority(job, 5), NOT_FOUND, "job_id: no job \"" + job + "\"");
+  v1::JobStatus changed;
+  ASSERT_TRUE(alice.SetJobPriority(job, 7, &changed).ok());
+  EXPECT_EQ(changed.priority(), 7);
+  ASSERT_TRUE(carol.GetJob(job, &seen).ok());
+  EXPECT_EQ(seen.priority(), 7);
+  EXPECT_EQ(seen.state(), v1::JOB_STATE_QUEUED) << "nothing carol asked changed the job";
+  EXPECT_TRUE(alice.CancelJob(job).ok());
 }
 
 TEST(AuthCluster, CliWithoutATokenExitsNamingTheTokenFlags) {

@@ -151,7 +151,7 @@ TEST(AuthModule, UsersFileErrorsNameTheField) {
             "users[0].name: required, a non-empty string");
   EXPECT_EQ(
       error(R"({"users": [{"name": "a", "role": "root", "token_sha256": ")" + kAliceHash + "\"}]}"),
-      "users[0].role: must be \"user\" or \"admin\"");
+      "users[0].role: must be \"user\", \"viewer\" or \"admin\"");
   EXPECT_EQ(error(R"({"users": [{"name": "a", "token_sha256": "secret"}]})"),
             "users[0].token_sha256: required, the lowercase hex SHA-256 of the token "
             "(printf %s TOKEN | sha256sum)");

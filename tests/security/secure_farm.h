@@ -1,5 +1,6 @@
 // Shared by the security suites: a test CA and certificates made by deploy/make-test-ca.sh in a
-// temp dir, users alice and bob (role user) and root (admin) with their token files, a worker
+// temp dir, users alice and bob (role user), carol (viewer) and root (admin) with their token
+// files, a worker
 // join token, and the ClusterSecurity that wires them into the integration harness.
 #pragma once
 
@@ -47,7 +48,7 @@ struct SecureFarm {
     worker_key = dir / "pki/worker.key";
     std::string json = R"({"users": [)";
     for (const auto& [user, role] :
-         {std::pair{"alice", "user"}, {"bob", "user"}, {"root", "admin"}}) {
+         {std::pair{"alice", "user"}, {"bob", "user"}, {"carol", "viewer"}, {"root", "admin"}}) {
       std::ofstream(token_file(user)) << token(user) << "\n";
       absl::StrAppend(&json, user == std::string("alice") ? "" : ",", R"({"name": ")", user,
                       R"(", "role": ")", role, R"(", "token_sha256": ")",
