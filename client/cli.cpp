@@ -92,8 +92,9 @@ struct SubmitArgs {
   bool detach = false;
   int threads = 0;
   bool verbose = false;
-  // render --listen: also serve the embedded coordinator on this TCP address.
-  std::string listen;
+  // render --listen: also serve the embedded coordinator on this TCP address; --web-listen:
+  // its dashboard.
+  std::string listen, web_listen;
   bool insecure_plaintext = false, no_auth = false;
 };
 
@@ -189,20 +190,27 @@ int SubmitFlow(const CallOptions& call, SubmitArgs& a, bool summary_on_stdout) {
 int RunRender(SubmitArgs& a, const std::string& log_level) {
   rpc::SetupLogging("tilecast", a.verbose ? "info" : log_level);
   if (absl::Status s = PrepareJob(&a); !s.ok()) return Fail(s);
-  if (!a.listen.empty() && !(a.insecure_plaintext && a.no_auth)) {
-    return Fail(absl::InvalidArgumentError(
-        "render --listen: the embedded coordinator serves that port without TLS or "
-        "authentication; add --insecure-plaintext --no-auth to accept that, or run "
-        "tilecast-coordinator with TLS and users (docs/security.md)"));
-  }
-  if (!a.listen.empty()) {
+  for (const auto& [flag, address] :
+       {std::pair{"--listen", a.listen}, {"--web-listen", a.web_listen}}) {
+    if (address.empty()) continue;
+    if (!(a.insecure_plaintext && a.no_auth)) {
+      return Fail(absl::InvalidArgumentError(
+          absl::StrCat("render ", flag,
+                       ": the embedded coordinator serves that port without TLS or "
+                       "authentication; add --insecure-plaintext --no-auth to accept that, or run "
+                       "tilecast-coordinator with TLS and users (docs/security.md)")));
+    }
     spdlog::warn(
         "event=insecure flag=--insecure-plaintext,--no-auth: render serves {} in the "
         "clear to anyone who can reach it, who can see and cancel this render",
-        a.listen);
+        address);
   }
-  auto service = EmbeddedService::Start(a.threads, {}, a.listen);
+  auto service = EmbeddedService::Start(a.threads, {}, a.listen, a.web_listen);
   if (!service.ok()) return Fail(service.status());
+  if ((*service)->web_port() != 0) {
+    const std::string host = a.web_listen.substr(0, a.web_listen.rfind(':'));
+    std::cerr << "tilecast: dashboard at http://" << host << ":" << (*service)->web_port() << "/\n";
+  }
   return SubmitFlow((*service)->call(), a, /*summary_on_stdout=*/true);
 }
 
@@ -276,10 +284,13 @@ int RunCli(int argc, char** argv) {
   render->add_option("--listen", render_args.listen,
                      "Also serve the embedded coordinator on HOST:PORT (plaintext, no "
                      "authentication: needs --insecure-plaintext --no-auth)");
+  render->add_option("--web-listen", render_args.web_listen,
+                     "Serve the web dashboard on HOST:PORT while rendering (plaintext, no "
+                     "authentication: needs --insecure-plaintext --no-auth)");
   render->add_flag("--insecure-plaintext", render_args.insecure_plaintext,
-                   "With --listen: accept serving without TLS");
+                   "With --listen or --web-listen: accept serving without TLS");
   render->add_flag("--no-auth", render_args.no_auth,
-                   "With --listen: accept serving without authentication");
+                   "With --listen or --web-listen: accept serving without authentication");
 
   SubmitArgs submit_args;
   CLI::App* submit = app.add_subcommand("submit",

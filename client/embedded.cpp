@@ -11,13 +11,15 @@ struct EmbeddedService::Parts {
 };
 
 absl::StatusOr<std::unique_ptr<EmbeddedService>> EmbeddedService::Start(
-    int threads, const std::filesystem::path& data_dir, const std::string& listen) {
+    int threads, const std::filesystem::path& data_dir, const std::string& listen,
+    const std::string& web_listen) {
   auto parts = std::make_unique<Parts>();
   server::CoordinatorOptions co;
   // The client and worker reach the coordinator through in-process channels that no other
   // process can open, so by default there is no TCP port and nothing to authenticate.
   // The caller (`tilecast render --listen`) has accepted plaintext and no authentication.
   co.listen = listen;
+  co.web_listen = web_listen;
   co.tls.insecure_plaintext = true;
   co.no_auth = true;
   co.data_dir = data_dir;
@@ -43,6 +45,8 @@ absl::StatusOr<std::unique_ptr<EmbeddedService>> EmbeddedService::Start(
 }
 
 EmbeddedService::EmbeddedService(std::unique_ptr<Parts> parts) : parts_(std::move(parts)) {}
+
+int EmbeddedService::web_port() const { return parts_->coordinator->web_port(); }
 
 EmbeddedService::~EmbeddedService() {
   parts_->worker->Drain();  // Idle once the job ended: detaches cleanly at once.

@@ -17,6 +17,8 @@ program_packages=(
   libsqlite3-dev
   # --metrics-listen: the Prometheus text format of common/metrics (prometheus-cpp's core).
   prometheus-cpp-dev
+  # --web-listen: the dashboard's HTTP server (server/web).
+  libcpp-httplib-dev
 )
 # What the test suite needs besides.
 test_packages=(
@@ -38,6 +40,9 @@ test_packages=(
   # brings numpy) for the cost model, the simulation and the plots, and iproute2 for the netem
   # probe.
   python3 python3-matplotlib iproute2
+  # The dashboard's browser test (tests/web, label web) and its benchmark: a real, headless
+  # browser driven by selenium.
+  chromium chromium-driver python3-selenium
 )
 build_packages=("${program_packages[@]}" "${test_packages[@]}")
 # Tools for the benchmarks and development: Embree's own viewer (side-by-side benchmark),

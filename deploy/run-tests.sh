@@ -5,7 +5,7 @@
 # a quick local run; CI always runs both):
 # - ASan/UBSan: a clang build in build-asan (TILECAST_ASAN=ON) that runs every libFuzzer target of
 #   tests/fuzz for TILECAST_FUZZ_SECONDS with its seed corpus and kept regressions (label fuzz),
-#   and the core and service labels under AddressSanitizer and UndefinedBehaviorSanitizer
+#   and the core, service and web_logic labels under AddressSanitizer and UndefinedBehaviorSanitizer
 #   (docs/testing.md; why not scene there).
 # - ThreadSanitizer: a clang build in build-tsan (-fsanitize=thread, and -Wthread-safety as an
 #   error) running the integration, service and faults labels, all but the soak
@@ -29,14 +29,14 @@ if [[ "${TILECAST_WITH_ASAN:-1}" == 1 ]]; then
   # coordinator and worker processes, which LeakSanitizer checks when they exit).
   cmake --build "$asan_dir" -j "$(nproc)" --target tilecast_fuzzers core_tests \
     tilecast_service_tests tilecast_coordinator_tests tilecast_client_retry_tests \
-    tilecast_client_ride_tests tilecast_faults_limits_test
+    tilecast_client_ride_tests tilecast_faults_limits_test tilecast_web_tests
   # Any report fails the test that hit it. tests/lsan.supp names Debian libraries only (assimp's
   # own leaks on malformed files); nothing in tilecast is suppressed.
   export ASAN_OPTIONS="detect_leaks=1 abort_on_error=1 strict_string_checks=1"
   export LSAN_OPTIONS="suppressions=$PWD/tests/lsan.supp"
   export UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1"
   ctest --test-dir "$asan_dir" --output-on-failure -j "$(nproc)" --timeout 900 \
-    -L '^(fuzz|core|service|soak)$'
+    -L '^(fuzz|core|service|soak|web_logic)$'
   echo "run-tests: ASan/UBSan tier took $(($(date +%s) - start)) s (build + fuzz + tests)"
 fi
 

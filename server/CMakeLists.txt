@@ -1,6 +1,7 @@
 # Coordinator: pure scheduling/job/assembly logic (no gRPC), the gRPC services and job store,
 # the binary.
 find_package(SQLite3 REQUIRED)
+add_subdirectory(web)
 add_library(tilecast_coordinator_logic STATIC
   tile_scheduler.cpp
   tile_plan.cpp
@@ -18,7 +19,7 @@ add_library(tilecast::coordinator_logic ALIAS tilecast_coordinator_logic)
 add_library(tilecast_coordinator_lib STATIC auth.cpp coordinator.cpp coordinator_jobs.cpp
   coordinator_services.cpp sqlite_job_store.cpp metrics.cpp)
 target_link_libraries(tilecast_coordinator_lib
-  PUBLIC tilecast::coordinator_logic tilecast::rpc absl::statusor absl::time
+  PUBLIC tilecast::coordinator_logic tilecast::rpc tilecast::web absl::statusor absl::time
   PRIVATE tilecast::metrics tilecast::wire tilecast::image_io gRPC::grpc++_reflection spdlog::spdlog nlohmann_json::nlohmann_json
           SQLite::SQLite3
           tilecast::warnings tilecast::opt)

@@ -49,7 +49,8 @@ std::string CoordinatorOptions::ToString() const {
       "tile_costs=%s "
       "max_image_pixels=%d max_bundle_bytes=%d max_queued_jobs=%d memory_budget_bytes=%d "
       "retain_jobs=%d retain_age=%s store_sync=%s heartbeat_timeout=%s "
-      "tile_lease=%s duplicates=%s bad_tile_limit=%d keepalive=%s/%s metrics_listen=%s",
+      "tile_lease=%s duplicates=%s bad_tile_limit=%d keepalive=%s/%s metrics_listen=%s "
+      "web_listen=%s",
       listen.empty() ? "none" : listen, worker_listen.empty() ? "shared" : worker_listen,
       tls.cert_file.empty() ? "off" : "on", tls.client_ca_file.empty() ? "none" : "verify",
       no_auth ? "off" : "tokens", data_dir.string(),
@@ -59,7 +60,7 @@ std::string CoordinatorOptions::ToString() const {
       store_sync_full ? "full" : "normal", absl::FormatDuration(heartbeat_timeout),
       absl::FormatDuration(tile_lease), duplicates ? "on" : "off", bad_tile_limit,
       absl::FormatDuration(keepalive_time), absl::FormatDuration(keepalive_timeout),
-      metrics_listen.empty() ? "none" : metrics_listen);
+      metrics_listen.empty() ? "none" : metrics_listen, web_listen.empty() ? "none" : web_listen);
 }
 
 Coordinator::Impl::Impl(CoordinatorOptions options)
@@ -201,6 +202,26 @@ absl::Status Coordinator::Impl::Start() {
     if (!endpoint.ok()) return endpoint.status();
     metrics_ = *std::move(endpoint);
   }
+  if (!options_.web_listen.empty()) {
+    const bool https = !options_.tls.insecure_plaintext && !options_.tls.cert_file.empty();
+    fs::create_directories(options_.data_dir / "web", ec);
+    absl::StatusOr<std::unique_ptr<web::WebServer>> web = web::WebServer::Start({
+        .listen = options_.web_listen,
+        .channel = InProcessChannel(),
+        .auth_enabled = auth_->enabled(),
+        .authenticate = [this](std::string_view token) -> absl::StatusOr<web::WebUser> {
+          absl::StatusOr<Principal> who = auth_->AuthenticateUserToken(token);
+          if (!who.ok()) return who.status();
+          return web::WebUser{who->name, std::string(RoleName(who->role)), who->read_only()};
+        },
+        .tls_cert_file = https ? options_.tls.cert_file : fs::path(),
+        .tls_key_file = https ? options_.tls.key_file : fs::path(),
+        .session_key_file = options_.data_dir / "web-session.key",
+        .scratch_dir = options_.data_dir / "web",
+    });
+    if (!web.ok()) return web.status();
+    web_ = *std::move(web);
+  }
   server_->GetHealthCheckService()->SetServingStatus(true);
   ticker_ = std::thread([this] { TickerLoop(); });
   finisher_ = std::thread([this] { FinisherLoop(); });
@@ -258,7 +279,9 @@ void Coordinator::Impl::Shutdown() {
     stopping_ = true;
     cv_.SignalAll();
   }
-  // Without mu_: stopping waits for a scrape in progress, which takes mu_.
+  // Without mu_: stopping waits for a scrape in progress, which takes mu_, and the dashboard's
+  // streams end before the gRPC server they watch through.
+  if (web_ != nullptr) web_->Stop();
   metrics_.reset();
   if (ticker_.joinable()) ticker_.join();
   if (finisher_.joinable()) finisher_.join();
@@ -913,6 +936,7 @@ void Coordinator::Impl::FinisherLoop() {
 // ---- Metrics ------------------------------------------------------------------------------
 
 int Coordinator::Impl::metrics_port() const { return metrics_ != nullptr ? metrics_->port() : 0; }
+int Coordinator::Impl::web_port() const { return web_ != nullptr ? web_->port() : 0; }
 
 v1::CoordinatorStats Coordinator::Impl::StatsLocked() const {
   v1::CoordinatorStats stats = stats_;
@@ -973,6 +997,7 @@ Coordinator::~Coordinator() = default;
 int Coordinator::port() const { return impl_->port(); }
 int Coordinator::worker_port() const { return impl_->worker_port(); }
 int Coordinator::metrics_port() const { return impl_->metrics_port(); }
+int Coordinator::web_port() const { return impl_->web_port(); }
 std::shared_ptr<grpc::Channel> Coordinator::InProcessChannel() { return impl_->InProcessChannel(); }
 void Coordinator::StartDrain() { impl_->StartDrain(); }
 bool Coordinator::WaitIdle(absl::Duration timeout) { return impl_->WaitIdle(timeout); }

@@ -72,6 +72,10 @@ struct CoordinatorOptions {
   // HOST:PORT serving Prometheus metrics on GET /metrics, plain HTTP (docs/operations.md,
   // "Metrics"); port 0 picks a free port (see metrics_port()). Empty: no metrics endpoint.
   std::string metrics_listen;
+  // HOST:PORT serving the web dashboard (docs/dashboard.md), HTTPS with the --tls-cert of the
+  // gRPC listeners unless --insecure-plaintext; port 0 picks a free port (see web_port()).
+  // Empty: no dashboard.
+  std::string web_listen;
   // Appends a JSON line per accepted tile and per ended job (server/tile_trace.h). Empty: none.
   std::filesystem::path tile_trace;
   std::string ToString() const;
@@ -87,6 +91,7 @@ class Coordinator {
   int port() const;          // Of `listen`; 0 without one.
   int worker_port() const;   // Of `worker_listen`; port() when the APIs share a listener.
   int metrics_port() const;  // Of `metrics_listen`; 0 without one.
+  int web_port() const;      // Of `web_listen`; 0 without one.
   // A channel to this coordinator that stays inside the process (no socket, no kernel): the
   // embedded default connects its worker and client through it.
   std::shared_ptr<grpc::Channel> InProcessChannel();

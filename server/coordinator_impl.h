@@ -29,6 +29,7 @@
 #include "server/tile_plan.h"
 #include "server/tile_scheduler.h"
 #include "server/tile_trace.h"
+#include "server/web/web_server.h"
 #include "tilecast/v1/render_service.grpc.pb.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
 
@@ -177,6 +178,7 @@ class Coordinator::Impl {
   int port() const { return port_; }
   int worker_port() const { return worker_server_ != nullptr ? worker_port_ : port_; }
   int metrics_port() const;
+  int web_port() const;
   // Who is calling; the first thing every RPC handler asks.
   absl::StatusOr<Principal> Authenticate(const grpc::CallbackServerContext& context,
                                          Api api) const {
@@ -376,6 +378,7 @@ class Coordinator::Impl {
   // it, and stopping waits for a scrape in progress).
   std::unique_ptr<metrics::MetricsEndpoint> metrics_;
   std::unique_ptr<TileTrace> tile_trace_;  // --tile-trace; null without it.
+  std::unique_ptr<web::WebServer> web_;    // --web-listen; null without it.
 
   Mutex mu_;
   CondVar cv_;  // Signals job state changes, new finisher work, shutdown.

@@ -13,7 +13,8 @@
 
 int main(int argc, char** argv) {
   tilecast::server::CoordinatorOptions o;
-  std::string port_file, worker_port_file, metrics_port_file, log_level = "info", data_dir;
+  std::string port_file, worker_port_file, metrics_port_file, web_port_file, log_level = "info",
+                                                                             data_dir;
   double heartbeat_s = 6, lease_s = 120, drain_s = 300, max_bundle_mb = 2048;
   double memory_budget_mb = 2048, retain_hours = 24 * 7;
   std::string store_sync = "normal";
@@ -132,6 +133,13 @@ int main(int argc, char** argv) {
   app.add_option("--metrics-port-file", metrics_port_file,
                  "Write the bound --metrics-listen port to this file once serving")
       ->envname("TILECAST_METRICS_PORT_FILE");
+  app.add_option("--web-listen", o.web_listen,
+                 "HOST:PORT serving the web dashboard (HTTPS with --tls-cert, the same users and "
+                 "tokens); port 0 picks a free port; default: none")
+      ->envname("TILECAST_WEB_LISTEN");
+  app.add_option("--web-port-file", web_port_file,
+                 "Write the bound --web-listen port to this file once serving")
+      ->envname("TILECAST_WEB_PORT_FILE");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->envname("TILECAST_LOG_LEVEL")
       ->capture_default_str();
@@ -146,6 +154,10 @@ int main(int argc, char** argv) {
   tilecast::rpc::SetupLogging("coordinator", log_level, tilecast::rpc::LogStream::kStdout);
   if (!metrics_port_file.empty() && o.metrics_listen.empty()) {
     std::cerr << "tilecast-coordinator: --metrics-port-file: needs --metrics-listen\n";
+    return 1;
+  }
+  if (!web_port_file.empty() && o.web_listen.empty()) {
+    std::cerr << "tilecast-coordinator: --web-port-file: needs --web-listen\n";
     return 1;
   }
   o.tile_costs = tile_costs == "on";
@@ -173,10 +185,12 @@ int main(int argc, char** argv) {
   }
   std::cout << "tilecast-coordinator listening port=" << (*coordinator)->port()
             << " worker_port=" << (*coordinator)->worker_port()
-            << " metrics_port=" << (*coordinator)->metrics_port() << std::endl;
-  // --port-file last: once it exists, the other two do too.
+            << " metrics_port=" << (*coordinator)->metrics_port()
+            << " web_port=" << (*coordinator)->web_port() << std::endl;
+  // --port-file last: once it exists, the others do too.
   tilecast::rpc::WritePortFile(worker_port_file, (*coordinator)->worker_port());
   tilecast::rpc::WritePortFile(metrics_port_file, (*coordinator)->metrics_port());
+  tilecast::rpc::WritePortFile(web_port_file, (*coordinator)->web_port());
   tilecast::rpc::WritePortFile(port_file, (*coordinator)->port());
   int signal = 0;
   sigwait(&signals, &signal);

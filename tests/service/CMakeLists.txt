@@ -22,10 +22,12 @@ gtest_discover_tests(tilecast_service_tests
 
 # The coordinator's job and lease logic through its in-process channel (fake workers, fake
 # clock): no sockets beyond the 127.0.0.1:0 listener the coordinator always opens.
-add_executable(tilecast_coordinator_tests coordinator_test.cpp job_store_test.cpp)
+add_executable(tilecast_coordinator_tests coordinator_test.cpp job_store_test.cpp
+  web_server_test.cpp)
 target_include_directories(tilecast_coordinator_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(tilecast_coordinator_tests PRIVATE
   tilecast::coordinator_lib tilecast::rpc tilecast::proto tilecast::image_io absl::synchronization
+  tilecast::web_logic PkgConfig::CPP_HTTPLIB nlohmann_json::nlohmann_json
   GTest::gtest_main tilecast::warnings tilecast::opt)
 gtest_discover_tests(tilecast_coordinator_tests
   PROPERTIES LABELS service TIMEOUT 60

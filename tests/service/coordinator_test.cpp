@@ -440,27 +440,34 @@ class DurableCoordinatorTest : public CoordinatorTest {
     coordinator_.reset();  // Everything not in the store is gone with it.
     Start();
   }
+  // A 16 x 16 job in four tiles of 8 px, of which worker w-1 renders the first two (pixel values
+  // 0.25 and 0.5, render times 1500 and 2500 us); then the coordinator restarts. Returns the
+  // job id and its four assignments.
+  std::pair<std::string, std::vector<v1::TileAssignment>> StoreTwoOfFourTilesThenRestart() {
+    FakeWorker worker(channel_, 4);
+    EXPECT_EQ(worker.WaitRegistered(), "w-1");
+    const std::string job = Submit(16, 16, 8);
+    std::vector<v1::TileAssignment> tiles = worker.WaitAssigned(4);
+    EXPECT_EQ(tiles.size(), 4u);
+    if (tiles.size() < 4) return {job, tiles};
+    worker.SendResult(tiles[0], 0.25f, -1, 1500);
+    worker.SendResult(tiles[1], 0.5f, -1, 2500);
+    const absl::Time deadline = absl::Now() + kWait;
+    while (Job(job).tiles_done() < 2 && absl::Now() < deadline) {
+    }
+    EXPECT_EQ(Job(job).tiles_done(), 2);
+    Restart();
+    return {job, tiles};
+  }
   fs::path data_dir_;
 };
 
 TEST_F(DurableCoordinatorTest, ARestartedCoordinatorRendersOnlyTheTilesItHadNotStored) {
   Start();
-  std::string job;
-  std::vector<v1::TileAssignment> tiles;
-  {
-    FakeWorker worker(channel_, 4);
-    ASSERT_EQ(worker.WaitRegistered(), "w-1");
-    job = Submit(16, 16, 8);  // Four tiles.
-    tiles = worker.WaitAssigned(4);
-    ASSERT_EQ(tiles.size(), 4u);
-    worker.SendResult(tiles[0], 0.25f);
-    worker.SendResult(tiles[1], 0.5f);
-    const absl::Time deadline = absl::Now() + kWait;
-    while (Job(job).tiles_done() < 2 && absl::Now() < deadline) {
-    }
-    ASSERT_EQ(Job(job).tiles_done(), 2);
-    Restart();
-  }
+  const auto stored = StoreTwoOfFourTilesThenRestart();
+  ASSERT_FALSE(HasFailure());
+  const std::string& job = stored.first;
+  const std::vector<v1::TileAssignment>& tiles = stored.second;
   v1::JobStatus recovered = Job(job);
   EXPECT_EQ(recovered.state(), v1::JOB_STATE_RUNNING);
   EXPECT_EQ(recovered.tiles_done(), 2);
@@ -836,22 +843,10 @@ float FirstValue(const v1::TilePixels& tile) {
 
 TEST_F(DurableCoordinatorTest, AWatcherThatJoinsLateGetsTheStoredTilesFirstAlsoAfterARestart) {
   Start();
-  std::string job;
-  std::vector<v1::TileAssignment> tiles;
-  {
-    FakeWorker worker(channel_, 4);
-    ASSERT_EQ(worker.WaitRegistered(), "w-1");
-    job = Submit(16, 16, 8);  // Four tiles.
-    tiles = worker.WaitAssigned(4);
-    ASSERT_EQ(tiles.size(), 4u);
-    worker.SendResult(tiles[0], 0.25f, -1, 1500);
-    worker.SendResult(tiles[1], 0.5f, -1, 2500);
-    const absl::Time deadline = absl::Now() + kWait;
-    while (Job(job).tiles_done() < 2 && absl::Now() < deadline) {
-    }
-    ASSERT_EQ(Job(job).tiles_done(), 2);
-    Restart();
-  }
+  const auto stored = StoreTwoOfFourTilesThenRestart();
+  ASSERT_FALSE(HasFailure());
+  const std::string& job = stored.first;
+  const std::vector<v1::TileAssignment>& tiles = stored.second;
   WatchStream replayed(*render_, clock_, job, /*replay=*/true);
   WatchStream live_only(*render_, clock_, job, /*replay=*/false);
   ASSERT_TRUE(replayed.ReadUntil([&] { return replayed.tiles.size() >= 2; }));
