@@ -97,11 +97,6 @@ int JobHub::subscribers() const {
   return int(subscribers_.size());
 }
 
-int64_t JobHub::resnapshots() const {
-  MutexLock lock(&mu_);
-  return resnapshots_;
-}
-
 std::string JobHub::Next(Subscriber& s, absl::Duration wait, bool* end) {
   *end = false;
   MutexLock lock(&mu_);
@@ -148,7 +143,6 @@ void JobHub::PushLocked(Event event) {
       s->queue.clear();
       s->queued_bytes = 0;
       s->needs_snapshot = true;
-      ++resnapshots_;
       continue;
     }
     s->queue.push_back(text);

@@ -54,9 +54,6 @@ class JobHub {
   std::string Next(Subscriber& subscriber, absl::Duration wait, bool* end) ABSL_LOCKS_EXCLUDED(mu_);
   void Stop() ABSL_LOCKS_EXCLUDED(mu_);
 
-  // Snapshots sent because a browser fell behind (for tests and the load bench).
-  int64_t resnapshots() const ABSL_LOCKS_EXCLUDED(mu_);
-
  private:
   struct Event {
     std::shared_ptr<const std::string> text;        // With can_act false, or the only text.
@@ -93,7 +90,6 @@ class JobHub {
   v1::JobStatus status_ ABSL_GUARDED_BY(mu_);
   bool ended_ ABSL_GUARDED_BY(mu_) = false;
   Event end_event_ ABSL_GUARDED_BY(mu_);
-  int64_t resnapshots_ ABSL_GUARDED_BY(mu_) = 0;
   std::thread thread_;
 };
 

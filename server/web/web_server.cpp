@@ -499,11 +499,13 @@ void WebServer::Impl::Routes() {
         Authed(false, [this](const Caller& c, const auto&, auto& res) { Workers(c, res); }));
   s.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
     if (!res.body.empty()) return;  // A handler's own error reply.
-    ReplyError(res, absl::Status(res.status == 404 ? absl::StatusCode::kNotFound
-                                                   : absl::StatusCode::kInvalidArgument,
-                                 absl::StrCat("path: ", req.method, " ", req.path, " (HTTP ",
-                                              res.status, ")")));
-    if (res.status == 404) res.status = 404;
+    // httplib's own refusals (no route, a body over the limit, ...) keep their HTTP status.
+    const int status = res.status;
+    ReplyError(res,
+               absl::Status(
+                   status == 404 ? absl::StatusCode::kNotFound : absl::StatusCode::kInvalidArgument,
+                   absl::StrCat("path: ", req.method, " ", req.path, " (HTTP ", status, ")")));
+    res.status = status;
   });
   s.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
     ReplyError(res, absl::InternalError("the dashboard failed to answer this request"));

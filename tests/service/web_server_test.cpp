@@ -171,6 +171,11 @@ TEST_F(WebServerTest, LoginRefusesWhatIsNotAUserTokenAndTheSessionCarriesTheRole
   EXPECT_EQ(r.status, 400);
   EXPECT_EQ(r.body["error"], "Content-Type: must be application/json");
 
+  r = Send("POST", "/api/login", "", std::string(100 << 10, ' '));
+  EXPECT_EQ(r.status, 413) << "a body over the 64 KiB limit keeps httplib's status";
+  EXPECT_NE(r.body.value("error", "").find("POST /api/login (HTTP 413)"), std::string::npos)
+      << r.body.dump();
+
   r = Send("POST", "/api/login", "", R"({"token": "alice-token"})");
   ASSERT_EQ(r.status, 200);
   EXPECT_EQ(r.body["user"], "alice");
