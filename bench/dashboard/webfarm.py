@@ -65,7 +65,9 @@ class Farm:
             self.workers.append(subprocess.Popen(
                 [str(self.build / "worker/tilecast-worker"), "--coordinator",
                  f"127.0.0.1:{self.port}", "--insecure-plaintext", "--join-token-file",
-                 str(self.tmp / "join"), "--threads", str(threads), "--name", f"worker-{i}"],
+                 str(self.tmp / "join"), "--threads", str(threads), "--name", f"worker-{i}",
+                 # In the farm's folder: a worker killed by stop() leaves nothing behind.
+                 "--cache-dir", str(self.tmp / f"worker{i}-cache")],
                 stdout=log, stderr=subprocess.STDOUT))
 
     def cli(self, user, *args, timeout=60):
