@@ -8,6 +8,7 @@
 #include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "common/types/image_format.h"
+#include "common/types/job_state.h"
 #include "common/wire/wire.h"
 #include "nlohmann/json.hpp"
 #include "spdlog/spdlog.h"
@@ -39,8 +40,8 @@ std::string JobJson(const v1::JobStatus& status, bool can_act) {
 namespace {
 
 bool IsTerminal(v1::JobState state) {
-  return state == v1::JOB_STATE_COMPLETED || state == v1::JOB_STATE_FAILED ||
-         state == v1::JOB_STATE_CANCELLED;
+  const absl::StatusOr<JobState> parsed = wire::FromProto(state);
+  return parsed.ok() && tilecast::IsTerminal(*parsed);
 }
 
 std::string Base64Halves(const std::vector<uint16_t>& halves) {

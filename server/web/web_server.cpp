@@ -11,6 +11,8 @@
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "common/sync/sync.h"
+#include "common/types/image_format.h"
+#include "common/wire/wire.h"
 #include "nlohmann/json.hpp"
 #include "server/web/assets.h"
 #include "server/web/job_hub.h"
@@ -364,14 +366,17 @@ void WebServer::Impl::Image(const Caller& caller, const std::string& job, httpli
     const grpc::Status s = fetch->reader->Finish();
     return ReplyError(res, s.ok() ? absl::InternalError("image: empty") : FromGrpc(s));
   }
-  static const std::map<v1::ImageFormat, std::pair<const char*, const char*>> kTypes = {
-      {v1::IMAGE_FORMAT_EXR, {"image/x-exr", ".exr"}},
-      {v1::IMAGE_FORMAT_PNG, {"image/png", ".png"}},
-      {v1::IMAGE_FORMAT_TIFF, {"image/tiff", ".tif"}},
-      {v1::IMAGE_FORMAT_JPEG, {"image/jpeg", ".jpg"}}};
-  auto type = kTypes.find(fetch->chunk.format());
-  const auto [mime, extension] =
-      type != kTypes.end() ? type->second : std::pair{"application/octet-stream", ""};
+  // The file name's extension is the one the coordinator wrote the image with.
+  absl::StatusOr<ImageFormat> format = wire::FromProto(fetch->chunk.format());
+  const char* mime = "application/octet-stream";
+  std::string extension;
+  if (format.ok()) {
+    extension = ImageFormatExtension(*format);
+    mime = *format == ImageFormat::kExr    ? "image/x-exr"
+           : *format == ImageFormat::kPng  ? "image/png"
+           : *format == ImageFormat::kTiff ? "image/tiff"
+                                           : "image/jpeg";
+  }
   res.set_header("Content-Disposition",
                  absl::StrCat("attachment; filename=\"", job, extension, "\""));
   res.set_header("Cache-Control", "no-store");
