@@ -6,6 +6,7 @@ add_library(tilecast_types STATIC
   image.cpp
   image_format.cpp
   job_state.cpp
+  pixel_filter.cpp
   quality_presets.cpp
   render_settings.cpp
   tile_codec.cpp)

@@ -25,7 +25,7 @@ absl::Status ValidateRenderSettings(const RenderSettings& settings) {
     return absl::InvalidArgumentError(absl::StrCat(
         "light_samples: must be in [0, ", kMaxLightSamples, "], got ", settings.light_samples));
   }
-  return absl::OkStatus();
+  return ValidatePixelFilter(settings.filter);
 }
 
 }  // namespace tilecast

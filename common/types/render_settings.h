@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "absl/status/status.h"
+#include "common/types/pixel_filter.h"
 
 namespace tilecast {
 
@@ -23,6 +24,9 @@ struct RenderSettings {
   int max_depth = 5;      // Maximum number of reflection/refraction bounces (0: primary rays only).
   int light_samples = 0;  // Area-light samples per shading point; 0 uses each light's own.
   uint32_t seed = 0;      // Mixed into every per-pixel random sequence.
+  // How camera samples spread around a pixel and weigh in its value; the default one-pixel box
+  // is a plain average. With spp 1 every filter samples the pixel centre.
+  PixelFilter filter;
 };
 
 absl::Status ValidateRenderSettings(const RenderSettings& settings);

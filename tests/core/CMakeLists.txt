@@ -5,10 +5,14 @@ add_executable(core_tests
   image_io_test.cpp
   instancing_test.cpp
   intersection_test.cpp
+  pixel_filter_test.cpp
+  radiometry_test.cpp
   shading_test.cpp
+  texture_test.cpp
   tile_codec_test.cpp
 )
 target_link_libraries(core_tests PRIVATE tilecast::core tilecast::image_io
   OpenImageIO::OpenImageIO GTest::gtest_main
   tilecast::warnings tilecast::opt)
-gtest_discover_tests(core_tests PROPERTIES LABELS core)
+# Discovery runs the binary (OpenImageIO plug-ins load at start): give it time on a busy machine.
+gtest_discover_tests(core_tests PROPERTIES LABELS core DISCOVERY_TIMEOUT 60)

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <optional>
 #include <vector>
 
@@ -19,6 +20,10 @@ using testing::Diffuse;
 using testing::Emissive;
 using testing::RenderWhole;
 using testing::Settings;
+
+// Lambert's BRDF is rho / pi: a diffuse surface of reflectance rho under irradiance E has
+// radiance rho / pi * E.
+constexpr double kInvPi = 0.318309886183790672;
 
 // Nearest positive root of a ray/sphere in long double, independent of the renderer's formula.
 std::optional<double> OracleSphereT(glm::dvec3 o, glm::dvec3 d, glm::dvec3 c, double r,
@@ -70,7 +75,7 @@ TEST(ShadingTest, LambertSphereFollowsTheCosineLaw) {
       }
       if (margin < 1e-3) continue;  // Silhouette pixel: either answer is right.
       const glm::dvec3 normal = glm::dvec3(ray.dir) * *t - center;
-      const double expected = 0.5 * 2.0 * std::max(0.0, glm::dot(normal, to_sun));
+      const double expected = 0.5 * kInvPi * 2.0 * std::max(0.0, glm::dot(normal, to_sun));
       EXPECT_NEAR(value, expected, 1e-5 + 1e-4 * expected) << x << "," << y;
       ++checked;
       (expected > 0 ? lit : dark) += 1;
@@ -184,7 +189,7 @@ TEST(ShadingTest, ShadowOfASphereCoversExactlyTheOccludedFloor) {
         ++shadowed;
       } else {
         const double d2 = glm::dot(seg, seg);
-        const double expected = 9.0 * (seg.y / std::sqrt(d2)) / d2;
+        const double expected = kInvPi * 9.0 * (seg.y / std::sqrt(d2)) / d2;
         EXPECT_NEAR(value, expected, 1e-4 * expected) << "should be lit: " << x << "," << y;
         ++lit;
       }
@@ -204,13 +209,13 @@ TEST(ShadingTest, AreaLightFarAwayIsLikeAPointLightOfTheSameIntensity) {
   area.position = {-0.005, -0.005, 0};
   area.edge_u = {0, 0.01, 0};
   area.edge_v = {0.01, 0, 0};  // Faces -z, towards the wall.
-  area.intensity = 100.0f;
+  area.intensity = 1e6f;       // Radiance: 1e-4 m^2 of it is a point of intensity 100.
   area.samples = 16;
   desc.lights.push_back(area);
   auto scene = Build(desc);
   const Image image = RenderWhole(*scene, Settings(5, 5, 1, 0));
-  // Centre pixel: wall point (0,0,-10), distance 10, both cosines 1: 100 / 100 = 1.
-  EXPECT_NEAR(image.pixel(2, 2)[0], 1.0, 1e-4);
+  // Centre pixel: wall point (0,0,-10), distance 10, both cosines 1: E = 100 / 100 = 1.
+  EXPECT_NEAR(image.pixel(2, 2)[0], kInvPi, 1e-4 * kInvPi);
 }
 
 // A 1x1 area light at height H = 4 above a white floor, half of it hidden by an opaque
@@ -220,7 +225,9 @@ TEST(ShadingTest, AreaLightFarAwayIsLikeAPointLightOfTheSameIntensity) {
 // sits between the occluder and the floor (y = 1, looking straight down), so image columns
 // map linearly to floor x in [-1.5, 1.5].
 TEST(ShadingTest, AreaLightGivesAPenumbraRampAcrossAShadowEdge) {
-  constexpr double kLightHeight = 4.0, kOccluderHeight = 2.0, kIntensity = 16.0;
+  constexpr double kLightHeight = 4.0, kOccluderHeight = 2.0;
+  // Radiance 16 pi: the fully lit floor has radiance ~1, the scale the tolerances below assume.
+  constexpr double kIntensity = 16.0 * std::numbers::pi;
   constexpr int kWidth = 120, kHeight = 20;
   constexpr double kHalfWidth = 1.5;  // Floor x at the image's left and right edges.
   SceneDesc desc;
@@ -241,8 +248,9 @@ TEST(ShadingTest, AreaLightGivesAPenumbraRampAcrossAShadowEdge) {
   desc.lights.push_back(area);
   const Image image = RenderWhole(*Build(desc), Settings(kWidth, kHeight, 1, 0));
 
-  // Oracle, in double: E(q) = I * mean over the visible part of the light of
-  // cos_light * cos_floor / d^2 = I * mean of H^2 / d^4 (unit-area light).
+  // Oracle, in double: E(q) = L * integral over the visible part of the light of
+  // cos_light * cos_floor / d^2 = L * area * mean of H^2 / d^4 (unit-area light); the white
+  // floor's radiance is E / pi.
   const auto floor_x = [&](int px) { return ((px + 0.5) * 2.0 / kWidth - 1.0) * kHalfWidth; };
   const auto floor_z = [&](int py) {
     return ((py + 0.5) * 2.0 / kHeight - 1.0) * kHalfWidth * kHeight / kWidth;
@@ -260,7 +268,7 @@ TEST(ShadingTest, AreaLightGivesAPenumbraRampAcrossAShadowEdge) {
         sum += kLightHeight * kLightHeight / (d2 * d2);
       }
     }
-    return kIntensity * sum / (n * n) * visible_width;
+    return kInvPi * kIntensity * sum / (n * n) * visible_width;
   };
   // A column of the image is one floor x: average its pixels, whose noise is independent.
   std::vector<double> rendered(kWidth, 0.0), expected(kWidth, 0.0);
@@ -425,7 +433,7 @@ TEST(ShadingTest, SpotLightFallsOffSmoothlyBetweenItsInnerAndOuterAngles) {
     const double lo = std::cos(glm::radians(20.0)), hi = std::cos(glm::radians(10.0));
     const double t = std::clamp((cos_axis - lo) / (hi - lo), 0.0, 1.0);
     const double falloff = t * t * (3.0 - 2.0 * t);
-    const double expected = 100.0 * falloff / glm::dot(p, p) * cos_axis;  // Lambert, n = +z.
+    const double expected = kInvPi * 100.0 * falloff / glm::dot(p, p) * cos_axis;  // n = +z.
     EXPECT_NEAR(image.pixel(x, 0)[0], expected, 1e-5 + 1e-4 * expected)
         << "pixel " << x << " at " << glm::degrees(std::acos(cos_axis)) << " degrees";
     inner += falloff == 1.0;
@@ -464,8 +472,8 @@ TEST(ShadingTest, LightBelowTheGeometricSurfaceDoesNotLeakThroughShadingNormals)
   const Image above = render(+0.1);  // Just above the plane: lit through the leaning normal.
   const Image below = render(-0.1);  // Just below: the front side gets no light.
   const float* lit = above.pixel(7, 7);
-  const double expected_lit =
-      glm::dot(glm::normalize(glm::dvec3(0.7, 0, 0.7)), glm::normalize(glm::dvec3(1.0, 0.0, 0.1)));
+  const double expected_lit = kInvPi * glm::dot(glm::normalize(glm::dvec3(0.7, 0, 0.7)),
+                                                glm::normalize(glm::dvec3(1.0, 0.0, 0.1)));
   EXPECT_NEAR(lit[0], expected_lit, 1e-5);
   for (int y = 0; y < 15; ++y) {
     for (int x = 0; x < 15; ++x) EXPECT_EQ(below.pixel(x, y)[0], 0.0f) << x << "," << y;

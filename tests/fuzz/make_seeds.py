@@ -105,6 +105,20 @@ def main():
                          "transform": {"rotate": {"axis": [0, 1, 0], "degrees": 90}}}]},
                     {"type": "mesh", "material": "white", "positions": [[0, 0, 0], [1, 0, 0], [0, 1, 0]],
                      "triangles": [[0, 1, 2]], "normals": [[0, 0, 1], [0, 0, 1], [0, 0, 1]]}]}))
+    write("scene_json", "appearance.json", json.dumps({
+        "camera": {"eye": [0, 1, 3], "look_at": [0, 0, 0], "vfov_deg": 45},
+        "image": {"width": 8, "height": 8},
+        "render": {"spp": 2, "max_depth": 1,
+                   "filter": {"type": "mitchell", "radius": 2, "b": 0, "c": 0.5}},
+        "materials": {"floor": {"diffuse_texture": {"type": "checker", "mapping": "object",
+                                                    "scale": 2, "colors": [0.9, [0.1, 0.2, 0.3]]}},
+                      "skin": {"diffuse_texture": {"type": "checker", "scale": 4}}},
+        "lights": [{"type": "directional", "direction": [0, -1, 0], "intensity": 3.14}],
+        "objects": [{"type": "mesh", "material": "skin", "positions": [[0, 0, 0], [1, 0, 0], [0, 1, 0]],
+                     "triangles": [[0, 1, 2]], "uvs": [[0, 0], [1, 0], [0, 1]], "normals": "smooth",
+                     "crease_angle_deg": 30},
+                    {"type": "mesh", "file": "tri.obj", "normals": "flat", "material": "floor"},
+                    {"type": "sphere", "center": [0, 0, 0], "radius": 0.5, "material": "skin"}]}))
     # mesh_<format>: tiny valid files of each format.
     write("mesh_obj", "tri.obj", TRI_OBJ)
     write("mesh_obj", "quad.obj", QUAD_OBJ)

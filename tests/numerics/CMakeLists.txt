@@ -3,6 +3,7 @@
 add_executable(numerics_tests
   accel_options_test.cpp
   degenerate_input_test.cpp
+  far_shading_test.cpp
   image_tile_test.cpp
   quality_presets_test.cpp
   scale_translation_test.cpp

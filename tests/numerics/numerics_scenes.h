@@ -298,8 +298,12 @@ class ReferenceSceneOracle {
         const glm::dvec3 e = glm::dvec3(light.color) * double(light.intensity) * irradiance_scale;
         const glm::dvec3 h = glm::normalize(l - d);
         const double n_dot_h = std::max(0.0, glm::dot(n, h));
-        color += e * (glm::dvec3(m.diffuse) * n_dot_l +
-                      glm::dvec3(m.specular) * std::pow(n_dot_h, double(m.shininess)));
+        // Lambert rho / pi plus energy-normalised Blinn-Phong (scene_desc.h).
+        constexpr double kInvPi = 0.318309886183790672;
+        const double specular_scale = (double(m.shininess) + 8.0) * kInvPi / 8.0;
+        color += e * n_dot_l *
+                 (glm::dvec3(m.diffuse) * kInvPi +
+                  glm::dvec3(m.specular) * specular_scale * std::pow(n_dot_h, double(m.shininess)));
       }
     } else {
       out.shadowed = true;  // Facing away from the light.

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <string>
 
 #include "tests/numerics/numerics_scenes.h"
@@ -113,10 +114,16 @@ TEST(TranslationSweep, MatchesOriginWithinBudget) {
       const ImageDiff d = Compare(image, reference);
       std::printf("translate %-6g,%g,%g  max_abs %.3g  rmse %.3g  pixels>1e-3 %lld\n", T.x, T.y,
                   T.z, d.max_abs, d.rmse, (long long)d.pixels_over);
-      // Budget: bit-identical up to 1e5; from 1e6 to 1e8 shading rounding only (measured max
-      // 6e-8 at 1e6, 1.1e-6 at 1e7, 1.8e-6 at 1e8), no flipped pixel.
-      if (t <= 1e5) {
+      // Budget: bit-identical up to 1e4; at 1e5 at most one float ulp; from 1e6 to 1e8 shading
+      // rounding only (measured max 1.2e-7 at 1e5, 4.2e-7 at 1e6, 6.6e-7 at 1e7, 9.5e-7 at 1e8), no
+      // flipped pixel. Not bit-identical at 1e5 because the scene itself is not: T + x rounds
+      // in double (the mirror sphere's centre moves by 5.8e-12), and the exact sphere normal
+      // (hit from t in double) sits that close to a float rounding midpoint in one pixel
+      // (131, 73): its x rounds the other way, one ulp (1.2e-7) in that pixel's colour.
+      if (t <= 1e4) {
         EXPECT_TRUE(BitIdentical(image, reference)) << "T = " << T.x;
+      } else if (t <= 1e5) {
+        EXPECT_LE(d.max_abs, 1.2e-7) << "T = " << T.x;
       }
       EXPECT_EQ(d.pixels_over, 0) << "T = " << T.x << "," << T.y << "," << T.z;
       EXPECT_LE(d.max_abs, 1e-5) << "T = " << T.x << "," << T.y << "," << T.z;
@@ -157,10 +164,10 @@ TEST_P(ShadowAcne, GrazingLightNeverSelfShadows) {
     LightDesc light;
     light.type = LightType::kDirectional;
     light.direction = -to_light;
-    light.intensity = 1.0f;
+    light.intensity = float(std::numbers::pi);
     desc.lights.push_back(light);
     const Image image = Render(desc, Settings(48, 48));
-    const double expected = cos_theta;  // diffuse 1 * intensity 1 * n.l
+    const double expected = cos_theta;  // diffuse 1 / pi * irradiance pi * n.l
     for (int y = 0; y < image.height; ++y) {
       for (int x = 0; x < image.width; ++x) {
         const float value = image.pixel(x, y)[0];

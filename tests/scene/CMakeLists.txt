@@ -1,8 +1,10 @@
 add_executable(scene_tests
   dependencies_test.cpp
   mesh_loading_test.cpp
+  mesh_normals_test.cpp
   sample_scenes_test.cpp
   scene_parsing_test.cpp
+  texture_parsing_test.cpp
   validation_test.cpp
 )
 target_link_libraries(scene_tests PRIVATE tilecast::scene nlohmann_json::nlohmann_json

@@ -80,7 +80,18 @@ TEST(MeshLoading, CornellBoxObjWithNegativeIndicesQuadsAndMtlMaterials) {
   const MeshData& mesh = *parsed->meshes[0];
   EXPECT_EQ(mesh.name, "meshes/CornellBox-Original.obj");
   EXPECT_EQ(mesh.triangles.size(), 36u);  // 18 quads.
-  EXPECT_TRUE(mesh.normals.empty());      // The file has none, and none are made up.
+  // The file has none, so they are generated. The box's edges are 90 degrees, sharper than the
+  // default crease angle, so each corner keeps its face's normal, up to the half degree by which
+  // the two triangles of the file's slightly warped quads differ.
+  ASSERT_EQ(mesh.normals.size(), mesh.positions.size());
+  for (const auto& tri : mesh.triangles) {
+    const glm::dvec3 p0(mesh.positions[tri[0]]), p1(mesh.positions[tri[1]]),
+        p2(mesh.positions[tri[2]]);
+    const glm::dvec3 face = glm::normalize(glm::cross(p1 - p0, p2 - p0));
+    for (const uint32_t corner : tri) {
+      EXPECT_GT(glm::dot(glm::dvec3(mesh.normals[corner]), face), std::cos(0.01));  // 0.57 deg
+    }
+  }
   const Bounds bounds = BoundsOf(mesh);
   ExpectNear(bounds.min, {-1.02f, 0.0f, -1.04f});
   ExpectNear(bounds.max, {1.00f, 1.99f, 0.99f});
@@ -130,8 +141,8 @@ TEST(MeshLoading, InstancingSharesOneMeshData) {
   EXPECT_EQ(parsed->mesh_instances[2].object_to_world[3], glm::dvec4(0, 0, 3, 1));
   const MeshData& cow = *parsed->meshes[0];
   EXPECT_EQ(cow.triangles.size(), 5856u);
-  EXPECT_TRUE(cow.normals.empty());
-  EXPECT_TRUE(cow.triangle_materials.empty());  // Every instance overrides the material.
+  EXPECT_EQ(cow.normals.size(), cow.positions.size());  // Generated: the file has none.
+  EXPECT_TRUE(cow.triangle_materials.empty());          // Every instance overrides the material.
 }
 
 TEST(MeshLoading, FileWithoutMaterialsNeedsOne) {

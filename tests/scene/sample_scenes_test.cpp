@@ -135,6 +135,9 @@ TEST(SceneSchema, AgreesWithTheLoaderOnKeys) {
     if (std::string(part) == "camera") scene[part] = {{"zzz", 1}};
     EXPECT_EQ(KeysAcceptedByLoader(scene), PropertiesIn(defs.at(part))) << part;
   }
+  scene = MinimalScene();
+  scene["render"] = {{"filter", {{"type", "box"}, {"zzz", 1}}}};
+  EXPECT_EQ(KeysAcceptedByLoader(scene), PropertiesIn(defs.at("pixel_filter_object")));
   for (const char* type : {"point", "directional", "spot", "area"}) {
     scene = MinimalScene();
     scene["lights"] = {{{"type", type}, {"zzz", 1}}};

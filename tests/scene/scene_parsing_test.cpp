@@ -106,6 +106,40 @@ TEST(SceneParsing, DefaultsApplyWhenFieldsAreAbsent) {
   EXPECT_TRUE(parsed->meshes.empty());
 }
 
+TEST(SceneParsing, RenderFilterLongAndShortForms) {
+  json scene = MinimalScene();
+  scene["render"] = {{"filter", {{"type", "gaussian"}, {"radius", 1.5}, {"sigma", 0.25}}}};
+  absl::StatusOr<SceneDesc> parsed = Parse(scene);
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  EXPECT_EQ(parsed->defaults.filter.type, PixelFilterType::kGaussian);
+  EXPECT_EQ(parsed->defaults.filter.radius, 1.5);
+  EXPECT_EQ(parsed->defaults.filter.sigma, 0.25);
+  // Mitchell with B = 0 (Catmull-Rom): 0 is a value, not "absent".
+  scene["render"] = {{"filter", {{"type", "mitchell"}, {"b", 0}, {"c", 0.5}}}};
+  parsed = Parse(scene);
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  EXPECT_EQ(parsed->defaults.filter.type, PixelFilterType::kMitchell);
+  EXPECT_EQ(parsed->defaults.filter.radius, 0.0);  // The type's default, 2.
+  EXPECT_EQ(parsed->defaults.filter.b, 0.0);
+  EXPECT_EQ(parsed->defaults.filter.c, 0.5);
+  // The short form is the type with its defaults.
+  for (PixelFilterType type :
+       {PixelFilterType::kBox, PixelFilterType::kTent, PixelFilterType::kGaussian,
+        PixelFilterType::kMitchell, PixelFilterType::kLanczos}) {
+    scene["render"] = {{"spp", 2}, {"filter", std::string(PixelFilterName(type))}};
+    parsed = Parse(scene);
+    ASSERT_TRUE(parsed.ok()) << parsed.status();
+    PixelFilter expected;
+    expected.type = type;
+    EXPECT_EQ(parsed->defaults.filter, expected) << PixelFilterName(type);
+    EXPECT_EQ(parsed->defaults.spp, 2);
+  }
+  // Absent: the one-pixel box.
+  parsed = Parse(MinimalScene());
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  EXPECT_EQ(parsed->defaults.filter, PixelFilter{});
+}
+
 TEST(SceneParsing, LightsOfEveryType) {
   json scene = MinimalScene();
   scene["lights"] = {
@@ -257,6 +291,28 @@ TEST(SceneParsing, ZeroAreaTrianglesAreAllowed) {
                        {"triangles", {{0, 1, 2}, {0, 0, 1}}},
                        {"material", "white"}}};
   EXPECT_TRUE(Parse(scene).ok());
+}
+
+// A client that has every setting but the filter reads only the scene's defaults: a mesh the
+// scene names is not imported (here it does not even exist), and a bad "render" value is still
+// refused, naming it.
+TEST(SceneParsing, LoadSceneDefaultsReadsImageAndRenderOnly) {
+  TempDir dir;
+  json scene = MinimalScene();
+  scene["image"] = {{"width", 32}, {"height", 24}};
+  scene["render"] = {{"spp", 3}, {"filter", "gaussian"}};
+  scene["objects"] = {json{{"type", "mesh"}, {"file", "missing.obj"}, {"material", "white"}}};
+  const std::filesystem::path path = dir.Write("scene.json", scene.dump());
+  const absl::StatusOr<RenderDefaults> defaults = LoadSceneDefaults(path);
+  ASSERT_TRUE(defaults.ok()) << defaults.status();
+  EXPECT_EQ(defaults->width, 32);
+  EXPECT_EQ(defaults->spp, 3);
+  EXPECT_EQ(defaults->filter.type, PixelFilterType::kGaussian);
+  EXPECT_FALSE(LoadSceneFile(path).ok());  // The full load does import, and fails.
+
+  scene["render"] = {{"filter", "sinc"}};
+  EXPECT_TRUE(HasError(LoadSceneDefaults(dir.Write("bad.json", scene.dump())).status(),
+                       absl::StatusCode::kInvalidArgument, "render.filter"));
 }
 
 }  // namespace

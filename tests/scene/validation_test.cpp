@@ -265,6 +265,10 @@ TEST(SceneValidation, MaterialScalarRanges) {
   EXPECT_TRUE(IsInvalidAt(scene, "materials.white.reflectivity: ", "[0, 1]"));
 
   scene = MinimalScene();
+  scene["materials"]["white"]["diffuse"] = {0.5, 1.2, 0.5};  // A reflectance: rho / pi.
+  EXPECT_TRUE(IsInvalidAt(scene, "materials.white.diffuse: ", "[0, 1]"));
+
+  scene = MinimalScene();
   scene["materials"]["white"]["transparency"] = {0, 2, 0};
   EXPECT_TRUE(IsInvalidAt(scene, "materials.white.transparency: ", "[0, 1]"));
 }
@@ -369,6 +373,35 @@ TEST(SceneValidation, RenderRanges) {
   EXPECT_TRUE(IsInvalidAt(scene, "render.max_depth: "));
   scene["render"] = {{"max_depth", 0}, {"spp", 1}};
   EXPECT_TRUE(Parse(scene).ok());
+}
+
+// render.filter is strict like the rest: each error names its JSON path.
+TEST(SceneValidation, RenderFilter) {
+  json scene = MinimalScene();
+  scene["render"] = {{"filter", "gausian"}};
+  EXPECT_TRUE(IsInvalidAt(scene, "render.filter: ", "(did you mean \"gaussian\"?)"));
+  scene["render"] = {{"filter", 3}};
+  EXPECT_TRUE(IsInvalidAt(scene, "render.filter: ", "box, tent, gaussian, mitchell, lanczos"));
+  scene["render"] = {{"filter", {{"radius", 1}}}};
+  EXPECT_TRUE(IsInvalidAt(scene, "render.filter.type: ", "missing required field"));
+  scene["render"] = {{"filter", {{"type", "sinc"}}}};
+  EXPECT_TRUE(IsInvalidAt(scene, "render.filter.type: ", "unknown filter \"sinc\""));
+  scene["render"] = {{"filter", {{"type", "tent"}, {"raduis", 1}}}};
+  EXPECT_TRUE(IsInvalidAt(scene, "render.filter.raduis: ", "(did you mean \"radius\"?)"));
+  scene["render"] = {{"filter", {{"type", "mitchell"}, {"sigma", 0.5}}}};
+  EXPECT_TRUE(IsInvalidAt(scene, "render.filter.sigma: ", "only for type \"gaussian\""));
+  scene["render"] = {{"filter", {{"type", "gaussian"}, {"b", 0.5}}}};
+  EXPECT_TRUE(IsInvalidAt(scene, "render.filter.b: ", "only for type \"mitchell\""));
+  scene["render"] = {{"filter", {{"type", "lanczos"}, {"c", 0.5}}}};
+  EXPECT_TRUE(IsInvalidAt(scene, "render.filter.c: ", "only for type \"mitchell\""));
+  scene["render"] = {{"filter", {{"type", "tent"}, {"radius", 9}}}};
+  EXPECT_TRUE(IsInvalidAt(scene, "render.filter.radius: ", "(0, 8] pixels, got 9"));
+  scene["render"] = {{"filter", {{"type", "gaussian"}, {"sigma", -1}}}};
+  EXPECT_TRUE(IsInvalidAt(scene, "render.filter.sigma: ", "got -1"));
+  scene["render"] = {{"filter", {{"type", "mitchell"}, {"b", 2}}}};
+  EXPECT_TRUE(IsInvalidAt(scene, "render.filter.b: ", "[0, 1]"));
+  scene["render"] = {{"filter", {{"type", "mitchell"}, {"radius", "wide"}}}};
+  EXPECT_TRUE(IsInvalidAt(scene, "render.filter.radius: ", "number"));
 }
 
 TEST(SceneValidation, EmptyGroupChildrenAreFine) {
@@ -574,6 +607,19 @@ TEST(SceneValidation, UnparsableMeshFileNamesTheFile) {
   scene["objects"] = {json{{"type", "mesh"}, {"file", "broken.ply"}, {"material", "white"}}};
   EXPECT_TRUE(HasError(Parse(scene, dir.path()).status(), absl::StatusCode::kInvalidArgument,
                        "mesh \"broken.ply\": "));
+}
+
+// An MTL's Kd is the same reflectance as `diffuse`: above 1 is refused, naming file and material.
+TEST(SceneValidation, MtlDiffuseAboveOneIsRefused) {
+  TempDir dir;
+  dir.Write("bright.mtl", "newmtl glow\nKd 1.5 0.2 0.2\n");
+  dir.Write("bright.obj", "mtllib bright.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl glow\nf 1 2 3\n");
+  json scene = MinimalScene();
+  scene["objects"] = {json{{"type", "mesh"}, {"file", "bright.obj"}}};
+  const absl::Status status = Parse(scene, dir.path()).status();
+  EXPECT_TRUE(HasError(status, absl::StatusCode::kInvalidArgument, "mesh \"bright.obj\": ",
+                       "material \"bright.obj:glow\": diffuse (Kd) must be in [0, 1]"))
+      << status;
 }
 
 }  // namespace

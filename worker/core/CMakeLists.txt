@@ -4,6 +4,8 @@
 add_library(tilecast_core
   camera.cpp
   embree_accelerator.cpp
+  filter_sampler.cpp
+  texture.cpp
   ray_caster.cpp
   render_frame.cpp
   render_scene.cpp

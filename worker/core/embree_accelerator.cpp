@@ -9,6 +9,7 @@
 #include <cstring>
 #include <mutex>
 #include <string>
+#include <type_traits>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -82,27 +83,54 @@ void SphereBounds(const RTCBoundsFunctionArguments* args) {
   b->upper_z = NextFloatUp(float(s.center.z + s.radius));
 }
 
-double SphereHitT(const SphereView& s, RTCRayN* ray, unsigned n, unsigned i) {
-  const glm::dvec3 origin(RTCRayN_org_x(ray, n, i), RTCRayN_org_y(ray, n, i),
-                          RTCRayN_org_z(ray, n, i));
+// Every query passes this extended context (Embree hands the callbacks the pointer it was
+// given, so user data may follow the RTCIntersectContext: the Embree tutorials' pattern).
+struct SphereRayContext {
+  RTCIntersectContext context;
+  const SphereOrigin* origin = nullptr;  // The query's rays leave this sphere point, exactly.
+};
+static_assert(std::is_standard_layout_v<SphereRayContext> &&
+              offsetof(SphereRayContext, context) == 0);
+
+const SphereOrigin* QueryOrigin(const RTCIntersectContext* context) {
+  return reinterpret_cast<const SphereRayContext*>(context)->origin;
+}
+
+// The smallest root t in (tnear, t_max) of lane i's ray with sphere `prim`, in double.
+double SphereHitT(const SphereGeometryData& data, unsigned prim, const SphereOrigin* exact,
+                  RTCRayN* ray, unsigned n, unsigned i, double t_max) {
+  const glm::vec3 origin(RTCRayN_org_x(ray, n, i), RTCRayN_org_y(ray, n, i),
+                         RTCRayN_org_z(ray, n, i));
   const glm::dvec3 dir(RTCRayN_dir_x(ray, n, i), RTCRayN_dir_y(ray, n, i),
                        RTCRayN_dir_z(ray, n, i));
-  return IntersectSphere(origin, dir, s.center, s.radius, RTCRayN_tnear(ray, n, i),
-                         RTCRayN_tfar(ray, n, i));
+  return IntersectSphereFrom(RayOriginFromCenter(origin, exact, data.spheres, prim), dir,
+                             data.spheres[prim].radius, RTCRayN_tnear(ray, n, i), t_max);
 }
 
 void SphereIntersect(const RTCIntersectFunctionNArguments* args) {
   const auto* data = static_cast<const SphereGeometryData*>(args->geometryUserPtr);
-  const SphereView& s = data->spheres[args->primID];
+  const SphereOrigin* exact = QueryOrigin(args->context);
   RTCRayN* ray = RTCRayHitN_RayN(args->rayhit, args->N);
   RTCHitN* hit = RTCRayHitN_HitN(args->rayhit, args->N);
   for (unsigned i = 0; i < args->N; ++i) {
     if (args->valid[i] == 0) continue;
-    const double t = SphereHitT(s, ray, args->N, i);
+    // The nearest root past tnear, however far: whether it beats the current hit is decided in
+    // float below (the same as a t_max of tfar for every ray but the ties).
+    const double t = SphereHitT(*data, args->primID, exact, ray, args->N, i,
+                                std::numeric_limits<double>::infinity());
     if (t < 0.0) continue;
     const float t_float = float(t);
-    // float(t) may round up past tfar; keep the query's contract of t < tfar.
-    if (!(t_float < RTCRayN_tfar(ray, args->N, i))) continue;
+    const float t_far = RTCRayN_tfar(ray, args->N, i);
+    // Keep the query's contract of t < tfar (float(t) may round up to it)...
+    if (!(t_float < t_far)) {
+      // ...except against another sphere at the same float t. Far from the camera float t is
+      // coarse (ulp 8 at 1e8): two spheres a few radii apart along the ray round to the same
+      // t, and the first one traversed would hide the other. Their t in double decides.
+      if (!(t_float == t_far) || RTCHitN_geomID(hit, args->N, i) != data->geometry_id) continue;
+      const double current_t = SphereHitT(*data, RTCHitN_primID(hit, args->N, i), exact, ray,
+                                          args->N, i, std::numeric_limits<double>::infinity());
+      if (!(t < current_t)) continue;
+    }
     RTCRayN_tfar(ray, args->N, i) = t_float;
     RTCHitN_Ng_x(hit, args->N, i) = 0.0f;  // The ray caster recomputes the normal in double.
     RTCHitN_Ng_y(hit, args->N, i) = 0.0f;
@@ -117,10 +145,11 @@ void SphereIntersect(const RTCIntersectFunctionNArguments* args) {
 
 void SphereOccluded(const RTCOccludedFunctionNArguments* args) {
   const auto* data = static_cast<const SphereGeometryData*>(args->geometryUserPtr);
-  const SphereView& s = data->spheres[args->primID];
+  const SphereOrigin* exact = QueryOrigin(args->context);
   for (unsigned i = 0; i < args->N; ++i) {
     if (args->valid[i] == 0) continue;
-    if (SphereHitT(s, args->ray, args->N, i) >= 0.0) {
+    if (SphereHitT(*data, args->primID, exact, args->ray, args->N, i,
+                   RTCRayN_tfar(args->ray, args->N, i)) >= 0.0) {
       RTCRayN_tfar(args->ray, args->N, i) = -std::numeric_limits<float>::infinity();
     }
   }
@@ -265,11 +294,12 @@ void FillRay(const Ray& ray, RTCRay* out) {
   out->flags = 0;
 }
 
-RTCIntersectContext MakeContext(bool coherent) {
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  context.flags =
+SphereRayContext MakeContext(bool coherent, const SphereOrigin* origin = nullptr) {
+  SphereRayContext context;
+  rtcInitIntersectContext(&context.context);
+  context.context.flags =
       coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+  context.origin = origin;
   return context;
 }
 
@@ -289,13 +319,14 @@ RayHit::Kind EmbreeAccelerator::Decode(unsigned geometry_id, unsigned instance_i
   return RayHit::Kind::kTopMesh;
 }
 
-bool EmbreeAccelerator::Intersect(const Ray& ray, bool coherent, RayHit* hit) const {
-  RTCIntersectContext context = MakeContext(coherent);
+bool EmbreeAccelerator::Intersect(const Ray& ray, bool coherent, RayHit* hit,
+                                  const SphereOrigin* origin) const {
+  SphereRayContext context = MakeContext(coherent, origin);
   alignas(16) RTCRayHit ray_hit;
   FillRay(ray, &ray_hit.ray);
   ray_hit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   ray_hit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  rtcIntersect1(impl_->top, &context, &ray_hit);
+  rtcIntersect1(impl_->top, &context.context, &ray_hit);
   if (ray_hit.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
 
   hit->t = ray_hit.ray.tfar;
@@ -313,7 +344,7 @@ void EmbreeAccelerator::Intersect8(const Ray (&rays)[kPacketSize],
                                    const bool (&active)[kPacketSize], RayHit (&hits)[kPacketSize],
                                    bool (&found)[kPacketSize]) const {
   static_assert(kPacketSize == 8);
-  RTCIntersectContext context = MakeContext(/*coherent=*/true);
+  SphereRayContext context = MakeContext(/*coherent=*/true);
   alignas(32) RTCRayHit8 packet;
   alignas(32) int valid[8];
   for (int i = 0; i < 8; ++i) {
@@ -333,7 +364,7 @@ void EmbreeAccelerator::Intersect8(const Ray (&rays)[kPacketSize],
     packet.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
     packet.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
   }
-  rtcIntersect8(valid, impl_->top, &context, &packet);
+  rtcIntersect8(valid, impl_->top, &context.context, &packet);
   for (int i = 0; i < 8; ++i) {
     found[i] = active[i] && packet.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
     if (!found[i]) continue;
@@ -346,11 +377,11 @@ void EmbreeAccelerator::Intersect8(const Ray (&rays)[kPacketSize],
   }
 }
 
-bool EmbreeAccelerator::Occluded(const Ray& ray, bool coherent) const {
-  RTCIntersectContext context = MakeContext(coherent);
+bool EmbreeAccelerator::Occluded(const Ray& ray, bool coherent, const SphereOrigin* origin) const {
+  SphereRayContext context = MakeContext(coherent, origin);
   alignas(16) RTCRay shadow_ray;
   FillRay(ray, &shadow_ray);
-  rtcOccluded1(impl_->top, &context, &shadow_ray);
+  rtcOccluded1(impl_->top, &context.context, &shadow_ray);
   return shadow_ray.tfar == -std::numeric_limits<float>::infinity();
 }
 

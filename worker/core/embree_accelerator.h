@@ -43,6 +43,30 @@ struct SphereView {
   glm::dvec3 center;  // Render space (camera-relative), double precision.
   double radius;
 };
+
+// Where a ray leaving a sphere starts, exactly: `offset` from the centre of spheres[sphere], in
+// double. Render-space float origins are only good to ulp(distance from the camera) (8 units
+// at 1e8), too coarse to shade a unit sphere there or to leave it without hitting it again;
+// this keeps the origin exact relative to the sphere it leaves, and in double relative to
+// every other sphere. The ray's float origin (which Embree traverses with, and triangles are
+// intersected from) is its nearest float: float(center + offset).
+struct SphereOrigin {
+  uint32_t sphere = 0;
+  glm::dvec3 offset{0.0};
+};
+
+// The origin of a ray relative to the centre of spheres[sphere], in double: from `exact` when
+// the ray leaves a sphere (nullptr otherwise), else from its float origin. The sphere
+// intersection callbacks and RenderScene::Surface both use it, so they solve the same
+// equation and find the same root.
+inline glm::dvec3 RayOriginFromCenter(const glm::vec3& float_origin, const SphereOrigin* exact,
+                                      std::span<const SphereView> spheres, uint32_t sphere) {
+  const glm::dvec3& center = spheres[sphere].center;
+  if (exact == nullptr) return glm::dvec3(float_origin) - center;
+  if (exact->sphere == sphere) return exact->offset;
+  return (spheres[exact->sphere].center - center) + exact->offset;
+}
+
 struct InstanceView {
   uint32_t mesh;  // Index into AccelInput::instanced_meshes.
   glm::mat4 object_to_render;
@@ -63,16 +87,18 @@ class EmbreeAccelerator {
   EmbreeAccelerator& operator=(const EmbreeAccelerator&) = delete;
 
   // Closest hit in (ray.t_near, ray.t_far). `coherent` selects Embree's coherent traversal
-  // hint (camera rays of one tile), otherwise incoherent (secondary rays).
-  bool Intersect(const Ray& ray, bool coherent, RayHit* hit) const;
+  // hint (camera rays of one tile), otherwise incoherent (secondary rays). `origin`: the ray
+  // leaves a sphere and starts exactly there (its spheres are then intersected from it).
+  bool Intersect(const Ray& ray, bool coherent, RayHit* hit,
+                 const SphereOrigin* origin = nullptr) const;
   // Closest hits of kPacketSize coherent rays traced as one Embree packet (camera rays).
   // Inactive lanes are not traced and report no hit. A lane's result depends only on the
   // packet's rays, so callers that always group the same rays get bit-identical hits.
   static constexpr int kPacketSize = 8;
   void Intersect8(const Ray (&rays)[kPacketSize], const bool (&active)[kPacketSize],
                   RayHit (&hits)[kPacketSize], bool (&found)[kPacketSize]) const;
-  // Any hit in (ray.t_near, ray.t_far), for shadow rays.
-  bool Occluded(const Ray& ray, bool coherent) const;
+  // Any hit in (ray.t_near, ray.t_far), for shadow rays; `origin` as for Intersect.
+  bool Occluded(const Ray& ray, bool coherent, const SphereOrigin* origin = nullptr) const;
 
   // Bytes Embree allocated for this scene's BVHs (from the device memory monitor).
   int64_t bvh_bytes() const { return bvh_bytes_; }

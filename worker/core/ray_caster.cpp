@@ -12,6 +12,9 @@ namespace {
 // geometry exactly at the light does not occlude it.
 constexpr float kShadowEpsilon = 1e-4f;
 
+constexpr float kInvPi = 0.318309886183790672f;
+constexpr float kInvEightPi = kInvPi / 8.0f;
+
 // Radiance per camera sample is capped so that no NaN or Inf ever reaches a pixel, even when a
 // huge (finite) light intensity overflows float: NaN becomes 0, anything above kMaxSampleValue
 // becomes kMaxSampleValue (low enough that 65536 samples still sum to a finite float).
@@ -29,6 +32,17 @@ Rgb KeepFinite(Rgb c, RenderStats* stats) {
   }
   stats->clamped_samples += clamped;
   return c;
+}
+
+// Where a ray from a sphere's surface point towards w starts, exactly (SphereOrigin): moved
+// radially by 2^-44 r, outwards if w leaves the sphere, inwards if it enters it. The sphere's
+// own test from there then cannot find the point again: it computes c = |f|^2 - r^2 with ~4
+// ulps (2^-51 r^2) of error, and the move makes |c| = 2^-43 r^2, 256 times more. A relative
+// move keeps images exactly scale-equivariant under powers of two, and 6e-14 r is invisible.
+SphereOrigin LeaveSphere(const SurfacePoint& surface, const glm::vec3& w) {
+  constexpr double kRadialStep = 0x1p-44;
+  const double side = glm::dot(glm::dvec3(w), surface.sphere_offset) >= 0.0 ? 1.0 : -1.0;
+  return {surface.sphere, surface.sphere_offset * (1.0 + side * kRadialStep)};
 }
 
 bool IsBlack(const Rgb& c) { return c.r <= 0.0f && c.g <= 0.0f && c.b <= 0.0f; }
@@ -53,16 +67,28 @@ RayCaster::RayCaster(const RenderScene& scene, const RenderSettings& settings, R
       settings_(settings),
       stats_(stats),
       camera_(scene.camera(), settings.width, settings.height),
-      // No recursion at all when nothing in the scene reflects or refracts.
+      filter_(settings.filter),
+      // A camera ray's cone spreads by one pixel's angle, 2 tan(vfov / 2) / height radians,
+      // divided by sqrt(spp): the stratified samples of a pixel each stand for their own
+      // 1/spp of it, and the pixel average does the rest. Otherwise the texture would be
+      // blurred twice, by the cones and by the samples' spread, and more samples would never
+      // remove that bias.
+      pixel_spread_(scene.features().textures &&
+                            scene.texture_filtering() == TextureFiltering::kCone
+                        ? float(2.0 * std::tan(glm::radians(scene.camera().vfov_deg) / 2.0) /
+                                (settings.height * std::sqrt(double(settings.spp))))
+                        : 0.0f),
       max_depth_(scene.features().reflection || scene.features().refraction ? settings.max_depth
                                                                             : 0) {}
 
 void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane_begin,
-                                  int lane_end, Rgb (&colors)[kPacketSize]) const {
+                                  int lane_end, Rgb (&colors)[kPacketSize],
+                                  float (&weights)[kPacketSize]) const {
   Ray rays[kPacketSize];
   bool active[kPacketSize];
   for (int i = 0; i < kPacketSize; ++i) {
     const int x = block_x + i;
+    weights[i] = 1.0f;
     // Lanes beyond the image edge stay empty; which lanes those are depends only on the image.
     active[i] = x < settings_.width;
     if (!active[i]) continue;
@@ -73,6 +99,14 @@ void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane
           settings_.seed ^ HashUint32(uint32_t(x) * 0x9e3779b1u ^ HashUint32(uint32_t(y))));
       CorrelatedMultiJitter(uint32_t(sample_index), uint32_t(settings_.spp), pattern, &jitter_x,
                             &jitter_y);
+      if (!filter_.unit_box()) {
+        // The stratified jitter, warped into offsets distributed as the filter.
+        float offset_x = 0.0f;
+        float offset_y = 0.0f;
+        weights[i] = filter_.Sample(jitter_x, &offset_x) * filter_.Sample(jitter_y, &offset_y);
+        jitter_x = 0.5f + offset_x;
+        jitter_y = 0.5f + offset_y;
+      }
     }
     rays[i] = camera_.ConstructRayThroughPixel(float(x) + jitter_x, float(y) + jitter_y);
   }
@@ -88,25 +122,28 @@ void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane
     SurfacePoint surface;
     scene_.Surface(hits[i], rays[i], &surface);
     SampleStream random(settings_.seed, uint32_t(block_x + i), uint32_t(y), uint32_t(sample_index));
-    colors[i] = KeepFinite(Shade(rays[i], surface, 0, random), stats_);
+    colors[i] =
+        KeepFinite(Shade(rays[i], surface, 0, random, RayCone{0.0f, pixel_spread_}), stats_);
   }
 }
 
-bool RayCaster::FindIntersection(const Ray& ray, bool coherent, SurfacePoint* surface) const {
+bool RayCaster::FindIntersection(const Ray& ray, bool coherent, SurfacePoint* surface,
+                                 const SphereOrigin* origin) const {
   RayHit hit;
-  if (!scene_.accelerator().Intersect(ray, coherent, &hit)) return false;
-  scene_.Surface(hit, ray, surface);
+  if (!scene_.accelerator().Intersect(ray, coherent, &hit, origin)) return false;
+  scene_.Surface(hit, ray, surface, origin);
   return true;
 }
 
-Rgb RayCaster::GetColor(const Ray& ray, int depth, bool coherent, SampleStream& random) const {
+Rgb RayCaster::GetColor(const Ray& ray, int depth, bool coherent, SampleStream& random,
+                        const SphereOrigin* origin, RayCone cone) const {
   SurfacePoint surface;
-  if (!FindIntersection(ray, coherent, &surface)) return scene_.background();
-  return Shade(ray, surface, depth, random);
+  if (!FindIntersection(ray, coherent, &surface, origin)) return scene_.background();
+  return Shade(ray, surface, depth, random, cone);
 }
 
-Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth,
-                     SampleStream& random) const {
+Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth, SampleStream& random,
+                     RayCone cone) const {
   const MaterialDesc& material = scene_.materials()[surface.material];
 
   // Orient both normals towards the side the ray came from.
@@ -117,20 +154,40 @@ Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth,
   const glm::vec3 to_eye = -ray.dir;
 
   Rgb color = material.emission + scene_.ambient() * material.ambient;
-  if (!IsBlack(material.diffuse) || !IsBlack(material.specular)) {
+  // The cone's width where it meets the surface. A converging cone (after a lens-like
+  // refraction) passes through a point and widens again, hence the absolute value.
+  // Cones exist only in scenes with cone-filtered textures; others skip the distance here.
+  const float hit_width =
+      pixel_spread_ > 0.0f
+          ? std::abs(cone.width + cone.spread * glm::length(surface.position - ray.origin))
+          : 0.0f;
+  Rgb diffuse = material.diffuse;
+  if (surface.texture.checker != nullptr) {
+    const float cos_view = glm::dot(glm::normalize(ray.dir), surface.geometric_normal);
+    diffuse = EvaluateChecker(surface.texture, ConeFootprint(hit_width, cos_view));
+  }
+  if (!IsBlack(diffuse) || !IsBlack(material.specular)) {
     // Direct lighting works with the normal on the viewer's side (shadow-ray offsets too).
     SurfacePoint facing = surface;
     facing.geometric_normal = facing_geometric;
-    color += DirectLight(facing, material, normal, to_eye, random);
+    color += DirectLight(facing, material, diffuse, normal, to_eye, random);
   }
   if (depth >= max_depth_) return color;
 
+  // How the surface bends the cone (Ray Tracing Gems ch. 20): a sphere's normals turn by
+  // width / radius across the footprint, outwards seen from outside (convex), inwards from
+  // inside; triangles are treated as flat. Only textured scenes carry cones at all.
+  float curvature = 0.0f;
+  if (pixel_spread_ > 0.0f && surface.sphere != SurfacePoint::kNoSphere) {
+    curvature = float(1.0 / scene_.sphere(surface.sphere).radius) * (front_face ? 1.0f : -1.0f);
+  }
+  const float cos_incident = std::clamp(glm::dot(to_eye, normal), 0.0f, 1.0f);
   Rgb reflect_weight = material.reflectivity;
   Rgb refract_weight(0.0f);
   glm::vec3 refracted(0.0f);
+  RayCone refracted_cone{hit_width, cone.spread};
   if (material.IsTransparent()) {
     const float eta = front_face ? 1.0f / material.ior : material.ior;
-    const float cos_incident = std::clamp(glm::dot(to_eye, normal), 0.0f, 1.0f);
     const float sin2_transmitted = eta * eta * (1.0f - cos_incident * cos_incident);
     float reflectance = 1.0f;  // Total internal reflection unless refraction is possible.
     if (sin2_transmitted < 1.0f) {
@@ -138,6 +195,8 @@ Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth,
       reflectance = FresnelDielectric(cos_incident, cos_transmitted, eta);
       refracted = glm::normalize(eta * ray.dir + (eta * cos_incident - cos_transmitted) * normal);
       refract_weight = material.transparency * (1.0f - reflectance);
+      // The refracted direction turns by (eta cos_i - cos_t) times the normal's turn.
+      refracted_cone.spread += (eta * cos_incident - cos_transmitted) * curvature * hit_width;
     }
     reflect_weight += material.transparency * reflectance;
   }
@@ -147,28 +206,54 @@ Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth,
     // An interpolated normal can send the mirror ray below the surface; use the true one then.
     if (glm::dot(reflected, facing_geometric) <= 0.0f)
       reflected = glm::reflect(ray.dir, facing_geometric);
-    color += reflect_weight * TraceSecondary(surface, facing_geometric, reflected, depth, random);
+    // The mirror direction turns by 2 cos_i times the normal's turn.
+    const RayCone reflected_cone{hit_width,
+                                 cone.spread + 2.0f * cos_incident * curvature * hit_width};
+    color += reflect_weight *
+             TraceSecondary(surface, facing_geometric, reflected, depth, random, reflected_cone);
   }
   if (!IsBlack(refract_weight) && glm::dot(refracted, facing_geometric) < 0.0f) {
-    color += refract_weight * TraceSecondary(surface, facing_geometric, refracted, depth, random);
+    color += refract_weight *
+             TraceSecondary(surface, facing_geometric, refracted, depth, random, refracted_cone);
   }
   return color;
 }
 
 Rgb RayCaster::TraceSecondary(const SurfacePoint& surface, const glm::vec3& facing_geometric,
-                              const glm::vec3& dir, int depth, SampleStream& random) const {
+                              const glm::vec3& dir, int depth, SampleStream& random,
+                              RayCone cone) const {
   Ray next;
+  next.dir = dir;
+  ++stats_->secondary_rays;
+  if (surface.sphere != SurfacePoint::kNoSphere) {
+    const SphereOrigin origin = LeaveSphere(surface, dir);
+    next.origin = glm::vec3(scene_.sphere(origin.sphere).center + origin.offset);
+    return GetColor(next, depth + 1, /*coherent=*/false, random, &origin, cone);
+  }
   // The offset goes to whichever side `dir` leaves towards: outside for reflection, inside for
   // refraction.
   next.origin = OffsetRayOrigin(surface.position, surface.position_error, facing_geometric, dir);
-  next.dir = dir;
-  ++stats_->secondary_rays;
-  return GetColor(next, depth + 1, /*coherent=*/false, random);
+  return GetColor(next, depth + 1, /*coherent=*/false, random, nullptr, cone);
 }
 
 bool RayCaster::Visible(const SurfacePoint& surface, const glm::vec3& to_light,
-                        const glm::vec3* light_position) const {
+                        const glm::vec3* light_position,
+                        const glm::dvec3* exact_light_position) const {
   Ray shadow;
+  ++stats_->shadow_rays;
+  if (surface.sphere != SurfacePoint::kNoSphere) {
+    const SphereOrigin origin = LeaveSphere(surface, to_light);
+    const glm::dvec3& center = scene_.sphere(origin.sphere).center;
+    shadow.origin = glm::vec3(center + origin.offset);
+    if (exact_light_position != nullptr) {
+      // t in [0, 1 - epsilon] from the exact origin towards the light.
+      shadow.dir = glm::vec3((*exact_light_position - center) - origin.offset);
+      shadow.t_far = 1.0f - kShadowEpsilon;
+    } else {
+      shadow.dir = to_light;
+    }
+    return !scene_.accelerator().Occluded(shadow, /*coherent=*/false, &origin);
+  }
   shadow.origin =
       OffsetRayOrigin(surface.position, surface.position_error, surface.geometric_normal, to_light);
   if (light_position != nullptr) {
@@ -178,33 +263,50 @@ bool RayCaster::Visible(const SurfacePoint& surface, const glm::vec3& to_light,
   } else {
     shadow.dir = to_light;
   }
-  ++stats_->shadow_rays;
   return !scene_.accelerator().Occluded(shadow, /*coherent=*/false);
 }
 
 Rgb RayCaster::DirectLight(const SurfacePoint& surface, const MaterialDesc& material,
-                           const glm::vec3& normal, const glm::vec3& to_eye,
+                           const Rgb& diffuse, const glm::vec3& normal, const glm::vec3& to_eye,
                            SampleStream& random) const {
   Rgb total(0.0f);
-  // Lambert + Blinn-Phong for light arriving from unit direction `l` with irradiance `e`.
+  // Reflected radiance f * E * cos for light arriving from unit direction `l` with irradiance
+  // `e` at normal incidence. The BRDF is Lambert's rho/pi plus the energy-normalised Blinn-Phong
+  // lobe ks (s + 8) / (8 pi) (n.h)^s (Akenine-Moeller et al., Real-Time Rendering 4th ed.,
+  // 9.8.1), so `diffuse` and `specular` are reflectances and a scene lit in pbrt's or Mitsuba's
+  // units looks as it does there.
+  const bool has_specular = !IsBlack(material.specular);
+  const float specular_scale = has_specular ? (material.shininess + 8.0f) * kInvEightPi : 0.0f;
+  const Rgb diffuse_brdf = diffuse * kInvPi;
   const auto shade = [&](const glm::vec3& l, const Rgb& e) {
     const float n_dot_l = glm::dot(normal, l);
-    const glm::vec3 half_vector = glm::normalize(l + to_eye);
-    const float n_dot_h = std::max(0.0f, glm::dot(normal, half_vector));
-    return e *
-           (material.diffuse * n_dot_l + material.specular * std::pow(n_dot_h, material.shininess));
+    Rgb brdf = diffuse_brdf;
+    if (has_specular) {
+      const glm::vec3 half_vector = glm::normalize(l + to_eye);
+      const float n_dot_h = std::max(0.0f, glm::dot(normal, half_vector));
+      brdf += material.specular * (specular_scale * std::pow(n_dot_h, material.shininess));
+    }
+    return e * (brdf * n_dot_l);
+  };
+  // The vector from the shading point to a point given in float and in double. On a sphere it
+  // is taken in double relative to the centre: both float positions are only good to
+  // ulp(distance from the camera), far coarser than the sphere far away.
+  const bool on_sphere = surface.sphere != SurfacePoint::kNoSphere;
+  const auto vector_to = [&](const glm::vec3& target, const glm::dvec3& exact_target) {
+    if (!on_sphere) return target - surface.position;
+    return glm::vec3((exact_target - scene_.sphere(surface.sphere).center) - surface.sphere_offset);
   };
   // Light from a point: shadow ray to exactly short of the point itself.
   const auto point_contribution = [&](const RenderLight& light, const glm::vec3& target,
-                                      const Rgb& strength) {
-    const glm::vec3 to_target = target - surface.position;
+                                      const glm::dvec3& exact_target, const Rgb& strength) {
+    const glm::vec3 to_target = vector_to(target, exact_target);
     const float distance2 = glm::dot(to_target, to_target);
     if (!(distance2 > 0.0f)) return Rgb(0.0f);
     const glm::vec3 l = to_target / std::sqrt(distance2);
     if (glm::dot(normal, l) <= 0.0f || glm::dot(surface.geometric_normal, l) <= 0.0f) {
       return Rgb(0.0f);
     }
-    if (light.casts_shadows && !Visible(surface, l, &target)) return Rgb(0.0f);
+    if (light.casts_shadows && !Visible(surface, l, &target, &exact_target)) return Rgb(0.0f);
     return shade(l, strength / distance2);
   };
 
@@ -213,19 +315,22 @@ Rgb RayCaster::DirectLight(const SurfacePoint& surface, const MaterialDesc& mate
       case LightType::kDirectional: {
         const glm::vec3 l = -light.direction;
         if (glm::dot(normal, l) <= 0.0f || glm::dot(surface.geometric_normal, l) <= 0.0f) break;
-        if (light.casts_shadows && !Visible(surface, l, nullptr)) break;
-        total += shade(l, light.radiance);
+        if (light.casts_shadows && !Visible(surface, l, nullptr, nullptr)) break;
+        total += shade(l, light.strength);
         break;
       }
       case LightType::kPoint:
-        total += point_contribution(light, light.position, light.radiance);
+        total += point_contribution(light, light.position, light.exact_position, light.strength);
         break;
       case LightType::kSpot: {
-        const glm::vec3 from_light = glm::normalize(surface.position - light.position);
+        const glm::vec3 from_light =
+            glm::normalize(-vector_to(light.position, light.exact_position));
         const float falloff =
             SmoothStep(light.cos_outer, light.cos_inner, glm::dot(from_light, light.direction));
-        if (falloff > 0.0f)
-          total += point_contribution(light, light.position, light.radiance * falloff);
+        if (falloff > 0.0f) {
+          total += point_contribution(light, light.position, light.exact_position,
+                                      light.strength * falloff);
+        }
         break;
       }
       case LightType::kArea: {
@@ -238,12 +343,17 @@ Rgb RayCaster::DirectLight(const SurfacePoint& surface, const MaterialDesc& mate
             const float a = (float(i) + random.Next()) / float(side);
             const float b = (float(j) + random.Next()) / float(side);
             const glm::vec3 target = light.position + a * light.edge_u + b * light.edge_v;
-            const glm::vec3 from_light = surface.position - target;
+            const glm::dvec3 exact_target = on_sphere ? light.exact_position +
+                                                            double(a) * glm::dvec3(light.edge_u) +
+                                                            double(b) * glm::dvec3(light.edge_v)
+                                                      : glm::dvec3(0.0);
+            const glm::vec3 from_light = -vector_to(target, exact_target);
             const float length = glm::length(from_light);
             if (!(length > 0.0f)) continue;
             const float cos_light = glm::dot(light.normal, from_light / length);
             if (cos_light <= 0.0f) continue;  // Behind the one-sided emitter.
-            total += point_contribution(light, target, light.radiance * (cos_light * weight));
+            total += point_contribution(light, target, exact_target,
+                                        light.strength * (cos_light * weight));
           }
         }
         break;

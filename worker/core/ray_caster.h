@@ -4,11 +4,20 @@
 #pragma once
 
 #include "worker/core/camera.h"
+#include "worker/core/filter_sampler.h"
 #include "worker/core/render.h"
 #include "worker/core/render_scene.h"
 #include "worker/core/sampling.h"
 
 namespace tilecast {
+
+// A ray's cone (ray cones, Ray Tracing Gems ch. 20): its width at the ray's origin and how
+// fast it widens per unit of distance, in radians. The footprint it makes on a textured
+// surface is the area the texture is averaged over. Zero: point sampling.
+struct RayCone {
+  float width = 0.0f;
+  float spread = 0.0f;
+};
 
 class RayCaster {
  public:
@@ -20,32 +29,43 @@ class RayCaster {
   // [lane_begin, lane_end), written to colors[i]. block_x must be a multiple of kPacketSize:
   // camera rays travel in packets of kPacketSize horizontally adjacent pixels aligned to the
   // image, so each pixel's rays are always traced with the same companions and its colour is a
-  // pure function of (scene, settings, pixel, sample), whatever the tile size.
+  // pure function of (scene, settings, pixel, sample), whatever the tile size. weights[i] is the
+  // sample's pixel-filter weight (+1 or -1; always 1 for the box): the pixel is the
+  // weight-normalised sum of its samples.
   void SamplePixelPacket(int block_x, int y, int sample_index, int lane_begin, int lane_end,
-                         Rgb (&colors)[kPacketSize]) const;
+                         Rgb (&colors)[kPacketSize], float (&weights)[kPacketSize]) const;
 
-  // Radiance arriving along `ray`; `depth` counts the bounces so far.
-  Rgb GetColor(const Ray& ray, int depth, bool coherent, SampleStream& random) const;
+  const FilterSampler& filter() const { return filter_; }
 
-  bool FindIntersection(const Ray& ray, bool coherent, SurfacePoint* surface) const;
+  // Radiance arriving along `ray`; `depth` counts the bounces so far. `origin`: the ray leaves
+  // a sphere from there (EmbreeAccelerator::Intersect).
+  Rgb GetColor(const Ray& ray, int depth, bool coherent, SampleStream& random,
+               const SphereOrigin* origin = nullptr, RayCone cone = {}) const;
+
+  bool FindIntersection(const Ray& ray, bool coherent, SurfacePoint* surface,
+                        const SphereOrigin* origin = nullptr) const;
 
  private:
   // Colour leaving `surface` back along `ray`.
-  Rgb Shade(const Ray& ray, const SurfacePoint& surface, int depth, SampleStream& random) const;
+  Rgb Shade(const Ray& ray, const SurfacePoint& surface, int depth, SampleStream& random,
+            RayCone cone) const;
   // Radiance along a reflection or refraction ray leaving `surface` in direction `dir`.
   Rgb TraceSecondary(const SurfacePoint& surface, const glm::vec3& facing_geometric,
-                     const glm::vec3& dir, int depth, SampleStream& random) const;
-  Rgb DirectLight(const SurfacePoint& surface, const MaterialDesc& material,
+                     const glm::vec3& dir, int depth, SampleStream& random, RayCone cone) const;
+  Rgb DirectLight(const SurfacePoint& surface, const MaterialDesc& material, const Rgb& diffuse,
                   const glm::vec3& normal, const glm::vec3& to_eye, SampleStream& random) const;
   // Casts a shadow ray from the surface along unit direction `to_light`, up to the light's
-  // position if it has one (nullptr: a directional light at infinity).
+  // position if it has one (nullptr: a directional light at infinity), given in float and in
+  // double (the one a sphere's surface point aims at).
   bool Visible(const SurfacePoint& surface, const glm::vec3& to_light,
-               const glm::vec3* light_position) const;
+               const glm::vec3* light_position, const glm::dvec3* exact_light_position) const;
 
   const RenderScene& scene_;
   const RenderSettings& settings_;
   RenderStats* stats_;
   Camera camera_;
+  FilterSampler filter_;
+  float pixel_spread_;  // 0 unless the scene has textures and filters them by cones.
   int max_depth_;
 };
 

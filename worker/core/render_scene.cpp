@@ -4,10 +4,13 @@
 #include <cmath>
 #include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/matrix_transform.hpp>
+#include <limits>
+#include <numbers>
 #include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "worker/core/float_util.h"
+#include "worker/core/sphere_intersect.h"
 
 namespace tilecast {
 namespace {
@@ -130,6 +133,16 @@ absl::Status ValidateSceneDesc(const SceneDesc& desc) {
       return absl::InvalidArgumentError(
           absl::StrCat("mesh \"", mesh.name, "\": needs one normal per vertex"));
     }
+    if (!mesh.uvs.empty() && mesh.uvs.size() != mesh.positions.size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("mesh \"", mesh.name, "\": needs one uv per vertex"));
+    }
+    for (const glm::vec2& uv : mesh.uvs) {
+      if (!std::isfinite(uv.x) || !std::isfinite(uv.y)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("mesh \"", mesh.name, "\": uvs must be finite"));
+      }
+    }
     if (!mesh.triangle_materials.empty() &&
         mesh.triangle_materials.size() != mesh.triangles.size()) {
       return absl::InvalidArgumentError(
@@ -142,10 +155,31 @@ absl::Status ValidateSceneDesc(const SceneDesc& desc) {
       }
     }
   }
+  const auto maps_by_uv = [&](uint32_t m) {
+    return material_ok(m) && desc.materials[m].diffuse_texture &&
+           desc.materials[m].diffuse_texture->mapping == TextureMapping::kUv;
+  };
   for (size_t i = 0; i < desc.mesh_instances.size(); ++i) {
     const MeshInstanceDesc& inst = desc.mesh_instances[i];
     if (inst.mesh >= desc.meshes.size()) {
       return absl::InvalidArgumentError(absl::StrCat("mesh_instances[", i, "].mesh: out of range"));
+    }
+    const MeshData& mesh = *desc.meshes[inst.mesh];
+    if (mesh.uvs.empty()) {
+      const std::optional<uint32_t> uv_material =
+          inst.material ? (maps_by_uv(*inst.material) ? inst.material : std::nullopt)
+                        : [&]() -> std::optional<uint32_t> {
+        for (uint32_t m : mesh.triangle_materials) {
+          if (maps_by_uv(m)) return m;
+        }
+        return std::nullopt;
+      }();
+      if (uv_material) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "mesh \"", mesh.name, "\": material \"", desc.materials[*uv_material].name,
+            "\" maps its diffuse_texture by uv, but the mesh has no uvs (give it uvs, or use "
+            "\"mapping\": \"object\")"));
+      }
     }
     if (inst.material ? !material_ok(*inst.material)
                       : desc.meshes[inst.mesh]->triangle_materials.empty()) {
@@ -198,12 +232,23 @@ absl::Status ValidateSceneDesc(const SceneDesc& desc) {
   return absl::OkStatus();
 }
 
+// (u, v) of a unit direction from a sphere's centre (CheckerTexture).
+glm::dvec2 SphereUv(const glm::dvec3& normal) {
+  constexpr double kTwoPi = 2.0 * std::numbers::pi;
+  return {0.5 + std::atan2(normal.z, normal.x) / kTwoPi,
+          std::acos(std::clamp(normal.y, -1.0, 1.0)) / std::numbers::pi};
+}
+
 RenderLight ConvertLight(const LightDesc& light, const glm::dvec3& origin) {
   RenderLight out;
   out.type = light.type;
-  out.radiance = light.color * light.intensity;
+  out.strength = light.color * light.intensity;
+  if (light.type == LightType::kArea) {
+    out.strength *= float(glm::length(glm::cross(light.edge_u, light.edge_v)));
+  }
   out.casts_shadows = light.casts_shadows;
-  out.position = glm::vec3(light.position - origin);
+  out.exact_position = light.position - origin;
+  out.position = glm::vec3(out.exact_position);
   out.direction = glm::vec3(glm::normalize(light.direction));
   out.cos_inner = float(std::cos(glm::radians(light.inner_angle_deg)));
   out.cos_outer = float(std::cos(glm::radians(light.outer_angle_deg)));
@@ -261,6 +306,7 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> RenderScene::Build(const Scen
   scene->world_origin_ = desc.camera.eye;
   const glm::dvec3 origin = scene->world_origin_;
   scene->materials_ = desc.materials;
+  scene->texture_filtering_ = desc.defaults.texture_filtering;
   scene->background_ = desc.background;
   scene->ambient_ = desc.ambient;
   for (const LightDesc& light : desc.lights) {
@@ -270,6 +316,7 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> RenderScene::Build(const Scen
   for (const MaterialDesc& m : desc.materials) {
     scene->features_.reflection |= m.IsReflective();
     scene->features_.refraction |= m.IsTransparent();
+    scene->features_.textures |= m.diffuse_texture.has_value();
   }
   for (const SphereDesc& s : desc.spheres) {
     scene->spheres_.push_back({s.center - origin, s.radius});
@@ -308,6 +355,7 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> RenderScene::Build(const Scen
       }
       mesh.triangles = data.triangles;
       mesh.triangle_materials = triangle_materials(data, inst.material);
+      mesh.source = desc.meshes[inst.mesh];
       scene->top_meshes_.push_back(std::move(mesh));
       continue;
     }
@@ -322,6 +370,7 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> RenderScene::Build(const Scen
       mesh.normals = data.normals;
       mesh.triangles = data.triangles;
       mesh.triangle_materials = data.triangle_materials;
+      mesh.source = desc.meshes[inst.mesh];
       scene->instanced_meshes_.push_back(std::move(mesh));
     }
     Instance instance;
@@ -349,24 +398,98 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> RenderScene::Build(const Scen
 }
 
 void RenderScene::SphereSurface(uint32_t sphere, float t, const Ray& ray,
-                                SurfacePoint* surface) const {
+                                const SphereOrigin* origin, SurfacePoint* surface) const {
   const SphereView& s = spheres_[sphere];
-  // Re-project the hit onto the sphere in double: the point's error is then only the final
-  // rounding to float, independent of how far the ray travelled.
-  const glm::dvec3 along = glm::dvec3(ray.origin) + double(t) * glm::dvec3(ray.dir) - s.center;
+  // The hit in double relative to the centre, from t solved again in double exactly as the
+  // intersection callback solved it (same origin, same equation; the smallest root past
+  // t_near is the one it kept). Embree's float t is too coarse far away: ulp(1e8) = 8, so
+  // origin + float(t) * dir can miss a unit sphere at 1e8 by several radii.
+  const glm::dvec3 dir(ray.dir);
+  const glm::dvec3 from_center = RayOriginFromCenter(ray.origin, origin, spheres_, sphere);
+  double t_exact = IntersectSphereFrom(from_center, dir, s.radius, double(ray.t_near),
+                                       std::numeric_limits<double>::infinity());
+  if (!(t_exact >= 0.0)) t_exact = double(t);  // Unreachable; keeps a hit a hit regardless.
+  const glm::dvec3 along = from_center + t_exact * dir;
   const double length = glm::length(along);
-  const glm::dvec3 normal = length > 0.0 ? along / length : -glm::normalize(glm::dvec3(ray.dir));
-  const glm::dvec3 position = s.center + s.radius * normal;
+  const glm::dvec3 normal = length > 0.0 ? along / length : -glm::normalize(dir);
+  // Re-projected onto the sphere: the point's error is then only the final rounding.
+  const glm::dvec3 offset = s.radius * normal;
   SurfacePoint& sp = *surface;
-  sp.position = glm::vec3(position);
+  sp.position = glm::vec3(s.center + offset);
   sp.position_error = Gamma(5) * glm::abs(sp.position);
   sp.geometric_normal = glm::vec3(normal);
   sp.shading_normal = sp.geometric_normal;
   sp.material = sphere_materials_[sphere];
+  sp.sphere = sphere;
+  sp.sphere_offset = offset;
+  sp.texture = TextureSite{};
+  if (features_.textures) {
+    if (const auto& texture = materials_[sp.material].diffuse_texture) {
+      TextureSite& site = sp.texture;
+      site.checker = &*texture;
+      const double scale = texture->scale;
+      if (texture->mapping == TextureMapping::kObject) {
+        // Object space is the offset from the centre; its cells are centred on it.
+        site.axes = 3;
+        site.cells = offset * scale + 0.5;
+        site.cells_per_length = glm::dvec3(scale);
+      } else {
+        // u runs once around a circle of latitude (2 pi r sin(theta) long), v from pole to pole.
+        const glm::dvec2 uv = SphereUv(normal);
+        const double sin_theta = std::sqrt(std::max(0.0, 1.0 - normal.y * normal.y));
+        site.axes = 2;
+        site.cells = glm::dvec3(uv * scale, 0.0);
+        site.cells_per_length =
+            glm::dvec3(scale / (2.0 * std::numbers::pi * s.radius * std::max(sin_theta, 1e-6)),
+                       scale / (std::numbers::pi * s.radius), 0.0);
+      }
+    }
+  }
 }
 
-void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surface) const {
-  if (hit.kind == RayHit::Kind::kSphere) return SphereSurface(hit.primitive, hit.t, ray, surface);
+TextureSite RenderScene::MeshTextureSite(const CheckerTexture& texture, const Mesh& mesh,
+                                         const Instance* instance, uint32_t triangle, float b1,
+                                         float b2) const {
+  const MeshData& source = *mesh.source;
+  const auto& tri = source.triangles[triangle];
+  const double w1 = b1, w2 = b2, w0 = 1.0 - w1 - w2;
+  // The triangle in render space, for its area: footprints are render-space lengths.
+  glm::dvec3 q[3];
+  for (int i = 0; i < 3; ++i) {
+    q[i] = glm::dvec3(mesh.positions[tri[i]]);
+    if (instance) q[i] = glm::dvec3(instance->object_to_render * glm::vec4(glm::vec3(q[i]), 1.0f));
+  }
+  const double render_area = glm::length(glm::cross(q[1] - q[0], q[2] - q[0]));
+  // Texture units per unit length: the square root of the triangle's area ratio (the
+  // isotropic "triangle LOD" of Ray Tracing Gems ch. 20).
+  const auto per_length = [&](double texture_area) {
+    return render_area > 0.0 ? texture.scale * std::sqrt(texture_area / render_area) : 0.0;
+  };
+  TextureSite site;
+  site.checker = &texture;
+  if (texture.mapping == TextureMapping::kObject) {
+    const glm::dvec3 p0(source.positions[tri[0]]), p1(source.positions[tri[1]]),
+        p2(source.positions[tri[2]]);
+    site.axes = 3;
+    site.cells = (w0 * p0 + w1 * p1 + w2 * p2) * texture.scale + 0.5;
+    site.cells_per_length = glm::dvec3(per_length(glm::length(glm::cross(p1 - p0, p2 - p0))));
+    return site;
+  }
+  // Build() refused uv-mapped textures on meshes without UVs.
+  const glm::dvec2 t0(source.uvs[tri[0]]), t1(source.uvs[tri[1]]), t2(source.uvs[tri[2]]);
+  const glm::dvec2 e1 = t1 - t0, e2 = t2 - t0;
+  site.axes = 2;
+  site.cells = glm::dvec3((w0 * t0 + w1 * t1 + w2 * t2) * texture.scale, 0.0);
+  site.cells_per_length =
+      glm::dvec3(glm::dvec2(per_length(std::abs(e1.x * e2.y - e1.y * e2.x))), 0.0);
+  return site;
+}
+
+void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surface,
+                          const SphereOrigin* origin) const {
+  if (hit.kind == RayHit::Kind::kSphere) {
+    return SphereSurface(hit.primitive, hit.t, ray, origin, surface);
+  }
 
   const Instance* instance =
       hit.kind == RayHit::Kind::kInstancedMesh ? &instances_[hit.geometry] : nullptr;
@@ -412,6 +535,13 @@ void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surfa
   }
   sp.material =
       instance && instance->material ? *instance->material : mesh.triangle_materials[hit.primitive];
+  sp.sphere = SurfacePoint::kNoSphere;
+  sp.texture = TextureSite{};
+  if (features_.textures) {
+    if (const auto& texture = materials_[sp.material].diffuse_texture) {
+      sp.texture = MeshTextureSite(*texture, mesh, instance, hit.primitive, b1, b2);
+    }
+  }
 }
 
 }  // namespace tilecast

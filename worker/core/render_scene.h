@@ -11,15 +11,23 @@
 #include "worker/core/embree_accelerator.h"
 #include "worker/core/render.h"
 #include "worker/core/scene_desc.h"
+#include "worker/core/texture.h"
 
 namespace tilecast {
 
 // A light in render space (camera-relative, float).
 struct RenderLight {
   LightType type = LightType::kPoint;
-  Rgb radiance{1.0f};  // colour * intensity.
+  // colour * intensity, times the rectangle's area for an area light (whose intensity is its
+  // emitted radiance): the radiant intensity along the light's normal, which divided by d^2 is
+  // the irradiance it gives at normal incidence (for a directional light: the irradiance).
+  Rgb strength{1.0f};
   bool casts_shadows = true;
-  glm::vec3 position{0.0f};   // Point, spot; area: corner.
+  glm::vec3 position{0.0f};  // Point, spot; area: corner.
+  // The same in double: shading points on spheres (known in double, relative to the centre)
+  // take light vectors from it, since a float position far from the camera is coarse (8 units
+  // at 1e8).
+  glm::dvec3 exact_position{0.0};
   glm::vec3 direction{0.0f};  // Normalised. Directional: travel direction; spot: cone axis.
   float cos_inner = 1.0f;     // Spot cone.
   float cos_outer = 1.0f;
@@ -36,6 +44,17 @@ struct SurfacePoint {
   glm::vec3 geometric_normal{0.0f, 0.0f, 1.0f};  // Unit, outward (front side).
   glm::vec3 shading_normal{0.0f, 0.0f, 1.0f};    // Unit, same hemisphere as geometric_normal.
   uint32_t material = 0;
+  // Sphere hits: the sphere, and the hit point relative to its centre in double (on the
+  // sphere, radius * outward normal). Exact whatever the distance from the camera, where
+  // `position` is only good to ulp(distance): light vectors and the origins of shadow and
+  // secondary rays leaving a sphere are computed from it. kNoSphere for triangles.
+  static constexpr uint32_t kNoSphere = ~0u;
+  uint32_t sphere = kNoSphere;
+  glm::dvec3 sphere_offset{0.0};
+  // Where the hit is in its material's texture (MaterialDesc::diffuse_texture); `checker` is
+  // nullptr for untextured materials, whose hits pay nothing more. The ray caster evaluates it
+  // over its ray cone's footprint.
+  TextureSite texture;
 };
 
 // Which optional features the scene uses; the ray caster skips the others entirely.
@@ -43,6 +62,7 @@ struct SceneFeatures {
   bool reflection = false;   // Some material reflects.
   bool refraction = false;   // Some material is transparent.
   bool shadow_rays = false;  // Some light casts shadows.
+  bool textures = false;     // Some material has a texture.
 };
 
 class RenderScene {
@@ -54,6 +74,7 @@ class RenderScene {
   const std::vector<MaterialDesc>& materials() const { return materials_; }
   const std::vector<RenderLight>& lights() const { return lights_; }
   const SceneFeatures& features() const { return features_; }
+  TextureFiltering texture_filtering() const { return texture_filtering_; }
   Rgb background() const { return background_; }
   Rgb ambient() const { return ambient_; }
   // World position of the render-space origin (the camera's eye): render = world - origin.
@@ -68,14 +89,18 @@ class RenderScene {
   size_t instance_count() const { return instances_.size(); }
 
   // Recomputes the hit point from the primitive (never from origin + t*dir) with its error
-  // bound, and the normals.
+  // bound, and the normals. `origin`: the one the ray was traced with (a ray leaving a sphere).
   // Written through a pointer rather than returned: the hot path then stores each field once.
-  void Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surface) const;
-  SurfacePoint Surface(const RayHit& hit, const Ray& ray) const {
+  void Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surface,
+               const SphereOrigin* origin = nullptr) const;
+  SurfacePoint Surface(const RayHit& hit, const Ray& ray,
+                       const SphereOrigin* origin = nullptr) const {
     SurfacePoint surface;
-    Surface(hit, ray, &surface);
+    Surface(hit, ray, &surface, origin);
     return surface;
   }
+  // Sphere `index` in render space (centre in double).
+  const SphereView& sphere(uint32_t index) const { return spheres_[index]; }
 
  private:
   struct Mesh {                        // Float geometry in the space its BVH was built in.
@@ -84,6 +109,9 @@ class RenderScene {
     std::vector<glm::vec3> normals;  // Empty, or one per vertex; not unit length in general.
     std::vector<std::array<uint32_t, 3>> triangles;
     std::vector<uint32_t> triangle_materials;
+    // Where the mesh came from: its object-space positions and UVs, read only to evaluate
+    // textures (the positions above may already be in render space).
+    std::shared_ptr<const MeshData> source;
   };
   struct Instance {
     uint32_t mesh = 0;  // Index into instanced_meshes_.
@@ -93,13 +121,19 @@ class RenderScene {
   };
 
   RenderScene() = default;
-  void SphereSurface(uint32_t sphere, float t, const Ray& ray, SurfacePoint* surface) const;
+  // Where a mesh hit (barycentrics b1, b2 of `triangle`) is in `texture`'s cells.
+  TextureSite MeshTextureSite(const CheckerTexture& texture, const Mesh& mesh,
+                              const Instance* instance, uint32_t triangle, float b1,
+                              float b2) const;
+  void SphereSurface(uint32_t sphere, float t, const Ray& ray, const SphereOrigin* origin,
+                     SurfacePoint* surface) const;
 
   CameraDesc camera_;
   glm::dvec3 world_origin_{0.0};
   std::vector<MaterialDesc> materials_;
   std::vector<RenderLight> lights_;
   SceneFeatures features_;
+  TextureFiltering texture_filtering_ = TextureFiltering::kCone;
   Rgb background_{0.0f};
   Rgb ambient_{0.0f};
   std::vector<SphereView> spheres_;

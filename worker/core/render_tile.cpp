@@ -36,6 +36,7 @@ absl::Status RenderTile(const RenderScene& scene, const RenderSettings& settings
   RenderStats tile_stats;
   const RayCaster caster(scene, settings, &tile_stats);
   const float inverse_spp = 1.0f / float(settings.spp);
+  const float signed_weight_scale = caster.filter().abs_integral();
   float* out = rgba_out.data();
   constexpr int kPacket = RayCaster::kPacketSize;
   for (int y = rect.y0; y < rect.y1; ++y) {
@@ -48,13 +49,23 @@ absl::Status RenderTile(const RenderScene& scene, const RenderSettings& settings
       const int lane_begin = std::max(rect.x0, block_x) - block_x;
       const int lane_end = std::min(rect.x1, block_x + kPacket) - block_x;
       Rgb sums[kPacket] = {};
+      float weight_sums[kPacket] = {};
       Rgb colors[kPacket];
+      float weights[kPacket];
       for (int s = 0; s < settings.spp; ++s) {
-        caster.SamplePixelPacket(block_x, y, s, lane_begin, lane_end, colors);
-        for (int i = lane_begin; i < lane_end; ++i) sums[i] += colors[i];
+        caster.SamplePixelPacket(block_x, y, s, lane_begin, lane_end, colors, weights);
+        for (int i = lane_begin; i < lane_end; ++i) {
+          sums[i] += weights[i] * colors[i];
+          weight_sums[i] += weights[i];
+        }
       }
       for (int i = lane_begin; i < lane_end; ++i) {
-        const Rgb mean = sums[i] * inverse_spp;
+        // Filters with negative lobes normalise by the weights they drew (pbrt-v4's film), so a
+        // flat region stays exactly flat; in the rare case those cancel out, by the unbiased
+        // factor instead. Box, tent and Gaussian weights are all 1: the plain mean.
+        const float normaliser =
+            weight_sums[i] > 0.0f ? 1.0f / weight_sums[i] : inverse_spp * signed_weight_scale;
+        const Rgb mean = sums[i] * normaliser;
         float* pixel =
             out + (size_t(y - rect.y0) * size_t(rect.width()) + size_t(block_x + i - rect.x0)) * 4;
         pixel[0] = mean.r;

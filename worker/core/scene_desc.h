@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "common/types/pixel_filter.h"
+
 namespace tilecast {
 
 using Rgb = glm::vec3;
@@ -26,11 +28,13 @@ struct CameraDesc {
 
 enum class LightType { kPoint, kDirectional, kSpot, kArea };
 
-// Radiometry: a point or spot light gives irradiance colour * intensity / distance^2 at normal
-// incidence; a directional light gives colour * intensity; a rectangular area light emits from
-// its front side (the side edge_u x edge_v points to) with total strength colour * intensity,
-// falling off with the cosine at the light and distance^2, so a tiny area light facing a point
-// matches a point light of the same intensity.
+// Radiometry, in pbrt-v4's and Mitsuba 3's conventions (colour * intensity is the strength):
+// - point, spot: radiant intensity I, so the irradiance at normal incidence is I / d^2;
+// - directional: irradiance E at normal incidence;
+// - area: emitted radiance L from its front side (the side edge_u x edge_v points to), so a
+//   rectangle of area A seen along its normal from far away acts as a point of intensity L * A.
+// Surfaces reflect with the BRDF of MaterialDesc: a diffuse plane under a point light has
+// radiance rho / pi * I cos(theta) / d^2.
 struct LightDesc {
   LightType type = LightType::kPoint;
   Rgb color{1.0f};
@@ -45,7 +49,24 @@ struct LightDesc {
   int samples = 16;  // area: shadow samples per shading point (stratified); rounded up to k*k.
 };
 
-// Whitted / COS 426 material. Reflectivity and transparency weight the recursive rays;
+// A procedural checkerboard of two reflectances, for a material's `diffuse`. kUv: cells of
+// 1 / scale in the surface's (u, v) (mesh UVs; spheres: u = 0.5 + atan2(z, x) / (2 pi),
+// v = acos(y) / pi of the unit offset from the centre, in world axes). kObject: cubes of edge
+// 1 / scale in object space (the mesh file's coordinates; a sphere's offset from its centre),
+// centred on the origin so that a plane through it, like a floor at y = 0, sits mid-cell and
+// never flickers between two cells.
+enum class TextureMapping { kUv, kObject };
+struct CheckerTexture {
+  TextureMapping mapping = TextureMapping::kUv;
+  double scale = 8.0;  // Cells per unit of u and v, or per unit of length.
+  Rgb color0{0.9f};    // The cell holding (0, 0) / the origin.
+  Rgb color1{0.1f};
+};
+
+// Whitted / COS 426 material. The BRDF is diffuse / pi (Lambert, `diffuse` is the reflectance
+// rho in [0, 1]) plus specular * (shininess + 8) / (8 pi) * (n.h)^shininess (energy-normalised
+// Blinn-Phong). Ambient is the one non-physical term: ambient light times `ambient`, added as
+// radiance. Reflectivity and transparency weight the recursive rays;
 // for a transparent material the transparency is split between reflection and refraction by the
 // Fresnel equations (all of it reflects under total internal reflection).
 struct MaterialDesc {
@@ -58,6 +79,8 @@ struct MaterialDesc {
   Rgb transparency{0.0f};
   float ior = 1.5f;  // Index of refraction of the inside; the outside is 1.
   Rgb emission{0.0f};
+  // Replaces `diffuse` where set: the reflectance varies over the surface.
+  std::optional<CheckerTexture> diffuse_texture;
 
   bool IsReflective() const { return reflectivity != Rgb(0.0f); }
   bool IsTransparent() const { return transparency != Rgb(0.0f); }
@@ -68,6 +91,7 @@ struct MeshData {
   std::string name;  // File name (or generated name), used in error messages.
   std::vector<glm::vec3> positions;
   std::vector<glm::vec3> normals;  // Empty, or one per position (smooth shading).
+  std::vector<glm::vec2> uvs;      // Empty, or one per position (texture coordinates).
   std::vector<std::array<uint32_t, 3>> triangles;
   // One entry per triangle: index into SceneDesc::materials. May be empty when every instance
   // overrides the material.
@@ -94,11 +118,19 @@ struct AccelOptions {
   bool compact = false;  // RTC_SCENE_FLAG_COMPACT: less memory, slower.
 };
 
+enum class TextureFiltering { kCone, kPoint };
+
 struct RenderDefaults {
   int width = 640;
   int height = 480;
   int spp = 4;
   int max_depth = 5;
+  // "render.filter"; the one-pixel box unless the scene names another. Validated.
+  PixelFilter filter;
+  // How textures are looked up: over the footprint of each ray's cone (kCone, the default: no
+  // texture aliasing at any spp) or at the hit point alone (kPoint: aliasing that only more
+  // samples per pixel average out).
+  TextureFiltering texture_filtering = TextureFiltering::kCone;
 };
 
 struct SceneDesc {

@@ -9,11 +9,13 @@
 
 namespace tilecast {
 
-// Returns the smallest root t in (t_min, t_max) of |origin + t*dir - center| = radius, or a
-// negative value when there is none. `dir` need not be normalised; t is in units of |dir|.
-inline double IntersectSphere(const glm::dvec3& origin, const glm::dvec3& dir,
-                              const glm::dvec3& center, double radius, double t_min, double t_max) {
-  const glm::dvec3 f = origin - center;
+// Returns the smallest root t in (t_min, t_max) of |f + t*dir| = radius, where f is the ray's
+// origin relative to the sphere's centre, or a negative value when there is none. `dir` need
+// not be normalised; t is in units of |dir|. Taking f rather than the origin lets a caller
+// that knows the origin relative to the centre more exactly than in render space (a ray
+// leaving a sphere far from the camera) pass it without the cancellation of origin - center.
+inline double IntersectSphereFrom(const glm::dvec3& f, const glm::dvec3& dir, double radius,
+                                  double t_min, double t_max) {
   const double a = glm::dot(dir, dir);
   if (!(a > 0.0)) return -1.0;
   const double b = glm::dot(f, dir);  // Half of the textbook b.
@@ -32,6 +34,13 @@ inline double IntersectSphere(const glm::dvec3& origin, const glm::dvec3& dir,
   if (t0 > t_min && t0 < t_max) return t0;
   if (t1 > t_min && t1 < t_max) return t1;
   return -1.0;
+}
+
+// The same for a ray given by its origin: smallest root t in (t_min, t_max) of
+// |origin + t*dir - center| = radius, or a negative value.
+inline double IntersectSphere(const glm::dvec3& origin, const glm::dvec3& dir,
+                              const glm::dvec3& center, double radius, double t_min, double t_max) {
+  return IntersectSphereFrom(origin - center, dir, radius, t_min, t_max);
 }
 
 }  // namespace tilecast

@@ -6,6 +6,7 @@ add_library(tilecast_scene
   json_text.cpp
   material_light_parser.cpp
   mesh_import.cpp
+  mesh_normals.cpp
   mesh_validation.cpp
   object_parser.cpp
   scene_dependencies.cpp

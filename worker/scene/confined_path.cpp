@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <deque>
 #include <iterator>
-#include <vector>
 #include <system_error>
+#include <vector>
 
 #include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"

@@ -30,20 +30,72 @@ absl::StatusOr<glm::dvec3> ReadDirection(const ObjectReader& light, absl::string
   return direction / length;
 }
 
+// "diffuse_texture": {"type": "checker", "mapping": "uv" | "object", "scale": 8,
+//                     "colors": [colour0, colour1]}.
+absl::StatusOr<CheckerTexture> ParseDiffuseTexture(const Json& value, const std::string& path) {
+  SCENE_ASSIGN_OR_RETURN(const ObjectReader texture,
+                         ObjectReader::Open(value, path, {"type", "mapping", "scale", "colors"}));
+  std::string type;
+  SCENE_RETURN_IF_ERROR(texture.GetString("type", Presence::kRequired, &type));
+  if (type != "checker") {
+    return InvalidAt(texture.PathOf("type"),
+                     absl::StrCat("unknown texture type \"", type, "\"; expected \"checker\""));
+  }
+  CheckerTexture out;
+  std::string mapping = "uv";
+  SCENE_RETURN_IF_ERROR(texture.GetString("mapping", Presence::kOptional, &mapping));
+  if (mapping == "uv") {
+    out.mapping = TextureMapping::kUv;
+  } else if (mapping == "object") {
+    out.mapping = TextureMapping::kObject;
+  } else {
+    return InvalidAt(texture.PathOf("mapping"), absl::StrCat("unknown mapping \"", mapping,
+                                                             "\"; expected \"uv\" or \"object\""));
+  }
+  SCENE_RETURN_IF_ERROR(texture.GetNumber("scale", Presence::kOptional, &out.scale));
+  if (!(out.scale > 0.0 && out.scale <= 1e9)) {
+    return InvalidAt(texture.PathOf("scale"), "must be in (0, 1e9] cells per unit");
+  }
+  if (const Json* colors = texture.Find("colors")) {
+    const std::string colors_path = texture.PathOf("colors");
+    if (!colors->is_array() || colors->size() != 2) {
+      return InvalidAt(colors_path, "must be an array of two colours");
+    }
+    for (size_t i = 0; i < 2; ++i) {
+      const std::string color_path = absl::StrCat(colors_path, "[", i, "]");
+      SCENE_ASSIGN_OR_RETURN(const Rgb color, ReadColor((*colors)[i], color_path));
+      SCENE_RETURN_IF_ERROR(CheckAtMostOne(color, color_path));  // Reflectances, like diffuse.
+      (i == 0 ? out.color0 : out.color1) = color;
+    }
+  }
+  return out;
+}
+
 constexpr std::array<absl::string_view, 4> kLightTypes = {"point", "directional", "spot", "area"};
 
 }  // namespace
 
 absl::StatusOr<MaterialDesc> ParseMaterial(const Json& value, const std::string& path,
                                            const std::string& name) {
-  SCENE_ASSIGN_OR_RETURN(const ObjectReader material,
-                         ObjectReader::Open(value, path,
-                                            {"ambient", "diffuse", "specular", "shininess",
-                                             "reflectivity", "transparency", "ior", "emission"}));
+  SCENE_ASSIGN_OR_RETURN(
+      const ObjectReader material,
+      ObjectReader::Open(value, path,
+                         {"ambient", "diffuse", "specular", "shininess", "reflectivity",
+                          "transparency", "ior", "emission", "diffuse_texture"}));
   MaterialDesc out;
   out.name = name;
   SCENE_RETURN_IF_ERROR(material.GetColor("ambient", Presence::kOptional, &out.ambient));
   SCENE_RETURN_IF_ERROR(material.GetColor("diffuse", Presence::kOptional, &out.diffuse));
+  // A reflectance (the BRDF is diffuse / pi): above 1 a surface reflects more than it receives.
+  SCENE_RETURN_IF_ERROR(CheckAtMostOne(out.diffuse, material.PathOf("diffuse")));
+  if (const Json* texture = material.Find("diffuse_texture")) {
+    if (material.Has("diffuse")) {
+      return InvalidAt(material.PathOf("diffuse_texture"),
+                       "replaces \"diffuse\"; give one of them, not both");
+    }
+    SCENE_ASSIGN_OR_RETURN(out.diffuse_texture,
+                           ParseDiffuseTexture(*texture, material.PathOf("diffuse_texture")));
+  }
   SCENE_RETURN_IF_ERROR(material.GetColor("specular", Presence::kOptional, &out.specular));
   SCENE_RETURN_IF_ERROR(material.GetColor("emission", Presence::kOptional, &out.emission));
   SCENE_RETURN_IF_ERROR(material.GetColor("reflectivity", Presence::kOptional, &out.reflectivity));

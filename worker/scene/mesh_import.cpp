@@ -6,6 +6,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <algorithm>
 #include <assimp/Importer.hpp>
 #include <cmath>
 #include <cstring>
@@ -26,8 +27,13 @@
 namespace tilecast::scene_internal {
 namespace {
 
-// No aiProcess_GenNormals: a file without normals stays without them (flat shading), and no
-// aiProcess_PreTransformVertices: node transforms are applied below, in double precision.
+// No aiProcess_GenSmoothNormals: a file without normals comes out without them, and the scene
+// loader generates them on the flattened mesh when the object asks (mesh_normals.h). assimp
+// 5.2's generator gives each vertex of an indexed mesh (such as PLY) the normal of whichever face
+// wrote it last instead of an average (on a 24x12 PLY sphere, up to 10.5 degrees from the
+// sphere's normal, against 1.6 for the same sphere as OBJ), and smooths each aiMesh apart, so
+// seams between a file's meshes would show. No aiProcess_PreTransformVertices: node transforms
+// are applied below, in double precision.
 constexpr unsigned kImportFlags =
     aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_ValidateDataStructure;
 
@@ -125,6 +131,11 @@ absl::StatusOr<MaterialDesc> ConvertMaterial(const aiMaterial& source, std::stri
   if (source.Get(AI_MATKEY_SHININESS, shininess) == AI_SUCCESS) material.shininess = shininess;
 
   SCENE_RETURN_IF_ERROR(CheckColor(material.diffuse, subject, material.name, "diffuse (Kd)"));
+  // A reflectance: above 1 a surface would reflect more light than reaches it.
+  if (std::max({material.diffuse.r, material.diffuse.g, material.diffuse.b}) > 1.0f) {
+    return absl::InvalidArgumentError(absl::StrCat(subject, ": material \"", material.name,
+                                                   "\": diffuse (Kd) must be in [0, 1]"));
+  }
   SCENE_RETURN_IF_ERROR(CheckColor(material.specular, subject, material.name, "specular (Ks)"));
   SCENE_RETURN_IF_ERROR(CheckColor(material.ambient, subject, material.name, "ambient (Ka)"));
   SCENE_RETURN_IF_ERROR(CheckColor(material.emission, subject, material.name, "emission (Ke)"));
@@ -309,6 +320,7 @@ absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolve
   // than spreading into every coordinate a transform mixes it with.
   std::set<unsigned> used_meshes;
   bool every_mesh_has_normals = true;
+  bool every_mesh_has_uvs = true;
   uint64_t vertex_total = 0;
   for (const MeshPlacement& placement : placements) {
     if (placement.mesh_index >= scene->mNumMeshes ||
@@ -322,6 +334,7 @@ absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolve
     }
     vertex_total += mesh.mNumVertices;
     every_mesh_has_normals = every_mesh_has_normals && mesh.HasNormals();
+    every_mesh_has_uvs = every_mesh_has_uvs && mesh.HasTextureCoords(0);
     used_meshes.insert(placement.mesh_index);
   }
   if (vertex_total > std::numeric_limits<uint32_t>::max()) {
@@ -347,6 +360,9 @@ absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolve
   // A file where only some meshes have normals cannot have one normal per vertex: drop them all.
   const bool keep_normals = every_mesh_has_normals && !placements.empty();
   if (keep_normals) out.normals.reserve(vertex_total);
+  // TEXCOORD_0 (glTF), vt (OBJ): the first UV set, kept only when every mesh has one.
+  const bool keep_uvs = every_mesh_has_uvs && !placements.empty();
+  if (keep_uvs) out.uvs.reserve(vertex_total);
   std::vector<unsigned> file_material_per_triangle;
 
   for (const MeshPlacement& placement : placements) {
@@ -362,6 +378,10 @@ absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolve
         out.positions.emplace_back(p.x, p.y, p.z);
       } else {
         out.positions.emplace_back(placement.mesh_to_file * glm::dvec4(p.x, p.y, p.z, 1.0));
+      }
+      if (keep_uvs) {
+        const aiVector3D& uv = mesh.mTextureCoords[0][v];
+        out.uvs.emplace_back(uv.x, uv.y);
       }
       if (keep_normals) {
         const aiVector3D& n = mesh.mNormals[v];

@@ -17,6 +17,8 @@ namespace tilecast::scene_internal {
 
 struct ImportedMesh {
   // triangle_materials is left empty: the scene decides whether the file's materials are used.
+  // normals are the file's own, or empty when some mesh in the file has none: nothing is
+  // generated here.
   std::shared_ptr<MeshData> mesh;
   // The materials the triangles use, named "<mesh name>:<material name>".
   std::vector<MaterialDesc> materials;

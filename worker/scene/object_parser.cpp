@@ -15,6 +15,7 @@ namespace tilecast::scene_internal {
 namespace {
 
 constexpr std::array<absl::string_view, 3> kObjectTypes = {"sphere", "mesh", "group"};
+constexpr std::array<absl::string_view, 3> kNormalsModes = {"file", "flat", "smooth"};
 
 std::string DefinedMaterialsList(const std::map<std::string, uint32_t>& materials) {
   if (materials.empty()) return "the scene defines no materials";
@@ -52,10 +53,11 @@ absl::Status ObjectParser::ParseObject(const Json& value, const std::string& pat
     return ParseSphere(sphere, object_to_world);
   }
   if (type == "mesh") {
-    SCENE_ASSIGN_OR_RETURN(const ObjectReader mesh,
-                           ObjectReader::Open(value, path,
-                                              {"type", "name", "file", "positions", "triangles",
-                                               "normals", "material", "transform"}));
+    SCENE_ASSIGN_OR_RETURN(
+        const ObjectReader mesh,
+        ObjectReader::Open(value, path,
+                           {"type", "name", "file", "positions", "triangles", "normals", "uvs",
+                            "crease_angle_deg", "material", "transform"}));
     SCENE_ASSIGN_OR_RETURN(const glm::dmat4 object_to_world, ObjectToWorld(mesh, parent_to_world));
     return ParseMesh(mesh, object_to_world);
   }
@@ -146,24 +148,27 @@ absl::Status ObjectParser::ParseMesh(const ObjectReader& object,
     return InvalidAt(object.PathOf("file"),
                      "missing required field (a mesh needs a file, or positions and triangles)");
   }
-  if (has_file && object.Has("normals")) {
-    return InvalidAt(object.PathOf("normals"), "only allowed for inline meshes, not with file");
+  if (has_file && object.Has("uvs")) {
+    return InvalidAt(object.PathOf("uvs"),
+                     "only for inline meshes; a mesh file brings its own (its first UV set)");
   }
+  SCENE_ASSIGN_OR_RETURN(const NormalsChoice normals, ReadNormalsChoice(object, has_file));
 
   MeshInstanceDesc instance;
   instance.object_to_world = object_to_world;
   if (has_file) {
     std::string file;
     SCENE_RETURN_IF_ERROR(object.GetString("file", Presence::kRequired, &file));
-    SCENE_ASSIGN_OR_RETURN(instance.mesh, LoadMeshFile(object, file));
+    SCENE_ASSIGN_OR_RETURN(instance.mesh, LoadMeshFile(object, file, normals));
   } else {
-    SCENE_ASSIGN_OR_RETURN(instance.mesh, ParseInlineMesh(object));
+    SCENE_ASSIGN_OR_RETURN(instance.mesh, ParseInlineMesh(object, normals));
   }
   MeshEntry& entry = meshes_[instance.mesh];
   if (object.Has("material")) {
     SCENE_ASSIGN_OR_RETURN(instance.material, MaterialIndex(object));
-  } else if (entry.imported.has_own_materials) {
+  } else if (entry.file.has_value() && files_[*entry.file].imported.has_own_materials) {
     entry.uses_file_materials = true;
+    files_[*entry.file].uses_file_materials = true;
   } else {
     return InvalidAt(object.PathOf("material"),
                      has_file ? absl::StrCat("missing required field (mesh \"", entry.mesh->name,
@@ -174,8 +179,64 @@ absl::Status ObjectParser::ParseMesh(const ObjectReader& object,
   return absl::OkStatus();
 }
 
+absl::StatusOr<ObjectParser::NormalsChoice> ObjectParser::ReadNormalsChoice(
+    const ObjectReader& object, bool has_file) const {
+  NormalsChoice choice;
+  using Mode = NormalsChoice::Mode;
+  // One field for both kinds of mesh: an inline mesh may list its normals, and any mesh may ask
+  // for flat or generated ones, so that "normals" says in one place where they come from.
+  if (const Json* normals = object.Find("normals")) {
+    const std::string path = object.PathOf("normals");
+    if (normals->is_array()) {
+      if (has_file) {
+        return InvalidAt(path,
+                         "an array of normals is only for inline meshes; with file, give \"file\", "
+                         "\"flat\" or \"smooth\"");
+      }
+      choice.mode = Mode::kArray;
+    } else if (normals->is_string()) {
+      const std::string mode = normals->get<std::string>();
+      if (mode == "file") {
+        if (!has_file) {
+          return InvalidAt(path,
+                           "\"file\" is only for mesh files; an inline mesh takes an array of "
+                           "normals, \"flat\" or \"smooth\"");
+        }
+        choice.mode = Mode::kFile;
+      } else if (mode == "flat") {
+        choice.mode = Mode::kFlat;
+      } else if (mode == "smooth") {
+        choice.mode = Mode::kSmooth;
+      } else {
+        return InvalidAt(path, UnknownNameMessage(absl::StrCat("unknown normals \"", mode, "\""),
+                                                  mode, kNormalsModes));
+      }
+    } else {
+      return InvalidAt(path, absl::StrCat("must be \"file\", \"flat\", \"smooth\" or an array of "
+                                          "normals, not ",
+                                          JsonTypeName(*normals)));
+    }
+  }
+  if (object.Has("crease_angle_deg")) {
+    const std::string path = object.PathOf("crease_angle_deg");
+    SCENE_RETURN_IF_ERROR(
+        object.GetNumber("crease_angle_deg", Presence::kRequired, &choice.crease_angle_deg));
+    // Not with the default either: whether the default generates normals depends on the file,
+    // and an angle that silently does nothing for some files would mislead.
+    if (choice.mode != Mode::kSmooth) {
+      return InvalidAt(path, "only allowed with \"normals\": \"smooth\"");
+    }
+    if (!(choice.crease_angle_deg >= 0.0 && choice.crease_angle_deg <= 180.0)) {
+      return InvalidAt(path,
+                       absl::StrCat("must be in [0, 180] degrees, got ", choice.crease_angle_deg));
+    }
+  }
+  return choice;
+}
+
 absl::StatusOr<uint32_t> ObjectParser::LoadMeshFile(const ObjectReader& object,
-                                                    const std::string& file) {
+                                                    const std::string& file,
+                                                    const NormalsChoice& normals) {
   const std::string file_path = object.PathOf("file");
   if (file.empty()) return InvalidAt(file_path, "must not be empty");
   // Before anything on disk is looked at: a path outside the scene's folder gets one message
@@ -196,22 +257,77 @@ absl::StatusOr<uint32_t> ObjectParser::LoadMeshFile(const ObjectReader& object,
     return InvalidAt(file_path, absl::StrCat(MeshSubject(mesh_name), " is not a regular file (",
                                              resolved.string(), ")"));
   }
-  // Different spellings of one file ("a.obj", "./a.obj", a symlink) share one MeshData:
-  // `resolved` has every symlink resolved.
-  const std::filesystem::path& key = resolved;
+  // Different spellings of one file ("a.obj", "./a.obj", a symlink) are one import: `resolved`
+  // has every symlink resolved.
+  size_t file_index = files_.size();
+  if (const auto it = file_by_path_.find(resolved); it != file_by_path_.end()) {
+    file_index = it->second;
+  } else {
+    SCENE_ASSIGN_OR_RETURN(ImportedMesh imported, ImportMeshFile(resolved, mesh_name, root_));
+    files_.push_back(FileEntry{.imported = std::move(imported)});
+    file_by_path_.emplace(resolved, file_index);
+  }
+  const std::shared_ptr<MeshData>& imported = files_[file_index].imported.mesh;
+  const bool file_has_normals = !imported->normals.empty();
+
+  using Mode = NormalsChoice::Mode;
+  NormalsSource source = NormalsSource::kAsImported;
+  double crease_angle_deg = 0.0;  // Only kSmooth has one; a fixed value keeps the key exact.
+  switch (normals.mode) {
+    case Mode::kFile:
+      if (!file_has_normals) {
+        return InvalidAt(object.PathOf("normals"),
+                         absl::StrCat("is \"file\", but ", MeshSubject(mesh_name),
+                                      " has no normals (or not for every mesh in it); give "
+                                      "\"smooth\" or \"flat\""));
+      }
+      break;
+    case Mode::kFlat:
+      if (file_has_normals) source = NormalsSource::kFlat;
+      break;
+    case Mode::kDefault:
+      // The file's normals when it has them: its author chose them. Otherwise smooth ones, so
+      // that a curved model such as the shipped cow is not shown faceted; a box keeps its edges
+      // (kDefaultCreaseAngleDeg).
+      if (!file_has_normals) {
+        source = NormalsSource::kSmooth;
+        crease_angle_deg = normals.crease_angle_deg;
+      }
+      break;
+    case Mode::kSmooth:
+      source = NormalsSource::kSmooth;
+      crease_angle_deg = normals.crease_angle_deg;
+      break;
+    case Mode::kArray:  // ReadNormalsChoice refuses an array with file.
+      return absl::InternalError(absl::StrCat(object.PathOf("normals"), ": array with file"));
+  }
+  const auto key = std::make_tuple(resolved, source, crease_angle_deg);
   if (const auto it = mesh_by_file_.find(key); it != mesh_by_file_.end()) return it->second;
 
-  SCENE_ASSIGN_OR_RETURN(ImportedMesh imported, ImportMeshFile(resolved, mesh_name, root_));
+  std::shared_ptr<MeshData> mesh;
+  switch (source) {
+    case NormalsSource::kAsImported:
+      mesh = imported;
+      break;
+    case NormalsSource::kFlat:
+      mesh = std::make_shared<MeshData>(*imported);
+      mesh->normals = {};
+      break;
+    case NormalsSource::kSmooth: {
+      SCENE_ASSIGN_OR_RETURN(
+          MeshData smooth, WithSmoothNormals(*imported, crease_angle_deg, MeshSubject(mesh_name)));
+      mesh = std::make_shared<MeshData>(std::move(smooth));
+      break;
+    }
+  }
   const uint32_t index = static_cast<uint32_t>(meshes_.size());
-  MeshEntry entry;
-  entry.mesh = imported.mesh;
-  entry.imported = std::move(imported);
-  meshes_.push_back(std::move(entry));
+  meshes_.push_back(MeshEntry{.mesh = std::move(mesh), .file = file_index});
   mesh_by_file_.emplace(key, index);
   return index;
 }
 
-absl::StatusOr<uint32_t> ObjectParser::ParseInlineMesh(const ObjectReader& object) {
+absl::StatusOr<uint32_t> ObjectParser::ParseInlineMesh(const ObjectReader& object,
+                                                       const NormalsChoice& normals_choice) {
   auto mesh = std::make_shared<MeshData>();
   mesh->name = object.path();
 
@@ -277,7 +393,8 @@ absl::StatusOr<uint32_t> ObjectParser::ParseInlineMesh(const ObjectReader& objec
     mesh->triangles.push_back(indices);
   }
 
-  if (const Json* normals = object.Find("normals")) {
+  if (const Json* normals = object.Find("normals");
+      normals != nullptr && normals_choice.mode == NormalsChoice::Mode::kArray) {
     const std::string normals_path = object.PathOf("normals");
     if (!normals->is_array() || normals->size() != mesh->positions.size()) {
       return InvalidAt(normals_path, absl::StrCat("must be an array of ", mesh->positions.size(),
@@ -294,7 +411,30 @@ absl::StatusOr<uint32_t> ObjectParser::ParseInlineMesh(const ObjectReader& objec
       mesh->normals.emplace_back(normal / length);
     }
   }
+  if (const Json* uvs = object.Find("uvs")) {
+    const std::string uvs_path = object.PathOf("uvs");
+    if (!uvs->is_array() || uvs->size() != mesh->positions.size()) {
+      return InvalidAt(uvs_path, absl::StrCat("must be an array of ", mesh->positions.size(),
+                                              " [u, v] pairs, one per position"));
+    }
+    mesh->uvs.reserve(uvs->size());
+    for (size_t i = 0; i < uvs->size(); ++i) {
+      const Json& uv = (*uvs)[i];
+      const std::string uv_path = ElementPath(uvs_path, i);
+      if (!uv.is_array() || uv.size() != 2) return InvalidAt(uv_path, "must be [u, v]");
+      SCENE_ASSIGN_OR_RETURN(const float u, ReadFloat(uv[0], ElementPath(uv_path, 0)));
+      SCENE_ASSIGN_OR_RETURN(const float v, ReadFloat(uv[1], ElementPath(uv_path, 1)));
+      mesh->uvs.emplace_back(u, v);
+    }
+  }
   SCENE_RETURN_IF_ERROR(ValidateMeshData(*mesh, object.path()));
+  // Without "normals" an inline mesh stays as written, flat: it is the scene author's own data,
+  // usually a few planar faces, not a model made elsewhere.
+  if (normals_choice.mode == NormalsChoice::Mode::kSmooth) {
+    SCENE_ASSIGN_OR_RETURN(
+        MeshData smooth, WithSmoothNormals(*mesh, normals_choice.crease_angle_deg, object.path()));
+    *mesh = std::move(smooth);
+  }
 
   const uint32_t index = static_cast<uint32_t>(meshes_.size());
   MeshEntry entry;
@@ -304,20 +444,28 @@ absl::StatusOr<uint32_t> ObjectParser::ParseInlineMesh(const ObjectReader& objec
 }
 
 void ObjectParser::Finish() {
+  // A file's materials once, however many of its normals variants use them.
+  for (FileEntry& file : files_) {
+    if (!file.uses_file_materials) continue;
+    file.first_material = static_cast<uint32_t>(scene_->materials.size());
+    for (MaterialDesc& material : file.imported.materials) {
+      scene_->materials.push_back(std::move(material));
+    }
+  }
   for (MeshEntry& entry : meshes_) {
     if (entry.uses_file_materials) {
-      const uint32_t first = static_cast<uint32_t>(scene_->materials.size());
-      for (MaterialDesc& material : entry.imported.materials) {
-        scene_->materials.push_back(std::move(material));
-      }
-      entry.mesh->triangle_materials.reserve(entry.imported.triangle_material.size());
-      for (const uint32_t local : entry.imported.triangle_material) {
-        entry.mesh->triangle_materials.push_back(first + local);
+      // Every variant keeps the file's triangles in order, so the file's mapping fits it.
+      const FileEntry& file = files_[*entry.file];
+      entry.mesh->triangle_materials.reserve(file.imported.triangle_material.size());
+      for (const uint32_t local : file.imported.triangle_material) {
+        entry.mesh->triangle_materials.push_back(file.first_material + local);
       }
     }
     scene_->meshes.push_back(std::move(entry.mesh));
   }
   meshes_.clear();
+  files_.clear();
+  file_by_path_.clear();
   mesh_by_file_.clear();
 }
 

@@ -5,8 +5,10 @@
 #include <map>
 #include <new>
 #include <system_error>
+#include <tuple>
 
 #include "absl/strings/str_cat.h"
+#include "common/types/pixel_filter.h"
 #include "worker/scene/json_text.h"
 #include "worker/scene/scene_parser.h"
 #include "worker/scene/status_macros.h"
@@ -59,13 +61,78 @@ absl::Status ParseImage(const Json& value, RenderDefaults* defaults) {
                        &defaults->height);
 }
 
+// The filter's type name, at `path` ("render.filter" for the short form, else its ".type").
+absl::StatusOr<PixelFilterType> FilterTypeAt(const std::string& name, const std::string& path) {
+  if (std::optional<PixelFilterType> type = PixelFilterFromName(name)) return *type;
+  constexpr absl::string_view kNames[] = {"box", "tent", "gaussian", "mitchell", "lanczos"};
+  return InvalidAt(path, scene_internal::UnknownNameMessage(
+                             absl::StrCat("unknown filter \"", name, "\""), name, kNames));
+}
+
+// "filter": "mitchell" (the type's defaults) or {"type": ..., "radius": ..., and the type's own
+// parameters: "sigma" for gaussian, "b" and "c" for mitchell}.
+absl::Status ParseFilter(const Json& value, const std::string& path, PixelFilter* filter) {
+  *filter = PixelFilter{};
+  if (value.is_string()) {
+    SCENE_ASSIGN_OR_RETURN(filter->type, FilterTypeAt(value.get<std::string>(), path));
+  } else if (!value.is_object()) {
+    return InvalidAt(
+        path, absl::StrCat("must be a filter name (", PixelFilterNames(), ") or an object, not ",
+                           scene_internal::JsonTypeName(value)));
+  } else {
+    // Every key of every type is allowed here, so that a misplaced one gets the message below
+    // rather than "unknown key".
+    SCENE_ASSIGN_OR_RETURN(const std::string type_name, scene_internal::ReadTypeField(value, path));
+    SCENE_ASSIGN_OR_RETURN(const ObjectReader reader,
+                           ObjectReader::Open(value, path, {"type", "radius", "sigma", "b", "c"}));
+    SCENE_ASSIGN_OR_RETURN(filter->type, FilterTypeAt(type_name, reader.PathOf("type")));
+    const bool gaussian = filter->type == PixelFilterType::kGaussian;
+    const bool mitchell = filter->type == PixelFilterType::kMitchell;
+    for (const auto& [key, allowed, owner] : {std::tuple{"sigma", gaussian, "gaussian"},
+                                              {"b", mitchell, "mitchell"},
+                                              {"c", mitchell, "mitchell"}}) {
+      if (reader.Has(key) && !allowed) {
+        return InvalidAt(reader.PathOf(key),
+                         absl::StrCat("only for type \"", owner, "\", not \"", type_name, "\""));
+      }
+    }
+    SCENE_RETURN_IF_ERROR(reader.GetNumber("radius", Presence::kOptional, &filter->radius));
+    SCENE_RETURN_IF_ERROR(reader.GetNumber("sigma", Presence::kOptional, &filter->sigma));
+    SCENE_RETURN_IF_ERROR(reader.GetNumber("b", Presence::kOptional, &filter->b));
+    SCENE_RETURN_IF_ERROR(reader.GetNumber("c", Presence::kOptional, &filter->c));
+  }
+  // Ranges are the core's, so a scene accepts exactly what a job does. Its messages start at
+  // "filter."; the scene's path is "render.filter.".
+  if (absl::Status valid = ValidatePixelFilter(*filter); !valid.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("render.", valid.message()));
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ParseRender(const Json& value, RenderDefaults* defaults) {
-  SCENE_ASSIGN_OR_RETURN(const ObjectReader reader,
-                         ObjectReader::Open(value, "render", {"spp", "max_depth"}));
+  SCENE_ASSIGN_OR_RETURN(
+      const ObjectReader reader,
+      ObjectReader::Open(value, "render", {"spp", "max_depth", "filter", "texture_filtering"}));
   SCENE_RETURN_IF_ERROR(
       reader.GetInt("spp", Presence::kOptional, 1, scene_internal::kMaxSpp, &defaults->spp));
-  return reader.GetInt("max_depth", Presence::kOptional, 0, scene_internal::kMaxDepth,
-                       &defaults->max_depth);
+  SCENE_RETURN_IF_ERROR(reader.GetInt("max_depth", Presence::kOptional, 0,
+                                      scene_internal::kMaxDepth, &defaults->max_depth));
+  std::string texture_filtering = "cone";
+  SCENE_RETURN_IF_ERROR(
+      reader.GetString("texture_filtering", Presence::kOptional, &texture_filtering));
+  if (texture_filtering == "cone") {
+    defaults->texture_filtering = TextureFiltering::kCone;
+  } else if (texture_filtering == "point") {
+    defaults->texture_filtering = TextureFiltering::kPoint;
+  } else {
+    return InvalidAt(
+        reader.PathOf("texture_filtering"),
+        absl::StrCat("unknown value \"", texture_filtering, "\"; expected \"cone\" or \"point\""));
+  }
+  if (const Json* filter = reader.Find("filter")) {
+    return ParseFilter(*filter, reader.PathOf("filter"), &defaults->filter);
+  }
+  return absl::OkStatus();
 }
 
 absl::Status ParseAccel(const Json& value, AccelOptions* accel) {
@@ -192,6 +259,27 @@ absl::StatusOr<SceneDesc> LoadSceneFile(const std::filesystem::path& scene_path)
     std::filesystem::path absolute = std::filesystem::absolute(scene_path, error);
     if (error) absolute = scene_path;
     return ParseScene(text, absolute.parent_path());
+  } catch (const std::bad_alloc&) {
+    return absl::ResourceExhaustedError("scene: out of memory while loading");
+  } catch (const std::exception& exception) {
+    return absl::InternalError(absl::StrCat("scene: unexpected error: ", exception.what()));
+  }
+}
+
+absl::StatusOr<RenderDefaults> LoadSceneDefaults(const std::filesystem::path& scene_path) {
+  try {
+    SCENE_ASSIGN_OR_RETURN(const std::string text,
+                           scene_internal::ReadWholeFile(scene_path, "scene file"));
+    SCENE_ASSIGN_OR_RETURN(const Json root, scene_internal::ParseJsonText(text));
+    if (!root.is_object()) return InvalidAt("scene", "must be a JSON object");
+    RenderDefaults defaults;
+    if (const auto image = root.find("image"); image != root.end()) {
+      SCENE_RETURN_IF_ERROR(ParseImage(*image, &defaults));
+    }
+    if (const auto render = root.find("render"); render != root.end()) {
+      SCENE_RETURN_IF_ERROR(ParseRender(*render, &defaults));
+    }
+    return defaults;
   } catch (const std::bad_alloc&) {
     return absl::ResourceExhaustedError("scene: out of memory while loading");
   } catch (const std::exception& exception) {

@@ -16,6 +16,10 @@ namespace tilecast {
 // Errors: NOT_FOUND for a missing scene or mesh file, INVALID_ARGUMENT for anything malformed.
 absl::StatusOr<SceneDesc> LoadSceneFile(const std::filesystem::path& scene_path);
 
+// Only the scene's "image" and "render" objects (the defaults a client fills a job's settings
+// from), validated as LoadSceneFile does; nothing else is read and no mesh is imported.
+absl::StatusOr<RenderDefaults> LoadSceneDefaults(const std::filesystem::path& scene_path);
+
 // Parses scene JSON text; mesh paths resolve relative to `base_dir`.
 absl::StatusOr<SceneDesc> ParseScene(const std::string& json_text,
                                      const std::filesystem::path& base_dir);

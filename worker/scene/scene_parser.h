@@ -7,7 +7,9 @@
 #include <glm/glm.hpp>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -17,6 +19,7 @@
 #include "worker/scene/confined_path.h"
 #include "worker/scene/json_fields.h"
 #include "worker/scene/mesh_import.h"
+#include "worker/scene/mesh_normals.h"
 
 namespace tilecast::scene_internal {
 
@@ -35,7 +38,8 @@ absl::StatusOr<MaterialDesc> ParseMaterial(const Json& value, const std::string&
 absl::StatusOr<LightDesc> ParseLight(const Json& value, const std::string& path);
 
 // Walks "objects" (spheres, meshes, groups), placing spheres in world space and meshes as
-// instances; each mesh file is imported once and shared by all its instances.
+// instances; each mesh file is imported once, and shared by all its instances that ask for the
+// same normals.
 class ObjectParser {
  public:
   // `materials` maps the scene's own material names to indices in scene->materials.
@@ -51,18 +55,36 @@ class ObjectParser {
   void Finish();
 
  private:
+  // A mesh object's "normals" and "crease_angle_deg" as written (docs/scene-format.md,
+  // "Normals").
+  struct NormalsChoice {
+    enum class Mode { kDefault, kArray, kFile, kFlat, kSmooth };
+    Mode mode = Mode::kDefault;
+    double crease_angle_deg = kDefaultCreaseAngleDeg;
+  };
+  // One per mesh file, however many normals variants of it the scene asks for.
+  struct FileEntry {
+    ImportedMesh imported;  // The file's own normals, when it has them for every mesh.
+    bool uses_file_materials = false;
+    uint32_t first_material = 0;  // Where Finish put imported.materials in scene_->materials.
+  };
   struct MeshEntry {
     std::shared_ptr<MeshData> mesh;
-    ImportedMesh imported;  // Files only: the file's own materials.
+    std::optional<size_t> file;  // Index into files_, for a mesh from a file.
     bool uses_file_materials = false;
   };
+  // What a file mesh's MeshData is made from; part of the key that shares it between objects.
+  enum class NormalsSource { kAsImported, kFlat, kSmooth };
 
   absl::Status ParseObject(const Json& value, const std::string& path,
                            const glm::dmat4& parent_to_world, int depth);
   absl::Status ParseSphere(const ObjectReader& object, const glm::dmat4& object_to_world);
   absl::Status ParseMesh(const ObjectReader& object, const glm::dmat4& object_to_world);
-  absl::StatusOr<uint32_t> ParseInlineMesh(const ObjectReader& object);
-  absl::StatusOr<uint32_t> LoadMeshFile(const ObjectReader& object, const std::string& file);
+  absl::StatusOr<NormalsChoice> ReadNormalsChoice(const ObjectReader& object, bool has_file) const;
+  absl::StatusOr<uint32_t> ParseInlineMesh(const ObjectReader& object,
+                                           const NormalsChoice& normals);
+  absl::StatusOr<uint32_t> LoadMeshFile(const ObjectReader& object, const std::string& file,
+                                        const NormalsChoice& normals);
   // The object's own "transform" applied after the parent's.
   absl::StatusOr<glm::dmat4> ObjectToWorld(const ObjectReader& object,
                                            const glm::dmat4& parent_to_world) const;
@@ -73,7 +95,11 @@ class ObjectParser {
   const std::map<std::string, uint32_t>& materials_;
   SceneDesc* scene_;
   std::vector<MeshEntry> meshes_;  // Same indices as scene_->meshes will have.
-  std::map<std::filesystem::path, uint32_t> mesh_by_file_;  // Canonical path -> meshes_ index.
+  std::vector<FileEntry> files_;
+  std::map<std::filesystem::path, size_t> file_by_path_;  // Canonical path -> files_ index.
+  // (canonical path, normals source, crease angle) -> meshes_ index: objects that use one file
+  // with the same normals share its MeshData, and only those.
+  std::map<std::tuple<std::filesystem::path, NormalsSource, double>, uint32_t> mesh_by_file_;
 };
 
 }  // namespace tilecast::scene_internal

@@ -1,0 +1,250 @@
+// Pixel reconstruction filters: their normalisation and shape against textbook formulas written
+// out here, the sampler's distribution, the rendered profile of a step edge, bit-identical images
+// at every tile size, and the validation messages.
+#include "common/types/pixel_filter.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "tests/core/test_scenes.h"
+#include "worker/core/camera.h"
+#include "worker/core/filter_sampler.h"
+
+namespace tilecast {
+namespace {
+
+using testing::AddMaterial;
+using testing::AddQuad;
+using testing::Build;
+using testing::Emissive;
+using testing::RenderWhole;
+using testing::Settings;
+
+PixelFilter Filter(PixelFilterType type, double radius = 0.0) {
+  PixelFilter filter;
+  filter.type = type;
+  filter.radius = radius;
+  return filter;
+}
+
+// The unnormalised 1D filters, written from the papers independently of pixel_filter.cpp.
+double TextbookFilter(const PixelFilter& f, double x) {
+  const double r = EffectiveRadius(f);
+  if (std::abs(x) > r) return 0.0;
+  const double ax = std::abs(x);
+  switch (f.type) {
+    case PixelFilterType::kBox:
+      return 1.0;
+    case PixelFilterType::kTent:
+      return 1.0 - ax / r;
+    case PixelFilterType::kGaussian:
+      return std::exp(-x * x / (2 * f.sigma * f.sigma)) -
+             std::exp(-r * r / (2 * f.sigma * f.sigma));
+    case PixelFilterType::kMitchell: {
+      const double t = 2.0 * ax / r, b = f.b, c = f.c;
+      if (t < 1.0) {
+        return (12 - 9 * b - 6 * c) * t * t * t - (18 - 12 * b - 6 * c) * t * t + (6 - 2 * b);
+      }
+      return (-b - 6 * c) * t * t * t + (6 * b + 30 * c) * t * t - (12 * b + 48 * c) * t +
+             (8 * b + 24 * c);
+    }
+    case PixelFilterType::kLanczos: {
+      const auto sinc = [](double v) {
+        return v == 0.0 ? 1.0 : std::sin(std::numbers::pi * v) / (std::numbers::pi * v);
+      };
+      return sinc(x) * sinc(x / r);
+    }
+  }
+  return 0.0;
+}
+
+// Midpoint rule, fine enough for 1e-6 on these piecewise-smooth functions.
+template <typename F>
+double Integrate(F f, double from, double to, int steps = 200000) {
+  const double h = (to - from) / steps;
+  double sum = 0.0;
+  for (int i = 0; i < steps; ++i) sum += f(from + (i + 0.5) * h);
+  return sum * h;
+}
+
+std::vector<PixelFilter> AllFilters() {
+  std::vector<PixelFilter> filters;
+  for (PixelFilterType type :
+       {PixelFilterType::kBox, PixelFilterType::kTent, PixelFilterType::kGaussian,
+        PixelFilterType::kMitchell, PixelFilterType::kLanczos}) {
+    filters.push_back(Filter(type));  // The defaults.
+  }
+  filters.push_back(Filter(PixelFilterType::kBox, 1.0));
+  filters.push_back(Filter(PixelFilterType::kTent, 1.7));
+  PixelFilter wide_gaussian = Filter(PixelFilterType::kGaussian, 2.0);
+  wide_gaussian.sigma = 0.8;
+  filters.push_back(wide_gaussian);
+  PixelFilter catmull_rom = Filter(PixelFilterType::kMitchell);
+  catmull_rom.b = 0.0;
+  catmull_rom.c = 0.5;
+  filters.push_back(catmull_rom);
+  filters.push_back(Filter(PixelFilterType::kLanczos, 2.0));
+  return filters;
+}
+
+std::string Describe(const PixelFilter& f) {
+  return std::string(PixelFilterName(f.type)) + " r " + std::to_string(EffectiveRadius(f));
+}
+
+TEST(PixelFilter, EveryFilterIntegratesToOneAndHasItsTextbookShape) {
+  for (const PixelFilter& f : AllFilters()) {
+    ASSERT_TRUE(ValidatePixelFilter(f).ok()) << Describe(f);
+    const FilterProfile profile(f);
+    const double r = profile.radius();
+    const double line = Integrate([&](double x) { return profile(x); }, -r, r);
+    EXPECT_NEAR(line, 1.0, 1e-6) << Describe(f);
+    // In 2D the filter is f1(x) f1(y): its integral over the plane is the square.
+    EXPECT_NEAR(line * line, 1.0, 2e-6) << Describe(f);
+    // Same shape as the textbook formula: a constant ratio everywhere it is not ~0.
+    const double scale = profile(0.0) / TextbookFilter(f, 0.0);
+    for (double x = -r * 1.1; x <= r * 1.1; x += r / 37.0) {
+      EXPECT_NEAR(profile(x), scale * TextbookFilter(f, x), 1e-9) << Describe(f) << " x " << x;
+    }
+  }
+}
+
+TEST(PixelFilter, SamplerDrawsOffsetsDistributedAsTheFilter) {
+  for (const PixelFilter& f : AllFilters()) {
+    const FilterProfile profile(f);
+    const FilterSampler sampler(f);
+    const double r = profile.radius();
+    // E[w * g(x)] * integral |f| = integral f g: checked for g = 1, x^2 and x^4 on stratified u.
+    const double abs_mass = Integrate([&](double x) { return std::abs(profile(x)); }, -r, r);
+    constexpr int kSamples = 1 << 18;
+    double m0 = 0, m2 = 0, m4 = 0, sum_x = 0;
+    for (int i = 0; i < kSamples; ++i) {
+      float offset = 0;
+      const double w = sampler.Sample((float(i) + 0.5f) / kSamples, &offset);
+      ASSERT_LE(std::abs(offset), r + 1e-6) << Describe(f);
+      const double x = offset;
+      m0 += w;
+      m2 += w * x * x;
+      m4 += w * x * x * x * x;
+      sum_x += x;
+    }
+    const double norm = abs_mass / kSamples;
+    EXPECT_NEAR(m0 * norm, 1.0, 1e-3) << Describe(f);
+    const double want2 = Integrate([&](double x) { return x * x * profile(x); }, -r, r);
+    const double want4 = Integrate([&](double x) { return x * x * x * x * profile(x); }, -r, r);
+    EXPECT_NEAR(m2 * norm, want2, 2e-3 * std::max(1.0, std::abs(want2))) << Describe(f);
+    EXPECT_NEAR(m4 * norm, want4, 5e-3 * std::max(1.0, std::abs(want4))) << Describe(f);
+    EXPECT_NEAR(sum_x / kSamples, 0.0, 1e-3) << Describe(f);  // Symmetric.
+  }
+}
+
+// An emitting half-plane x < X0 seen straight on: the image of a step edge at image column u0.
+// A pixel centred at c then has the value of the filter's cumulative integral at u0 - c.
+TEST(PixelFilter, StepEdgeHasTheAnalyticFilteredProfile) {
+  constexpr int kWidth = 40, kHeight = 3;
+  constexpr double kEdgeColumn = 20.3;  // Image x of the edge, in pixels (not on a pixel edge).
+  SceneDesc desc;
+  desc.camera.eye = {0, 0, 0};
+  desc.camera.look_at = {0, 0, -1};
+  desc.camera.vfov_deg = 10;
+  const Camera camera(desc.camera, kWidth, kHeight);
+  const auto plane_x = [&](double u) {
+    const glm::vec3 dir = camera.ConstructRayThroughPixel(float(u), 1.5f).dir;
+    return double(dir.x) / -double(dir.z);
+  };
+  const double x0 = plane_x(0), x1 = plane_x(kWidth);  // The plane z = -1 maps linearly.
+  const double edge = x0 + kEdgeColumn / kWidth * (x1 - x0);
+  AddQuad(desc, {-10, -10, -1}, {edge + 10, 0, 0}, {0, 20, 0},
+          AddMaterial(desc, Emissive(Rgb(1.0f))));
+  const auto scene = Build(desc);
+
+  for (const PixelFilter& f : AllFilters()) {
+    RenderSettings settings = Settings(kWidth, kHeight, /*spp=*/8192, /*max_depth=*/0);
+    settings.filter = f;
+    const Image image = RenderWhole(*scene, settings);
+    const double r = EffectiveRadius(f);
+    const double mass = Integrate([&](double s) { return TextbookFilter(f, s); }, -r, r);
+    for (int x = 0; x < kWidth; ++x) {
+      const double t = kEdgeColumn - (x + 0.5);
+      const double expected = t >= r ? 1.0
+                                     : Integrate([&](double s) { return TextbookFilter(f, s); }, -r,
+                                                 std::max(-r, t), 20000) /
+                                           mass;
+      EXPECT_NEAR(image.pixel(x, 1)[0], expected, 3e-3) << Describe(f) << " column " << x;
+    }
+  }
+}
+
+std::string Bytes(const Image& image) {
+  return std::string(reinterpret_cast<const char*>(image.rgba.data()),
+                     image.rgba.size() * sizeof(float));
+}
+
+TEST(PixelFilter, EveryFilterGivesTheSameBitsForTileSizes1And7And64AndWhole) {
+  SceneDesc desc;
+  desc.camera.eye = {0, 1, 4};
+  desc.camera.look_at = {0, 0.5, 0};
+  desc.background = Rgb(0.1f, 0.2f, 0.4f);
+  const uint32_t white = AddMaterial(desc, testing::Diffuse(Rgb(0.8f)));
+  AddQuad(desc, {-4, 0, 4}, {8, 0, 0}, {0, 0, -8}, white);
+  desc.spheres.push_back({{0, 0.7, 0}, 0.7, white});
+  LightDesc lamp;
+  lamp.position = {2, 3, 2};
+  lamp.intensity = 30;
+  desc.lights.push_back(lamp);
+  const auto scene = Build(desc);
+  for (const PixelFilter& f : AllFilters()) {
+    RenderSettings settings = Settings(71, 45, /*spp=*/4);
+    settings.filter = f;
+    std::string reference;
+    for (int tile : {1 << 20, 1, 7, 64}) {
+      FrameOptions options;
+      options.tile_size = tile;
+      options.threads = tile == 1 << 20 ? 1 : 2;
+      const auto frame = RenderFrame(*scene, settings, options);
+      ASSERT_TRUE(frame.ok()) << frame.status();
+      if (reference.empty()) {
+        reference = Bytes(frame->image);
+      } else {
+        EXPECT_EQ(Bytes(frame->image), reference) << Describe(f) << " tile " << tile;
+      }
+    }
+    if (!IsUnitBox(f)) {  // The filter reaches the image: it differs from the box's.
+      RenderSettings box = settings;
+      box.filter = PixelFilter{};
+      EXPECT_NE(Bytes(RenderWhole(*scene, box)), reference) << Describe(f);
+    }
+  }
+}
+
+TEST(PixelFilter, ValidationNamesTheField) {
+  const auto message = [](const PixelFilter& f) {
+    RenderSettings settings;
+    settings.filter = f;
+    return std::string(ValidateRenderSettings(settings).message());
+  };
+  PixelFilter f = Filter(PixelFilterType::kTent, -1);
+  EXPECT_EQ(message(f),
+            "filter.radius: must be 0 (the type's default) or in (0, 8] pixels, got -1");
+  f.radius = 9;
+  EXPECT_EQ(message(f), "filter.radius: must be 0 (the type's default) or in (0, 8] pixels, got 9");
+  f = Filter(PixelFilterType::kGaussian);
+  f.sigma = 0;
+  EXPECT_EQ(message(f), "filter.sigma: must be in (0, 8] pixels, got 0");
+  f = Filter(PixelFilterType::kMitchell);
+  f.b = 1.5;
+  EXPECT_EQ(message(f), "filter.b: must be in [0, 1], got 1.5");
+  f.b = 0.3;
+  f.c = -0.1;
+  EXPECT_EQ(message(f), "filter.c: must be in [0, 1], got -0.1");
+  f = Filter(PixelFilterType(17));
+  EXPECT_EQ(message(f), "filter.type: must be one of box, tent, gaussian, mitchell, lanczos");
+  EXPECT_EQ(PixelFilterFromName("mitchell"), PixelFilterType::kMitchell);
+  EXPECT_EQ(PixelFilterFromName("Mitchell"), std::nullopt);
+}
+
+}  // namespace
+}  // namespace tilecast

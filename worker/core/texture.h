@@ -1,0 +1,34 @@
+// Texture evaluation with a footprint. A hit records where it is in the texture's cells
+// (TextureSite, filled by RenderScene::Surface); the ray caster then evaluates the texture over
+// the footprint of the ray's cone there (ray cones: Akenine-Moeller et al., "Texture Level of
+// Detail Strategies for Real-Time Ray Tracing", Ray Tracing Gems ch. 20). A procedural checker
+// needs no mip maps: its box-filtered value over a footprint has a closed form.
+#pragma once
+
+#include <glm/glm.hpp>
+
+#include "worker/core/scene_desc.h"
+
+namespace tilecast {
+
+struct TextureSite {
+  const CheckerTexture* checker = nullptr;  // nullptr: the material has no texture.
+  int axes = 2;                             // 2: (u, v); 3: object space.
+  glm::dvec3 cells{0.0};                    // Position in units of cells (the lattice's own).
+  // How many cells one unit of render-space length on the surface spans, per axis: turns a
+  // footprint width into a width in cells. Zero where it is unknown (degenerate triangles).
+  glm::dvec3 cells_per_length{0.0};
+};
+
+// The checker's reflectance at `site`, box-filtered over a square footprint `footprint` units of
+// render-space length wide (0: point sampled, exactly the cell's colour).
+Rgb EvaluateChecker(const TextureSite& site, double footprint);
+
+// The footprint of a cone of width `width` at a surface seen at `cos_view` (|n.d|) from the ray:
+// the cone's cross-section stretches by 1 / cos over the surface. Capped so that grazing hits
+// average the texture rather than divide by ~0.
+inline double ConeFootprint(double width, double cos_view) {
+  return width / std::max(std::abs(cos_view), 1e-3);
+}
+
+}  // namespace tilecast
