@@ -88,6 +88,7 @@ struct SubmitArgs {
   JobRequest request;
   std::string size;
   std::string tile_precision = "float32";
+  std::string filter;  // --filter's name, checked by CLI11 and resolved in PrepareJob.
   std::string out;
   bool detach = false;
   int threads = 0;
@@ -137,6 +138,25 @@ void AddJobFlags(CLI::App* cmd, SubmitArgs* a) {
       });
   cmd->add_option("--seed", a->request.seed, "Random seed mixed into every pixel")
       ->capture_default_str();
+  // The filter flags (docs/scene-format.md#renderfilter); ranges are checked with the filter
+  // they end up in (the scene's or --filter's), so the messages can name the type.
+  cmd->add_option("--filter", a->filter,
+                  absl::StrCat("Pixel reconstruction filter: ", PixelFilterNames(),
+                               " (default: the scene's render.filter, else box); it replaces the "
+                               "scene's filter with the type's defaults"))
+      ->check([](const std::string& name) -> std::string {
+        if (PixelFilterFromName(name)) return "";
+        return absl::StrCat("unknown filter \"", name, "\"; valid filters are ",
+                            PixelFilterNames());
+      });
+  cmd->add_option("--filter-radius", a->request.filter_radius,
+                  absl::StrCat("Filter half-width in pixels, (0, ", kMaxFilterRadius,
+                               "]; 0: the type's default (box 0.5, tent 1, gaussian 1.5, "
+                               "mitchell 2, lanczos 3)"));
+  cmd->add_option("--filter-sigma", a->request.filter_sigma,
+                  "Gaussian filter's standard deviation in pixels (default 0.5)");
+  cmd->add_option("--filter-b", a->request.filter_b, "Mitchell filter's B, [0, 1] (default 1/3)");
+  cmd->add_option("--filter-c", a->request.filter_c, "Mitchell filter's C, [0, 1] (default 1/3)");
 }
 
 absl::Status PrepareJob(SubmitArgs* a) {
@@ -148,6 +168,7 @@ absl::Status PrepareJob(SubmitArgs* a) {
       ParseTilePrecision(a->tile_precision, "--tile-precision");
   if (!precision.ok()) return precision.status();
   a->request.tile_precision = *precision;
+  if (!a->filter.empty()) a->request.filter = PixelFilterFromName(a->filter);  // Checked.
   if (a->out.empty()) a->out = a->request.scene.stem().string() + ".png";
   absl::StatusOr<ImageFormat> format = ImageFormatFromPath(a->out);
   if (!format.ok())

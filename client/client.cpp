@@ -173,6 +173,46 @@ absl::Status UploadFile(v1::RenderService::Stub& stub, const CallOptions& call,
   return absl::OkStatus();
 }
 
+// The job's filter: --filter's type (or the scene's filter), then the parameter flags, checked
+// here so that a bad value fails before anything is uploaded, naming the flag.
+absl::StatusOr<PixelFilter> ResolveFilter(const JobRequest& request, const PixelFilter& scene) {
+  PixelFilter filter = scene;
+  if (request.filter) filter = PixelFilter{.type = *request.filter};
+  const std::string type(PixelFilterName(filter.type));
+  const std::string from = request.filter ? "--filter" : "the scene's render.filter";
+  struct Param {
+    const char* flag;
+    const std::optional<double>& value;
+    double* field;
+    bool allowed;
+    const char* owner;
+  };
+  const Param params[] = {
+      {"--filter-radius", request.filter_radius, &filter.radius, true, ""},
+      {"--filter-sigma", request.filter_sigma, &filter.sigma,
+       filter.type == PixelFilterType::kGaussian, "gaussian"},
+      {"--filter-b", request.filter_b, &filter.b, filter.type == PixelFilterType::kMitchell,
+       "mitchell"},
+      {"--filter-c", request.filter_c, &filter.c, filter.type == PixelFilterType::kMitchell,
+       "mitchell"},
+  };
+  for (const Param& p : params) {
+    if (!p.value) continue;
+    if (!p.allowed) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          p.flag, ": only for the ", p.owner, " filter; the filter is ", type, " (", from, ")"));
+    }
+    *p.field = *p.value;
+  }
+  if (absl::Status valid = ValidatePixelFilter(filter); !valid.ok()) {
+    // "filter.radius: ..." -> "--filter-radius: ...": the flag names the field.
+    std::string message(valid.message());
+    message.replace(0, std::string_view("filter.").size(), "--filter-");
+    return absl::InvalidArgumentError(message);
+  }
+  return filter;
+}
+
 }  // namespace
 
 absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& request) {
@@ -192,7 +232,16 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
     absl::StatusOr<SceneDesc> desc = LoadSceneFile(request.scene);
     if (!desc.ok()) return desc.status();
     defaults = desc->defaults;
+  } else if (!request.filter) {
+    // Every other value was given, but the scene's filter is still needed: read only the
+    // scene's defaults, without importing its meshes (a job-per-second client, like the
+    // soak test, would otherwise import them for every job).
+    absl::StatusOr<RenderDefaults> scene_defaults = LoadSceneDefaults(request.scene);
+    if (!scene_defaults.ok()) return scene_defaults.status();
+    defaults = *scene_defaults;
   }
+  absl::StatusOr<PixelFilter> filter = ResolveFilter(request, defaults.filter);
+  if (!filter.ok()) return filter.status();
   std::string scene_relative;
   absl::StatusOr<std::vector<BundleFileOnDisk>> files =
       CollectBundle(request.scene, &scene_relative);
@@ -223,6 +272,8 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
     settings->set_max_depth(request.max_depth.value_or(defaults.max_depth));
   }
   if (request.light_samples) settings->set_light_samples(*request.light_samples);
+  // Left out for the box, so such a job's request is what it was before filters existed.
+  if (!(*filter == PixelFilter{})) *settings->mutable_filter() = wire::ToProto(*filter);
   submit.set_quality(request.quality);
   settings->set_seed(request.seed);
   submit.set_tile_size(request.tile_size);

@@ -15,6 +15,7 @@
 #include "absl/time/time.h"
 #include "client/retry.h"
 #include "common/rpc/security.h"
+#include "common/types/pixel_filter.h"
 #include "common/types/tile_codec.h"
 
 namespace grpc {
@@ -28,7 +29,12 @@ struct JobRequest {
   // Unset: the quality preset's value if `quality` is set, else the scene's default.
   std::optional<int> width, height, spp, max_depth, light_samples;
   std::string quality;  // Preset name (draft, preview, final) or empty.
-  int tile_size = 0;    // 0: the coordinator's default.
+  // Pixel filter. Unset filter: the scene's "render.filter" (the box when it has none); set, it
+  // replaces the scene's filter whole. The parameters override those of the filter in effect
+  // and must belong to its type (sigma: gaussian; b, c: mitchell).
+  std::optional<PixelFilterType> filter;
+  std::optional<double> filter_radius, filter_sigma, filter_b, filter_c;
+  int tile_size = 0;  // 0: the coordinator's default.
   int priority = 0;
   uint32_t seed = 0;
   std::string format = "exr";  // exr, png, tiff, jpeg.

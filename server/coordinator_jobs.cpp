@@ -202,6 +202,12 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
                      options_.max_image_pixels, " (--max-image-pixels)"));
   }
   spec->settings = wire::FromProto(s);
+  if (s.has_filter()) {
+    // The plain FromProto above reads a bad filter as the box; this one says what is wrong.
+    absl::StatusOr<PixelFilter> filter = wire::FromProto(s.filter(), "settings.filter");
+    if (!filter.ok()) return filter.status();  // "settings.filter.type: required when ..."
+    spec->settings.filter = *filter;
+  }
   if (absl::Status core = ValidateRenderSettings(spec->settings); !core.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("settings.", core.message()));
   }

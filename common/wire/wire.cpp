@@ -1,5 +1,7 @@
 #include "common/wire/wire.h"
 
+#include <tuple>
+
 #include "absl/strings/cord.h"
 #include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
@@ -99,6 +101,82 @@ v1::RayStats ToProto(const RenderStats& stats) {
   return out;
 }
 
+v1::PixelFilterType ToProto(PixelFilterType type) {
+  switch (type) {
+    case PixelFilterType::kBox:
+      return v1::PIXEL_FILTER_TYPE_BOX;
+    case PixelFilterType::kTent:
+      return v1::PIXEL_FILTER_TYPE_TENT;
+    case PixelFilterType::kGaussian:
+      return v1::PIXEL_FILTER_TYPE_GAUSSIAN;
+    case PixelFilterType::kMitchell:
+      return v1::PIXEL_FILTER_TYPE_MITCHELL;
+    case PixelFilterType::kLanczos:
+      return v1::PIXEL_FILTER_TYPE_LANCZOS;
+  }
+  return v1::PIXEL_FILTER_TYPE_UNSPECIFIED;
+}
+
+v1::PixelFilter ToProto(const PixelFilter& filter) {
+  v1::PixelFilter out;
+  out.set_type(ToProto(filter.type));
+  out.set_radius(filter.radius);
+  // Only the type's own parameters: FromProto rejects the others, as scene files do.
+  if (filter.type == PixelFilterType::kGaussian) out.set_sigma(filter.sigma);
+  if (filter.type == PixelFilterType::kMitchell) {
+    out.set_b(filter.b);
+    out.set_c(filter.c);
+  }
+  return out;
+}
+
+absl::StatusOr<PixelFilter> FromProto(const v1::PixelFilter& filter, std::string_view field) {
+  const std::string path(field);
+  PixelFilter out;
+  switch (filter.type()) {
+    case v1::PIXEL_FILTER_TYPE_BOX:
+      out.type = PixelFilterType::kBox;
+      break;
+    case v1::PIXEL_FILTER_TYPE_TENT:
+      out.type = PixelFilterType::kTent;
+      break;
+    case v1::PIXEL_FILTER_TYPE_GAUSSIAN:
+      out.type = PixelFilterType::kGaussian;
+      break;
+    case v1::PIXEL_FILTER_TYPE_MITCHELL:
+      out.type = PixelFilterType::kMitchell;
+      break;
+    case v1::PIXEL_FILTER_TYPE_LANCZOS:
+      out.type = PixelFilterType::kLanczos;
+      break;
+    case v1::PIXEL_FILTER_TYPE_UNSPECIFIED:
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ".type: required when ", path,
+                       " is set (BOX, TENT, GAUSSIAN, MITCHELL or LANCZOS)"));
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ".type: ", int(filter.type()),
+                       " is not a PixelFilterType (1: BOX ... 5: LANCZOS)"));
+  }
+  out.radius = filter.radius();
+  const bool gaussian = out.type == PixelFilterType::kGaussian;
+  const bool mitchell = out.type == PixelFilterType::kMitchell;
+  for (const auto& [name, present, allowed, type_name] :
+       {std::tuple{"sigma", filter.has_sigma(), gaussian, "GAUSSIAN"},
+        {"b", filter.has_b(), mitchell, "MITCHELL"},
+        {"c", filter.has_c(), mitchell, "MITCHELL"}}) {
+    if (present && !allowed) {
+      return absl::InvalidArgumentError(absl::StrCat(path, ".", name, ": only for type ", type_name,
+                                                     ", not ",
+                                                     v1::PixelFilterType_Name(filter.type())));
+    }
+  }
+  if (filter.has_sigma()) out.sigma = filter.sigma();
+  if (filter.has_b()) out.b = filter.b();
+  if (filter.has_c()) out.c = filter.c();
+  return out;
+}
+
 v1::RenderSettings ToProto(const RenderSettings& settings) {
   v1::RenderSettings out;
   out.set_width(settings.width);
@@ -107,6 +185,7 @@ v1::RenderSettings ToProto(const RenderSettings& settings) {
   out.set_max_depth(settings.max_depth);
   out.set_light_samples(settings.light_samples);
   out.set_seed(settings.seed);
+  *out.mutable_filter() = ToProto(settings.filter);
   return out;
 }
 
@@ -118,6 +197,12 @@ RenderSettings FromProto(const v1::RenderSettings& s) {
   out.max_depth = s.max_depth();
   out.light_samples = s.light_samples();
   out.seed = s.seed();
+  if (s.has_filter()) {
+    // The coordinator checks the filter with the StatusOr FromProto before it stores a job, so a
+    // bad one only reaches here from a request that was never validated; it stays the box.
+    absl::StatusOr<PixelFilter> filter = FromProto(s.filter());
+    if (filter.ok()) out.filter = *filter;
+  }
   return out;
 }
 

@@ -54,9 +54,20 @@ v1::PixelRect ToProto(const TileRect& rect);
 RenderStats FromProto(const v1::RayStats& stats);
 v1::RayStats ToProto(const RenderStats& stats);
 
-// Every field, max_depth always present. No validation: see ValidateRenderSettings.
+v1::PixelFilterType ToProto(PixelFilterType type);
+// The type and radius, plus sigma for a Gaussian and b, c for Mitchell (the other types' unused
+// parameters are left out, so FromProto takes the message back). No range checks.
+v1::PixelFilter ToProto(const PixelFilter& filter);
+// INVALID_ARGUMENT naming "<field>.type" for UNSPECIFIED or a value outside the enum (a filter
+// that is sent must say which), and "<field>.sigma" / ".b" / ".c" for a parameter of another
+// type. Absent sigma, b, c keep PixelFilter's defaults. Ranges are ValidatePixelFilter's.
+absl::StatusOr<PixelFilter> FromProto(const v1::PixelFilter& filter,
+                                      std::string_view field = "settings.filter");
+
+// Every field, max_depth and filter always present. No validation: see ValidateRenderSettings.
 v1::RenderSettings ToProto(const RenderSettings& settings);
-// Every field; an absent max_depth reads as 0 (the coordinator rejects that before it gets here).
+// Every field; an absent max_depth reads as 0 and an absent filter, or one the PixelFilter
+// FromProto rejects, as the box (the coordinator rejects those before they get here).
 RenderSettings FromProto(const v1::RenderSettings& settings);
 
 v1::TilePrecision ToProto(TilePrecision precision);

@@ -74,6 +74,59 @@ void AddFile(v1::SubmitJobRequest* r, const std::string& path, const std::string
   f->set_size_bytes(int64_t(text.size()));
 }
 
+// A filter that is sent must name its type, carry only its own parameters, and be in range;
+// each refusal names the field under settings.filter.
+TEST(Errors, BadPixelFilterNamesItsField) {
+  Cluster cluster;
+  auto& stub = cluster.stub();
+  const std::string scene = "{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 0]}}";
+  ASSERT_TRUE(Upload(stub, scene).ok());
+  auto bad = ValidJob(scene);
+  bad.mutable_settings()->mutable_filter();  // Present, type UNSPECIFIED.
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT,
+                "settings.filter.type: required when settings.filter is set (BOX, TENT, "
+                "GAUSSIAN, MITCHELL or LANCZOS)");
+  bad = ValidJob(scene);
+  bad.mutable_settings()->mutable_filter()->set_type(static_cast<v1::PixelFilterType>(9));
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT,
+                "settings.filter.type: 9 is not a PixelFilterType (1: BOX ... 5: LANCZOS)");
+  bad = ValidJob(scene);
+  bad.mutable_settings()->mutable_filter()->set_type(v1::PIXEL_FILTER_TYPE_MITCHELL);
+  bad.mutable_settings()->mutable_filter()->set_sigma(1.0);
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT,
+                "settings.filter.sigma: only for type GAUSSIAN, not PIXEL_FILTER_TYPE_MITCHELL");
+  bad = ValidJob(scene);
+  bad.mutable_settings()->mutable_filter()->set_type(v1::PIXEL_FILTER_TYPE_TENT);
+  bad.mutable_settings()->mutable_filter()->set_radius(-1);
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT,
+                "settings.filter.radius: must be 0 (the type's default) or in (0, 8] pixels, got "
+                "-1");
+  bad = ValidJob(scene);
+  bad.mutable_settings()->mutable_filter()->set_type(v1::PIXEL_FILTER_TYPE_MITCHELL);
+  bad.mutable_settings()->mutable_filter()->set_b(1.5);
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT,
+                "settings.filter.b: must be in [0, 1], got 1.5");
+  bad = ValidJob(scene);
+  bad.mutable_settings()->mutable_filter()->set_type(v1::PIXEL_FILTER_TYPE_GAUSSIAN);
+  bad.mutable_settings()->mutable_filter()->set_sigma(0);
+  EXPECT_STATUS(Submit(stub, bad), INVALID_ARGUMENT,
+                "settings.filter.sigma: must be in (0, 8] pixels, got 0");
+  // B = 0 is a real Mitchell filter (explicit presence), accepted and echoed.
+  auto good = ValidJob(scene);
+  good.mutable_settings()->mutable_filter()->set_type(v1::PIXEL_FILTER_TYPE_MITCHELL);
+  good.mutable_settings()->mutable_filter()->set_b(0);
+  good.mutable_settings()->mutable_filter()->set_c(0.5);
+  std::string id;
+  ASSERT_TRUE(Submit(stub, good, &id).ok());
+  auto job = cluster.GetJob(id);
+  ASSERT_TRUE(job.ok()) << job.status();
+  EXPECT_EQ(job->settings().filter().type(), v1::PIXEL_FILTER_TYPE_MITCHELL);
+  EXPECT_TRUE(job->settings().filter().has_b());
+  EXPECT_EQ(job->settings().filter().b(), 0.0);
+  EXPECT_EQ(job->settings().filter().c(), 0.5);
+  EXPECT_FALSE(job->settings().filter().has_sigma());
+}
+
 TEST(Errors, EveryStatusCodeNamesTheField) {
   Cluster cluster(
       {"--max-queued-jobs", "1", "--max-image-pixels", "100000", "--max-bundle-mb", "1"});

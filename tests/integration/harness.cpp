@@ -318,10 +318,6 @@ std::string Cluster::Logs() const {
 absl::StatusOr<Image> RenderLocally(const fs::path& scene, int width, int height, int spp,
                                     int max_depth, int light_samples, uint32_t seed,
                                     RenderStats* stats) {
-  absl::StatusOr<SceneDesc> desc = LoadSceneFile(scene);
-  if (!desc.ok()) return desc.status();
-  auto built = BuildRenderScene(*desc);
-  if (!built.ok()) return built.status();
   RenderSettings settings;
   settings.width = width;
   settings.height = height;
@@ -329,6 +325,15 @@ absl::StatusOr<Image> RenderLocally(const fs::path& scene, int width, int height
   settings.max_depth = max_depth;
   settings.light_samples = light_samples;
   settings.seed = seed;
+  return RenderLocally(scene, settings, stats);
+}
+
+absl::StatusOr<Image> RenderLocally(const fs::path& scene, const RenderSettings& settings,
+                                    RenderStats* stats) {
+  absl::StatusOr<SceneDesc> desc = LoadSceneFile(scene);
+  if (!desc.ok()) return desc.status();
+  auto built = BuildRenderScene(*desc);
+  if (!built.ok()) return built.status();
   FrameOptions options;
   options.tile_size = 16;
   options.threads = 2;
@@ -429,9 +434,8 @@ void ExpectSameAsLocal(Cluster& cluster, const std::string& job_id,
   ASSERT_TRUE(client::FetchImage(Call(cluster), job_id, out).ok());
   auto image = ReadImage(out);
   ASSERT_TRUE(image.ok()) << image.status();
-  const v1::RenderSettings& s = status->settings();
-  auto local = RenderLocally(scene, s.width(), s.height(), s.spp(), s.max_depth(),
-                             s.light_samples(), s.seed());
+  // Every setting the job reports, the filter included.
+  auto local = RenderLocally(scene, wire::FromProto(status->settings()));
   ASSERT_TRUE(local.ok()) << local.status();
   EXPECT_EQ(CompareBits(*local, *image), "") << job_id << " " << scene;
 }

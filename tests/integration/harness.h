@@ -132,6 +132,9 @@ class Cluster {
 absl::StatusOr<Image> RenderLocally(const std::filesystem::path& scene, int width, int height,
                                     int spp, int max_depth, int light_samples = 0,
                                     uint32_t seed = 0, RenderStats* stats = nullptr);
+// The same with every setting given, the pixel filter included.
+absl::StatusOr<Image> RenderLocally(const std::filesystem::path& scene,
+                                    const RenderSettings& settings, RenderStats* stats = nullptr);
 // Bitwise comparison; empty string when equal, else a description of the first difference.
 std::string CompareBits(const Image& expected, const Image& actual);
 // One raw UploadBlob of `data` under its own digest, declaring `declared_size` bytes (default:

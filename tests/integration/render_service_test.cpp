@@ -776,5 +776,104 @@ TEST(Cli, TilePrecisionFlagSelectsFloat16AndRejectsUnknownNames) {
   fs::remove_all(dir);
 }
 
+// The pixel filter travels end to end: from the flags (submit) or the scene's render.filter,
+// flags overriding the scene (render, the embedded farm), always the core's bits for that
+// filter, and never the box's.
+TEST(Cli, PixelFilterFromTheSceneOrTheFlagsGivesTheCoreBits) {
+  Cluster cluster;
+  cluster.AddWorker(2);
+  ASSERT_TRUE(cluster.WaitForWorkers(1));
+  const fs::path dir = cluster.dir() / "scene";
+  const fs::path scene = WriteTestScene(dir);
+  std::string text;
+  {
+    std::ifstream in(scene);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const std::string render = R"("render": {"spp": 2, "max_depth": 3})";
+  ASSERT_NE(text.find(render), std::string::npos);
+  text.replace(text.find(render), render.size(),
+               R"("render": {"spp": 2, "max_depth": 3, )"
+               R"("filter": {"type": "gaussian", "radius": 1.25, "sigma": 0.4}})");
+  const fs::path gaussian_scene = dir / "gaussian.json";
+  std::ofstream(gaussian_scene) << text;
+
+  // Small and ragged (8-pixel tiles), so that the filter's reach across tile edges shows.
+  RenderSettings settings;
+  settings.width = 21;
+  settings.height = 13;
+  settings.spp = 2;
+  settings.max_depth = 3;
+  const std::vector<std::string> small = {"--size", "21x13", "--tile", "8"};
+  auto box = RenderLocally(scene, settings);
+  ASSERT_TRUE(box.ok()) << box.status();
+  const auto render_and_compare = [&](const std::string& name, const fs::path& scene_file,
+                                      std::vector<std::string> args, const PixelFilter& filter) {
+    SCOPED_TRACE(name);
+    const fs::path out = cluster.dir() / (name + ".exr");
+    args.insert(args.begin() + 1, {scene_file.string(), "-o", out.string()});
+    args.insert(args.end(), small.begin(), small.end());
+    std::string printed;
+    ASSERT_EQ(args[0] == "submit" ? cluster.RunCli(args, &printed)
+                                  : RunCli(args, cluster.dir() / (name + ".log")),
+              0)
+        << printed;
+    auto image = ReadImage(out);
+    ASSERT_TRUE(image.ok()) << image.status();
+    RenderSettings with_filter = settings;
+    with_filter.filter = filter;
+    auto local = RenderLocally(scene_file, with_filter);
+    ASSERT_TRUE(local.ok()) << local.status();
+    EXPECT_EQ(CompareBits(*local, *image), "");
+    EXPECT_NE(CompareBits(*box, *image), "") << "the filter changed nothing";
+  };
+  PixelFilter catmull_rom{.type = PixelFilterType::kMitchell, .b = 0.0, .c = 0.5};
+  render_and_compare("flags", scene,
+                     {"submit", "--filter", "mitchell", "--filter-b", "0", "--filter-c", "0.5"},
+                     catmull_rom);
+  const PixelFilter scene_filter{.type = PixelFilterType::kGaussian, .radius = 1.25, .sigma = 0.4};
+  render_and_compare("scene", gaussian_scene, {"submit"}, scene_filter);
+  // --filter replaces the scene's filter whole (its sigma does not carry over to the tent);
+  // --filter-radius alone keeps the scene's type and sigma.
+  render_and_compare("override", gaussian_scene, {"render", "--threads", "2", "--filter", "tent"},
+                     PixelFilter{.type = PixelFilterType::kTent});
+  PixelFilter wider = scene_filter;
+  wider.radius = 2.0;
+  render_and_compare("radius", gaussian_scene, {"render", "--threads", "2", "--filter-radius", "2"},
+                     wider);
+
+  // Through the client library: the job reports the filter, and the worker rendered with it.
+  JobRequest request = Job(scene, 21, 13, 8);
+  request.filter = PixelFilterType::kLanczos;
+  const std::string id = SubmitOrDie(cluster, request);
+  auto done = cluster.WaitForJob(id);
+  ASSERT_TRUE(done.ok()) << done.status();
+  EXPECT_EQ(done->settings().filter().type(), v1::PIXEL_FILTER_TYPE_LANCZOS);
+  ExpectSameAsLocal(cluster, id, scene);
+
+  // A bad name is CLI11's validation error naming the flag and the valid names; a parameter of
+  // another type fails before anything is uploaded.
+  const fs::path bad_log = cluster.dir() / "bad.log";
+  EXPECT_EQ(RunCli({"render", scene.string(), "--filter", "sinc"}, bad_log), 105);
+  std::ifstream log(bad_log);
+  const std::string bad((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(bad.find("--filter"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("unknown filter \"sinc\"; valid filters are box, tent, gaussian, mitchell, "
+                     "lanczos"),
+            std::string::npos)
+      << bad;
+  std::string printed;
+  EXPECT_NE(cluster.RunCli({"submit", scene.string(), "--filter-sigma", "1"}, &printed), 0);
+  EXPECT_NE(printed.find("--filter-sigma: only for the gaussian filter; the filter is box (the "
+                         "scene's render.filter)"),
+            std::string::npos)
+      << printed;
+  EXPECT_NE(cluster.RunCli({"submit", gaussian_scene.string(), "--filter-radius", "9"}, &printed),
+            0);
+  EXPECT_NE(printed.find("--filter-radius: must be 0 (the type's default) or in (0, 8] pixels"),
+            std::string::npos)
+      << printed;
+}
+
 }  // namespace
 }  // namespace tilecast::testing

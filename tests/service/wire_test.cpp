@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include "tilecast/v1/errors.pb.h"
 #include "tilecast/v1/worker_service.pb.h"
 
@@ -32,6 +34,84 @@ TEST(Wire, RenderSettingsKeepEveryField) {
   EXPECT_EQ(back.max_depth, 0);
   EXPECT_EQ(back.light_samples, 9);
   EXPECT_EQ(back.seed, 0xdeadbeefu);
+}
+
+// Every type with non-default values of its own parameters survives ToProto and FromProto,
+// through RenderSettings too; the other types' parameters are not sent.
+TEST(Wire, PixelFilterKeepsEveryTypeAndParameter) {
+  std::vector<PixelFilter> filters;
+  for (PixelFilterType type :
+       {PixelFilterType::kBox, PixelFilterType::kTent, PixelFilterType::kGaussian,
+        PixelFilterType::kMitchell, PixelFilterType::kLanczos}) {
+    PixelFilter filter;
+    filter.type = type;
+    filters.push_back(filter);  // Default radius (0) and parameters.
+    filter.radius = 1.25;
+    if (type == PixelFilterType::kGaussian) filter.sigma = 0.375;
+    if (type == PixelFilterType::kMitchell) {
+      filter.b = 0.0;  // Explicit presence: 0 is not "absent".
+      filter.c = 0.75;
+    }
+    filters.push_back(filter);
+  }
+  for (const PixelFilter& filter : filters) {
+    const std::string name(PixelFilterName(filter.type));
+    const v1::PixelFilter proto = ToProto(filter);
+    EXPECT_EQ(proto.radius(), filter.radius) << name;
+    EXPECT_EQ(proto.has_sigma(), filter.type == PixelFilterType::kGaussian) << name;
+    EXPECT_EQ(proto.has_b(), filter.type == PixelFilterType::kMitchell) << name;
+    EXPECT_EQ(proto.has_c(), filter.type == PixelFilterType::kMitchell) << name;
+    absl::StatusOr<PixelFilter> back = FromProto(proto);
+    ASSERT_TRUE(back.ok()) << name << ": " << back.status();
+    EXPECT_EQ(*back, filter) << name;
+    RenderSettings settings;
+    settings.filter = filter;
+    const v1::RenderSettings wire = ToProto(settings);
+    EXPECT_TRUE(wire.has_filter());
+    EXPECT_EQ(FromProto(wire).filter, filter) << name;
+  }
+  EXPECT_EQ(ToProto(PixelFilter{}).type(), v1::PIXEL_FILTER_TYPE_BOX);
+  // Absent parameters are the defaults: 0.5, 1/3, 1/3.
+  v1::PixelFilter bare;
+  bare.set_type(v1::PIXEL_FILTER_TYPE_MITCHELL);
+  absl::StatusOr<PixelFilter> mitchell = FromProto(bare);
+  ASSERT_TRUE(mitchell.ok()) << mitchell.status();
+  EXPECT_EQ(mitchell->b, 1.0 / 3.0);
+  EXPECT_EQ(mitchell->c, 1.0 / 3.0);
+  bare.set_type(v1::PIXEL_FILTER_TYPE_GAUSSIAN);
+  absl::StatusOr<PixelFilter> gaussian = FromProto(bare);
+  ASSERT_TRUE(gaussian.ok()) << gaussian.status();
+  EXPECT_EQ(gaussian->sigma, 0.5);
+}
+
+// An absent filter is the box; a present one must say which type, and carry only its own
+// parameters, each error naming the field under the caller's prefix.
+TEST(Wire, PixelFilterErrorsNameTheField) {
+  EXPECT_EQ(FromProto(v1::RenderSettings{}).filter, PixelFilter{});
+  v1::PixelFilter filter;  // UNSPECIFIED.
+  EXPECT_EQ(FromProto(filter).status(),
+            absl::InvalidArgumentError("settings.filter.type: required when settings.filter is "
+                                       "set (BOX, TENT, GAUSSIAN, MITCHELL or LANCZOS)"));
+  filter.set_type(static_cast<v1::PixelFilterType>(42));  // Proto3 enums are open.
+  EXPECT_EQ(FromProto(filter, "job.filter").status(),
+            absl::InvalidArgumentError(
+                "job.filter.type: 42 is not a PixelFilterType (1: BOX ... 5: LANCZOS)"));
+  filter.set_type(v1::PIXEL_FILTER_TYPE_BOX);
+  filter.set_sigma(1.0);
+  EXPECT_EQ(FromProto(filter).status(),
+            absl::InvalidArgumentError(
+                "settings.filter.sigma: only for type GAUSSIAN, not PIXEL_FILTER_TYPE_BOX"));
+  filter.clear_sigma();
+  filter.set_type(v1::PIXEL_FILTER_TYPE_GAUSSIAN);
+  filter.set_c(0.2);
+  EXPECT_EQ(FromProto(filter).status(),
+            absl::InvalidArgumentError(
+                "settings.filter.c: only for type MITCHELL, not PIXEL_FILTER_TYPE_GAUSSIAN"));
+  // The plain RenderSettings conversion (worker side, after the coordinator checked) reads a
+  // bad filter as the box rather than failing.
+  v1::RenderSettings settings;
+  *settings.mutable_filter() = filter;
+  EXPECT_EQ(FromProto(settings).filter, PixelFilter{});
 }
 
 TEST(Wire, RayStatsKeepEveryCounter) {
