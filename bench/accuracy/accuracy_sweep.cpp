@@ -22,6 +22,7 @@
 #include <fstream>
 #include <functional>
 #include <iostream>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -76,7 +77,8 @@ struct Setting {
   std::string value;
   RenderSettings render;
   AccelOptions accel;
-  std::optional<TilePrecision> tile_precision;  // Set: tiles go through the wire codec.
+  std::optional<TilePrecision> tile_precision;        // Set: tiles go through the wire codec.
+  std::optional<TextureFiltering> texture_filtering;  // Set: overrides the scene's.
 };
 
 const char* QualityName(BuildQuality q) {
@@ -130,6 +132,7 @@ double ThroughWireCodec(Image& image, TilePrecision precision) {
 Measured Run(const SceneDesc& base_desc, const Setting& setting, int runs, int threads) {
   SceneDesc desc = base_desc;
   desc.accel = setting.accel;
+  if (setting.texture_filtering) desc.defaults.texture_filtering = *setting.texture_filtering;
   std::vector<double> build_times, render_times, codec_times;
   Measured out;
   // One untimed warm-up (page faults, Embree's lazy init), then `runs` timed repetitions.
@@ -176,6 +179,7 @@ int main(int argc, char** argv) {
   int ref_spp = 256, ref_depth = 12, ref_light_samples = 16;
   int base_spp = 4, base_depth = 5, base_light_samples = 4;
   bool grid = false;
+  std::vector<std::string> only_knobs;
   app.add_option("--scene", scene_path, "Scene JSON file")->required();
   app.add_option("--name", name, "Scene name in the CSV (default: file stem)");
   app.add_option("--out", out_path, "CSV output path")->required();
@@ -190,6 +194,7 @@ int main(int argc, char** argv) {
   app.add_option("--base-depth", base_depth);
   app.add_option("--base-light-samples", base_light_samples);
   app.add_flag("--grid", grid, "Also sweep spp x max_depth x light_samples jointly");
+  app.add_option("--only", only_knobs, "Measure only these knobs (e.g. --only filter)");
   CLI11_PARSE(app, argc, argv);
   if (name.empty()) name = std::filesystem::path(scene_path).stem().string();
 
@@ -215,6 +220,9 @@ int main(int argc, char** argv) {
   reference.render.max_depth = ref_depth;
   reference.render.light_samples = ref_light_samples;
   reference.render.seed = 1000003;
+  // Textures point sampled: at 256 spp that converges to the pixel's true average, which ray
+  // cones only approximate (their rows then show that bias next to point sampling's noise).
+  reference.texture_filtering = TextureFiltering::kPoint;
   std::cerr << name << ": reference " << ref_spp << " spp...\n";
   const Measured ref = Run(desc, reference, 1, threads);
   Setting reference2 = reference;
@@ -250,6 +258,32 @@ int main(int argc, char** argv) {
   for (const QualityPreset& preset : QualityPresets()) {
     add("preset", std::string(preset.name),
         [&preset](Setting& s) { (void)ApplyQualityPreset(preset.name, &s.render); });
+  }
+  // Pixel filters: each against a reference made with the same filter (a filter changes the
+  // converged image, not only its noise), at the base spp and at 4x that.
+  for (PixelFilterType type :
+       {PixelFilterType::kBox, PixelFilterType::kTent, PixelFilterType::kGaussian,
+        PixelFilterType::kMitchell, PixelFilterType::kLanczos}) {
+    for (int spp : {base_spp, 4 * base_spp}) {
+      add("filter", std::string(PixelFilterName(type)) + "/" + std::to_string(spp),
+          [type, spp](Setting& s) {
+            s.render.filter.type = type;
+            s.render.spp = spp;
+          });
+    }
+  }
+  // Texture level of detail: ray cones against point sampling, each at 1 to 64 spp, against the
+  // reference (whose 256 spp converge either way). Only scenes with textures differ.
+  for (TextureFiltering mode : {TextureFiltering::kCone, TextureFiltering::kPoint}) {
+    for (int spp : {1, 4, 16, 64}) {
+      add("texture_filtering",
+          std::string(mode == TextureFiltering::kCone ? "cone" : "point") + "/" +
+              std::to_string(spp),
+          [mode, spp](Setting& s) {
+            s.texture_filtering = mode;
+            s.render.spp = spp;
+          });
+    }
   }
   if (grid) {
     for (int spp : {1, 2, 4, 8, 16}) {
@@ -298,9 +332,26 @@ int main(int argc, char** argv) {
       << codec_line << "\n";
   csv << "scene,knob,value,spp,max_depth,light_samples,build_quality,robust,compact,width,height,"
          "runs,build_s,render_s,total_s,mrays_per_s,rmse,psnr_db,relmse,codec_s\n";
+  std::map<std::string, Image> filter_references;  // By filter name; the box's is `ref`.
   for (const Setting& s : settings) {
+    if (!only_knobs.empty() &&
+        std::find(only_knobs.begin(), only_knobs.end(), s.knob) == only_knobs.end()) {
+      continue;
+    }
+    const Image* reference_image = &ref.image;
+    if (!IsUnitBox(s.render.filter)) {
+      const std::string filter_name(PixelFilterName(s.render.filter.type));
+      auto found = filter_references.find(filter_name);
+      if (found == filter_references.end()) {
+        Setting filtered = reference;
+        filtered.render.filter = s.render.filter;
+        std::cerr << name << ": reference with the " << filter_name << " filter...\n";
+        found = filter_references.emplace(filter_name, Run(desc, filtered, 1, threads).image).first;
+      }
+      reference_image = &found->second;
+    }
     const Measured m = Run(desc, s, runs, threads);
-    const Errors e = Measure(m.image, ref.image);
+    const Errors e = Measure(m.image, *reference_image);
     char line[512];
     std::snprintf(line, sizeof(line),
                   "%s,%s,%s,%d,%d,%d,%s,%d,%d,%d,%d,%d,%.6f,%.6f,%.6f,%.3f,%.6g,%.3f,%.6g,%.6f\n",

@@ -25,8 +25,12 @@ def read(path):
 
 
 def pareto(rows):
-    """Settings no other setting beats on both time and relMSE (render knobs only)."""
+    """Settings no other setting beats on both time and relMSE (render knobs only).
+
+    Filter rows are left out: each is measured against a reference with its own filter, so its
+    error is not comparable with the others'."""
     front, best = [], float("inf")
+    rows = [r for r in rows if r["knob"] != "filter"]
     for r in sorted(rows, key=lambda r: (r["total_s"], r["relmse"])):
         if r["relmse"] < best:
             front.append(r)
@@ -41,7 +45,7 @@ def main():
     args = parser.parse_args()
     colours = {"spp": "C0", "max_depth": "C1", "light_samples": "C2", "grid": "0.7",
                "build_quality": "C4", "robust": "C5", "compact": "C6", "tile_precision": "C8",
-               "preset": "C3"}
+               "preset": "C3", "filter": "C9"}
     for path in args.csvs:
         header, rows = read(path)
         scene = rows[0]["scene"]
@@ -52,7 +56,7 @@ def main():
                 continue
             ax.scatter([r["total_s"] for r in pts], [r["relmse"] for r in pts], s=60 if knob == "preset" else 18,
                        color=colour, label=knob, marker="*" if knob == "preset" else "o", zorder=3)
-            if knob == "preset":
+            if knob in ("preset", "filter"):
                 for r in pts:
                     ax.annotate(r["value"], (r["total_s"], r["relmse"]), textcoords="offset points",
                                 xytext=(5, 5), fontsize=9)
@@ -67,7 +71,10 @@ def main():
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
         fig.tight_layout()
-        out = os.path.join(args.out_dir, f"accuracy_{scene}.png")
+        # A filter-only sweep (--only filter) gets its own file next to the full sweep's.
+        only_filters = all(r["knob"] == "filter" for r in rows)
+        out = os.path.join(args.out_dir,
+                           f"accuracy_filters_{scene}.png" if only_filters else f"accuracy_{scene}.png")
         fig.savefig(out, dpi=110)
         print(f"\n### {scene} — Pareto front ({header.lstrip('# ')})\n")
         print("| knob | value | spp | depth | light samples | time [s] | RMSE | PSNR [dB] | relMSE |")
