@@ -9,6 +9,7 @@
 #include "absl/strings/numbers.h"
 #include "common/rpc/logging.h"
 #include "common/rpc/port_file.h"
+#include "common/rpc/stop_signals.h"
 #include "server/coordinator.h"
 
 int main(int argc, char** argv) {
@@ -170,12 +171,8 @@ int main(int argc, char** argv) {
   o.retain_age = absl::Seconds(retain_hours * 3600);
   o.store_sync_full = store_sync == "full";
 
-  // Signals are taken synchronously by this thread; block them before gRPC starts its threads.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  // Signals are taken by this thread; set up before gRPC starts its threads.
+  tilecast::rpc::InstallStopSignals();
 
   auto coordinator = tilecast::server::Coordinator::Start(o);
   if (!coordinator.ok()) {
@@ -192,8 +189,7 @@ int main(int argc, char** argv) {
   tilecast::rpc::WritePortFile(metrics_port_file, (*coordinator)->metrics_port());
   tilecast::rpc::WritePortFile(web_port_file, (*coordinator)->web_port());
   tilecast::rpc::WritePortFile(port_file, (*coordinator)->port());
-  int signal = 0;
-  sigwait(&signals, &signal);
+  const int signal = tilecast::rpc::WaitForStopSignal();
   spdlog::info("event=signal signal={} drain_timeout_s={}", signal, drain_s);
   (*coordinator)->StartDrain();
   const bool idle = (*coordinator)->WaitIdle(absl::Seconds(drain_s));

@@ -10,6 +10,7 @@
 
 #include "common/rpc/logging.h"
 #include "common/rpc/port_file.h"
+#include "common/rpc/stop_signals.h"
 #include "common/sync/sync.h"
 #include "worker/worker.h"
 
@@ -106,11 +107,7 @@ int main(int argc, char** argv) {
   o.reconnect_timeout = absl::Seconds(reconnect_s);
   o.drain_timeout = absl::Seconds(drain_s);
 
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);  // Inherited by every thread started below.
+  tilecast::rpc::InstallStopSignals();  // Before any thread of ours starts.
 
   auto worker = tilecast::worker::Worker::Start(o);
   if (!worker.ok()) {
@@ -118,19 +115,19 @@ int main(int argc, char** argv) {
     return 1;
   }
   tilecast::rpc::WritePortFile(metrics_port_file, (*worker)->metrics_port());
-  // The signal thread is never joined (it parks in sigwait), so it may call Drain() only while
-  // the worker exists: main clears `worker_alive` under the same lock before destroying it.
+  // The signal thread is never joined (it parks waiting for a signal), so it may call Drain()
+  // only while the worker exists: main clears `worker_alive` under the same lock before
+  // destroying it.
   tilecast::Mutex worker_lifetime;
   bool worker_alive = true;  // Guarded by worker_lifetime.
   std::thread([&, w = worker->get()] {
-    int signal = 0;
-    sigwait(&signals, &signal);
+    int signal = tilecast::rpc::WaitForStopSignal();
     spdlog::info("event=signal signal={} action=drain", signal);
     {
       tilecast::MutexLock lock(&worker_lifetime);
       if (worker_alive) w->Drain();
     }
-    sigwait(&signals, &signal);
+    signal = tilecast::rpc::WaitForStopSignal();
     spdlog::warn("event=signal signal={} action=exit", signal);
     std::_Exit(130);
   }).detach();
@@ -145,5 +142,5 @@ int main(int argc, char** argv) {
     std::_Exit(1);
   }
   spdlog::info("event=worker_exit");
-  std::_Exit(0);  // The signal thread is still parked in sigwait.
+  std::_Exit(0);  // The signal thread is still parked waiting for a signal.
 }
