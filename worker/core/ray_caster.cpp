@@ -162,9 +162,12 @@ Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth, Sam
           ? std::abs(cone.width + cone.spread * glm::length(surface.position - ray.origin))
           : 0.0f;
   Rgb diffuse = material.diffuse;
-  if (surface.texture.checker != nullptr) {
+  if (surface.texture.checker != nullptr || surface.texture.image != nullptr) {
     const float cos_view = glm::dot(glm::normalize(ray.dir), surface.geometric_normal);
-    diffuse = EvaluateChecker(surface.texture, ConeFootprint(hit_width, cos_view));
+    const double footprint = ConeFootprint(hit_width, cos_view);
+    diffuse = surface.texture.checker != nullptr
+                  ? EvaluateChecker(surface.texture, footprint)
+                  : EvaluateImage(surface.texture, *scene_.texture_images(), footprint);
   }
   if (!IsBlack(diffuse) || !IsBlack(material.specular)) {
     // Direct lighting works with the normal on the viewer's side (shadow-ray offsets too).

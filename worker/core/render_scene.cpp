@@ -155,9 +155,22 @@ absl::Status ValidateSceneDesc(const SceneDesc& desc) {
       }
     }
   }
+  for (const MaterialDesc& m : desc.materials) {
+    if (m.diffuse_texture && m.diffuse_image) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "material \"", m.name, "\": a checker and an image texture; give one of them"));
+    }
+    if (m.diffuse_image &&
+        (desc.texture_images == nullptr || m.diffuse_image->prepared_index == ~0u)) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("material \"", m.name, "\": image texture ", m.diffuse_image->name,
+                       " was not prepared (PrepareImageTextures) before the scene was built"));
+    }
+  }
   const auto maps_by_uv = [&](uint32_t m) {
-    return material_ok(m) && desc.materials[m].diffuse_texture &&
-           desc.materials[m].diffuse_texture->mapping == TextureMapping::kUv;
+    return material_ok(m) && (desc.materials[m].diffuse_image ||
+                              (desc.materials[m].diffuse_texture &&
+                               desc.materials[m].diffuse_texture->mapping == TextureMapping::kUv));
   };
   for (size_t i = 0; i < desc.mesh_instances.size(); ++i) {
     const MeshInstanceDesc& inst = desc.mesh_instances[i];
@@ -174,6 +187,11 @@ absl::Status ValidateSceneDesc(const SceneDesc& desc) {
         }
         return std::nullopt;
       }();
+      if (uv_material && desc.materials[*uv_material].diffuse_image) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "mesh \"", mesh.name, "\": material \"", desc.materials[*uv_material].name,
+            "\" has an image texture, but the mesh has no uvs (TEXCOORD_0, OBJ vt or \"uvs\")"));
+      }
       if (uv_material) {
         return absl::InvalidArgumentError(absl::StrCat(
             "mesh \"", mesh.name, "\": material \"", desc.materials[*uv_material].name,
@@ -316,8 +334,9 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> RenderScene::Build(const Scen
   for (const MaterialDesc& m : desc.materials) {
     scene->features_.reflection |= m.IsReflective();
     scene->features_.refraction |= m.IsTransparent();
-    scene->features_.textures |= m.diffuse_texture.has_value();
+    scene->features_.textures |= m.IsTextured();
   }
+  scene->texture_images_ = desc.texture_images;
   for (const SphereDesc& s : desc.spheres) {
     scene->spheres_.push_back({s.center - origin, s.radius});
     scene->sphere_materials_.push_back(s.material);
@@ -424,7 +443,18 @@ void RenderScene::SphereSurface(uint32_t sphere, float t, const Ray& ray,
   sp.sphere_offset = offset;
   sp.texture = TextureSite{};
   if (features_.textures) {
-    if (const auto& texture = materials_[sp.material].diffuse_texture) {
+    const MaterialDesc& material = materials_[sp.material];
+    if (const auto& image = material.diffuse_image) {
+      // Image (s, t): u around, t = v from the north pole down, as the image's rows run.
+      TextureSite& site = sp.texture;
+      site.image = &*image;
+      const glm::dvec2 uv = SphereUv(normal);
+      const double sin_theta = std::sqrt(std::max(0.0, 1.0 - normal.y * normal.y));
+      site.cells = glm::dvec3(uv * image->scale, 0.0);
+      site.cells_per_length =
+          glm::dvec3(image->scale / (2.0 * std::numbers::pi * s.radius * std::max(sin_theta, 1e-6)),
+                     image->scale / (std::numbers::pi * s.radius), 0.0);
+    } else if (const auto& texture = material.diffuse_texture) {
       TextureSite& site = sp.texture;
       site.checker = &*texture;
       const double scale = texture->scale;
@@ -447,7 +477,7 @@ void RenderScene::SphereSurface(uint32_t sphere, float t, const Ray& ray,
   }
 }
 
-TextureSite RenderScene::MeshTextureSite(const CheckerTexture& texture, const Mesh& mesh,
+TextureSite RenderScene::MeshTextureSite(TextureMapping mapping, double scale, const Mesh& mesh,
                                          const Instance* instance, uint32_t triangle, float b1,
                                          float b2) const {
   const MeshData& source = *mesh.source;
@@ -463,15 +493,14 @@ TextureSite RenderScene::MeshTextureSite(const CheckerTexture& texture, const Me
   // Texture units per unit length: the square root of the triangle's area ratio (the
   // isotropic "triangle LOD" of Ray Tracing Gems ch. 20).
   const auto per_length = [&](double texture_area) {
-    return render_area > 0.0 ? texture.scale * std::sqrt(texture_area / render_area) : 0.0;
+    return render_area > 0.0 ? scale * std::sqrt(texture_area / render_area) : 0.0;
   };
   TextureSite site;
-  site.checker = &texture;
-  if (texture.mapping == TextureMapping::kObject) {
+  if (mapping == TextureMapping::kObject) {
     const glm::dvec3 p0(source.positions[tri[0]]), p1(source.positions[tri[1]]),
         p2(source.positions[tri[2]]);
     site.axes = 3;
-    site.cells = (w0 * p0 + w1 * p1 + w2 * p2) * texture.scale + 0.5;
+    site.cells = (w0 * p0 + w1 * p1 + w2 * p2) * scale + 0.5;
     site.cells_per_length = glm::dvec3(per_length(glm::length(glm::cross(p1 - p0, p2 - p0))));
     return site;
   }
@@ -479,7 +508,7 @@ TextureSite RenderScene::MeshTextureSite(const CheckerTexture& texture, const Me
   const glm::dvec2 t0(source.uvs[tri[0]]), t1(source.uvs[tri[1]]), t2(source.uvs[tri[2]]);
   const glm::dvec2 e1 = t1 - t0, e2 = t2 - t0;
   site.axes = 2;
-  site.cells = glm::dvec3((w0 * t0 + w1 * t1 + w2 * t2) * texture.scale, 0.0);
+  site.cells = glm::dvec3((w0 * t0 + w1 * t1 + w2 * t2) * scale, 0.0);
   site.cells_per_length =
       glm::dvec3(glm::dvec2(per_length(std::abs(e1.x * e2.y - e1.y * e2.x))), 0.0);
   return site;
@@ -538,8 +567,16 @@ void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surfa
   sp.sphere = SurfacePoint::kNoSphere;
   sp.texture = TextureSite{};
   if (features_.textures) {
-    if (const auto& texture = materials_[sp.material].diffuse_texture) {
-      sp.texture = MeshTextureSite(*texture, mesh, instance, hit.primitive, b1, b2);
+    const MaterialDesc& material = materials_[sp.material];
+    if (const auto& image = material.diffuse_image) {
+      sp.texture =
+          MeshTextureSite(TextureMapping::kUv, image->scale, mesh, instance, hit.primitive, b1, b2);
+      sp.texture.image = &*image;
+      sp.texture.cells.y = 1.0 - sp.texture.cells.y;  // v up; the image's rows run down.
+    } else if (const auto& texture = material.diffuse_texture) {
+      sp.texture =
+          MeshTextureSite(texture->mapping, texture->scale, mesh, instance, hit.primitive, b1, b2);
+      sp.texture.checker = &*texture;
     }
   }
 }

@@ -51,9 +51,9 @@ struct SurfacePoint {
   static constexpr uint32_t kNoSphere = ~0u;
   uint32_t sphere = kNoSphere;
   glm::dvec3 sphere_offset{0.0};
-  // Where the hit is in its material's texture (MaterialDesc::diffuse_texture); `checker` is
-  // nullptr for untextured materials, whose hits pay nothing more. The ray caster evaluates it
-  // over its ray cone's footprint.
+  // Where the hit is in its material's texture (MaterialDesc::diffuse_texture or
+  // diffuse_image); both pointers are null for untextured materials, whose hits pay nothing
+  // more. The ray caster evaluates it over its ray cone's footprint.
   TextureSite texture;
 };
 
@@ -75,6 +75,8 @@ class RenderScene {
   const std::vector<RenderLight>& lights() const { return lights_; }
   const SceneFeatures& features() const { return features_; }
   TextureFiltering texture_filtering() const { return texture_filtering_; }
+  // Lookups of the scene's image textures (null without them).
+  const ImageTextureSampler* texture_images() const { return texture_images_.get(); }
   Rgb background() const { return background_; }
   Rgb ambient() const { return ambient_; }
   // World position of the render-space origin (the camera's eye): render = world - origin.
@@ -121,8 +123,9 @@ class RenderScene {
   };
 
   RenderScene() = default;
-  // Where a mesh hit (barycentrics b1, b2 of `triangle`) is in `texture`'s cells.
-  TextureSite MeshTextureSite(const CheckerTexture& texture, const Mesh& mesh,
+  // Where a mesh hit (barycentrics b1, b2 of `triangle`) is in the cells of a texture mapped
+  // by `mapping` with `scale` cells per unit; the caller says which texture.
+  TextureSite MeshTextureSite(TextureMapping mapping, double scale, const Mesh& mesh,
                               const Instance* instance, uint32_t triangle, float b1,
                               float b2) const;
   void SphereSurface(uint32_t sphere, float t, const Ray& ray, const SphereOrigin* origin,
@@ -134,6 +137,7 @@ class RenderScene {
   std::vector<RenderLight> lights_;
   SceneFeatures features_;
   TextureFiltering texture_filtering_ = TextureFiltering::kCone;
+  std::shared_ptr<const ImageTextureSampler> texture_images_;
   Rgb background_{0.0f};
   Rgb ambient_{0.0f};
   std::vector<SphereView> spheres_;

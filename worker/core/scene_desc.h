@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <glm/glm.hpp>
 #include <memory>
 #include <optional>
@@ -63,6 +64,41 @@ struct CheckerTexture {
   Rgb color1{0.1f};
 };
 
+// An image for a material's diffuse reflectance, looked up at the surface's (u, v) through
+// OpenImageIO's TextureSystem: converted once to linear values, mip-mapped, and filtered over
+// each ray's cone footprint (worker/image/texture_images.h prepares it; the core only samples).
+// Image coordinates: s = u * scale, t = 1 - v * scale (UVs have v up, as in OBJ and in
+// assimp's glTF import; the image's top row is t = 0). On spheres t = v * scale, so the top row
+// sits at the north pole (+y).
+enum class TextureColorSpace { kSrgb, kLinear };
+enum class TextureWrap { kRepeat, kClamp, kMirror };
+struct ImageTexture {
+  std::string name;  // For messages: "\"wood.png\"", or "mesh \"x.gltf\": embedded image *0".
+  std::filesystem::path file;  // Resolved; empty when `encoded` holds the image.
+  // The encoded file's bytes (PNG, JPEG, ...) of a texture embedded in a mesh file (a glTF data
+  // URI or GLB buffer), and the extension that names its format (".png").
+  std::shared_ptr<const std::string> encoded;
+  std::string encoded_extension;
+  // How the stored values encode reflectance: sRGB (8-bit colour images, glTF
+  // baseColorTexture) or linear (data, float images).
+  TextureColorSpace color_space = TextureColorSpace::kSrgb;
+  TextureWrap wrap = TextureWrap::kRepeat;
+  double scale = 1.0;  // Repeats of the image per unit of u and v.
+  Rgb factor{1.0f};    // Multiplies the image (glTF baseColorFactor, MTL Kd with map_Kd).
+  // Index into SceneDesc::texture_images, set by PrepareImageTextures.
+  uint32_t prepared_index = ~0u;
+};
+
+// Filtered lookups of a scene's prepared images (implemented with OpenImageIO outside the
+// core). Thread-safe: every render thread samples it at once.
+class ImageTextureSampler {
+ public:
+  virtual ~ImageTextureSampler() = default;
+  // The linear reflectance of image `index` at (s, t), averaged over an axis-aligned footprint
+  // `width` image-widths across in s and t (0: the finest level, bilinear).
+  virtual Rgb Sample(uint32_t index, double s, double t, double width_s, double width_t) const = 0;
+};
+
 // Whitted / COS 426 material. The BRDF is diffuse / pi (Lambert, `diffuse` is the reflectance
 // rho in [0, 1]) plus specular * (shininess + 8) / (8 pi) * (n.h)^shininess (energy-normalised
 // Blinn-Phong). Ambient is the one non-physical term: ambient light times `ambient`, added as
@@ -79,9 +115,11 @@ struct MaterialDesc {
   Rgb transparency{0.0f};
   float ior = 1.5f;  // Index of refraction of the inside; the outside is 1.
   Rgb emission{0.0f};
-  // Replaces `diffuse` where set: the reflectance varies over the surface.
+  // Replace `diffuse` where set (at most one of them): the reflectance varies over the surface.
   std::optional<CheckerTexture> diffuse_texture;
+  std::optional<ImageTexture> diffuse_image;
 
+  bool IsTextured() const { return diffuse_texture.has_value() || diffuse_image.has_value(); }
   bool IsReflective() const { return reflectivity != Rgb(0.0f); }
   bool IsTransparent() const { return transparency != Rgb(0.0f); }
 };
@@ -144,6 +182,9 @@ struct SceneDesc {
   std::vector<std::shared_ptr<const MeshData>> meshes;
   std::vector<MeshInstanceDesc> mesh_instances;
   AccelOptions accel;
+  // The images of the materials' diffuse_image textures, ready for lookups; set by
+  // PrepareImageTextures (worker/image/texture_images.h), null in scenes without images.
+  std::shared_ptr<const ImageTextureSampler> texture_images;
 };
 
 }  // namespace tilecast

@@ -12,9 +12,12 @@
 namespace tilecast {
 
 struct TextureSite {
-  const CheckerTexture* checker = nullptr;  // nullptr: the material has no texture.
-  int axes = 2;                             // 2: (u, v); 3: object space.
-  glm::dvec3 cells{0.0};                    // Position in units of cells (the lattice's own).
+  // At most one is set; both nullptr: the material has no texture.
+  const CheckerTexture* checker = nullptr;
+  const ImageTexture* image = nullptr;
+  int axes = 2;  // 2: (u, v); 3: object space.
+  // Position in units of cells (the lattice's own); images: (s, t) in image widths.
+  glm::dvec3 cells{0.0};
   // How many cells one unit of render-space length on the surface spans, per axis: turns a
   // footprint width into a width in cells. Zero where it is unknown (degenerate triangles).
   glm::dvec3 cells_per_length{0.0};
@@ -23,6 +26,15 @@ struct TextureSite {
 // The checker's reflectance at `site`, box-filtered over a square footprint `footprint` units of
 // render-space length wide (0: point sampled, exactly the cell's colour).
 Rgb EvaluateChecker(const TextureSite& site, double footprint);
+
+// The image's reflectance at `site` (site.image set), averaged over a square footprint
+// `footprint` units of render-space length wide, times the texture's factor.
+inline Rgb EvaluateImage(const TextureSite& site, const ImageTextureSampler& images,
+                         double footprint) {
+  return site.image->factor * images.Sample(site.image->prepared_index, site.cells.x, site.cells.y,
+                                            footprint * site.cells_per_length.x,
+                                            footprint * site.cells_per_length.y);
+}
 
 // The footprint of a cone of width `width` at a surface seen at `cos_view` (|n.d|) from the ray:
 // the cone's cross-section stretches by 1 / cos over the surface. Capped so that grazing hits
