@@ -6,7 +6,7 @@ add_library(tilecast_worker_lib STATIC
 target_include_directories(tilecast_worker_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(tilecast_worker_lib
   PUBLIC absl::status absl::statusor absl::time tilecast::sync tilecast::core tilecast::proto
-  PRIVATE tilecast::metrics tilecast::rpc tilecast::wire tilecast::scene gRPC::grpc++_reflection spdlog::spdlog
+  PRIVATE tilecast::metrics tilecast::rpc tilecast::wire tilecast::scene tilecast::texture_images gRPC::grpc++_reflection spdlog::spdlog
           tilecast::warnings tilecast::opt)
 add_library(tilecast::worker_lib ALIAS tilecast_worker_lib)
 

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <iostream>
@@ -17,7 +18,8 @@
 int main(int argc, char** argv) {
   tilecast::worker::WorkerOptions o;
   std::string log_level = "info", cache_dir, metrics_port_file;
-  double cache_mb = 4096, disk_cache_mb = 10240, reconnect_s = 60, drain_s = 120;
+  double cache_mb = 4096, disk_cache_mb = 10240, texture_cache_mb = 256, reconnect_s = 60,
+         drain_s = 120;
   CLI::App app{"tilecast worker: renders tiles for a tilecast coordinator"};
   app.add_option("--coordinator", o.coordinator, "Coordinator HOST:PORT")
       ->envname("TILECAST_COORDINATOR")
@@ -55,6 +57,11 @@ int main(int argc, char** argv) {
                  "deleted first; 0: unbounded)")
       ->envname("TILECAST_DISK_CACHE_MB")
       ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--texture-cache-mb", texture_cache_mb,
+                 "Memory for image-texture tiles (OpenImageIO's TextureSystem cache), MiB")
+      ->envname("TILECAST_TEXTURE_CACHE_MB")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--name", o.name, "Display name (default: hostname-pid)")
       ->envname("TILECAST_WORKER_NAME");
@@ -104,6 +111,7 @@ int main(int argc, char** argv) {
   o.cache_bytes = int64_t(cache_mb * 1024 * 1024);
   o.cache_dir = cache_dir;
   o.disk_cache_bytes = int64_t(disk_cache_mb * 1024 * 1024);
+  o.texture_cache_mb = int(std::ceil(texture_cache_mb));
   o.reconnect_timeout = absl::Seconds(reconnect_s);
   o.drain_timeout = absl::Seconds(drain_s);
 

@@ -16,6 +16,7 @@
 #include "common/wire/wire.h"
 #include "worker/core/render.h"
 #include "worker/core/render_scene.h"
+#include "worker/image/texture_images.h"
 #include "worker/scene/scene_loader.h"
 
 namespace tilecast::worker {
@@ -281,6 +282,9 @@ absl::StatusOr<SceneCache::Built> BundleSceneBuilder::Build(const SceneRequest& 
   disk_.NoteBundle(request.digest, digests, copied_bytes);
   absl::StatusOr<SceneDesc> desc = LoadSceneFile(dir / request.bundle.scene_path());
   if (!desc.ok()) return desc.status();
+  // Converted textures are named by their texels, so they outlive the bundle and are shared
+  // by every job that uses the same image.
+  if (absl::Status s = PrepareImageTextures(&*desc, {cache_dir_ / "textures"}); !s.ok()) return s;
   absl::StatusOr<std::shared_ptr<const RenderScene>> scene = BuildRenderScene(*desc);
   if (!scene.ok()) return scene.status();
   SceneCache::Built built{*scene, GeometryBytes(*desc) + (*scene)->bvh_bytes()};

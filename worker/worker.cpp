@@ -26,6 +26,7 @@
 #include "common/sync/sync.h"
 #include "common/wire/wire.h"
 #include "tilecast/v1/worker_service.grpc.pb.h"
+#include "worker/image/texture_images.h"
 #include "worker/metrics.h"
 #include "worker/render_pool.h"
 #include "worker/scene_cache.h"
@@ -50,9 +51,10 @@ constexpr absl::Duration kConnectWait = absl::Milliseconds(500);
 std::string WorkerOptions::ToString() const {
   return absl::StrFormat(
       "coordinator=%s threads=%d max_in_flight=%d cache_mb=%d cache_dir=%s disk_cache_mb=%d "
-      "name=%s reconnect_timeout=%s drain_timeout=%s health_listen=%s metrics_listen=%s",
+      "texture_cache_mb=%d name=%s reconnect_timeout=%s drain_timeout=%s health_listen=%s "
+      "metrics_listen=%s",
       coordinator, threads, max_in_flight, cache_bytes >> 20, cache_dir.string(),
-      disk_cache_bytes >> 20, name, absl::FormatDuration(reconnect_timeout),
+      disk_cache_bytes >> 20, texture_cache_mb, name, absl::FormatDuration(reconnect_timeout),
       absl::FormatDuration(drain_timeout), health_listen, metrics_listen);
 }
 
@@ -145,6 +147,7 @@ absl::Status Worker::Impl::Start() {
                                                                   absl::ToUnixNanos(absl::Now()));
     own_cache_dir_ = true;
   }
+  ConfigureTextureCache(options_.texture_cache_mb);
   fs::create_directories(options_.cache_dir / "files", ec);
   fs::create_directories(options_.cache_dir / "bundles", ec);
   if (ec) {

@@ -34,6 +34,8 @@ struct WorkerOptions {
   std::filesystem::path cache_dir;         // Downloaded scene files; empty: a temp dir.
   // Bound on the files in cache_dir (least recently used out first); 0: unbounded.
   int64_t disk_cache_bytes = int64_t(10) << 30;
+  // Bound on the process's image-texture tile cache (ConfigureTextureCache), MiB.
+  int texture_cache_mb = 256;
   std::string name;  // Display name; empty: hostname-pid.
   // Keep retrying to (re)connect this long before giving up (Wait then returns UNAVAILABLE).
   absl::Duration reconnect_timeout = absl::Seconds(60);

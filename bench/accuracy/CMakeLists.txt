@@ -2,5 +2,5 @@
 # other and writes wall time and error against a converged reference as CSV
 # (bench/results/accuracy*.md; plots by plot_accuracy.py).
 add_executable(tilecast_bench_accuracy accuracy_sweep.cpp)
-target_link_libraries(tilecast_bench_accuracy PRIVATE tilecast::core tilecast::scene CLI11::CLI11
+target_link_libraries(tilecast_bench_accuracy PRIVATE tilecast::core tilecast::scene tilecast::texture_images CLI11::CLI11
   tilecast::warnings tilecast::opt)

@@ -31,6 +31,7 @@
 #include "common/types/tile_codec.h"
 #include "worker/core/render.h"
 #include "worker/core/render_scene.h"
+#include "worker/image/texture_images.h"
 #include "worker/scene/scene_loader.h"
 
 namespace tilecast {
@@ -201,6 +202,10 @@ int main(int argc, char** argv) {
   auto loaded = LoadSceneFile(scene_path);
   if (!loaded.ok()) {
     std::cerr << loaded.status() << "\n";
+    return 1;
+  }
+  if (absl::Status s = PrepareImageTextures(&*loaded); !s.ok()) {
+    std::cerr << s << "\n";
     return 1;
   }
   const SceneDesc desc = *loaded;

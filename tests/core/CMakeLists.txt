@@ -3,6 +3,7 @@ add_executable(core_tests
   determinism_test.cpp
   render_settings_test.cpp
   image_io_test.cpp
+  image_texture_test.cpp
   instancing_test.cpp
   intersection_test.cpp
   pixel_filter_test.cpp
@@ -11,7 +12,7 @@ add_executable(core_tests
   texture_test.cpp
   tile_codec_test.cpp
 )
-target_link_libraries(core_tests PRIVATE tilecast::core tilecast::image_io
+target_link_libraries(core_tests PRIVATE tilecast::core tilecast::image_io tilecast::texture_images
   OpenImageIO::OpenImageIO GTest::gtest_main
   tilecast::warnings tilecast::opt)
 # Discovery runs the binary (OpenImageIO plug-ins load at start): give it time on a busy machine.

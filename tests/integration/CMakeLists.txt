@@ -8,7 +8,7 @@ add_executable(tilecast_integration_tests
 target_include_directories(tilecast_integration_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(tilecast_integration_tests PRIVATE
   tilecast::client_lib tilecast::rpc tilecast::wire tilecast::proto tilecast::core tilecast::scene
-  tilecast::image_io GTest::gtest_main tilecast::warnings tilecast::opt)
+  tilecast::image_io tilecast::texture_images GTest::gtest_main tilecast::warnings tilecast::opt)
 target_compile_definitions(tilecast_integration_tests PRIVATE
   TILECAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   TILECAST_COORDINATOR_BIN="$<TARGET_FILE:tilecast-coordinator>"

@@ -21,6 +21,7 @@
 #include "common/wire/wire.h"
 #include "worker/core/render.h"
 #include "worker/image/image_io.h"
+#include "worker/image/texture_images.h"
 #include "worker/scene/scene_loader.h"
 
 namespace tilecast::testing {
@@ -332,6 +333,7 @@ absl::StatusOr<Image> RenderLocally(const fs::path& scene, const RenderSettings&
                                     RenderStats* stats) {
   absl::StatusOr<SceneDesc> desc = LoadSceneFile(scene);
   if (!desc.ok()) return desc.status();
+  if (absl::Status s = PrepareImageTextures(&*desc); !s.ok()) return s;
   auto built = BuildRenderScene(*desc);
   if (!built.ok()) return built.status();
   FrameOptions options;
