@@ -1,5 +1,6 @@
 add_executable(scene_tests
   dependencies_test.cpp
+  image_texture_scene_test.cpp
   mesh_loading_test.cpp
   mesh_normals_test.cpp
   sample_scenes_test.cpp
@@ -7,7 +8,8 @@ add_executable(scene_tests
   texture_parsing_test.cpp
   validation_test.cpp
 )
-target_link_libraries(scene_tests PRIVATE tilecast::scene nlohmann_json::nlohmann_json
+target_link_libraries(scene_tests PRIVATE tilecast::scene tilecast::texture_images
+  OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json
   absl::strings GTest::gtest_main tilecast::warnings tilecast::opt)
 # The shipped scenes/ and docs/ of this checkout, and tests/scene/fixtures: every mesh the tests
 # read is in the repository (nothing from ../shared).

@@ -51,7 +51,9 @@ TEST(TextureParsing, EveryBadTextureFieldIsNamed) {
     std::string path, fragment;
   };
   const std::vector<Case> cases = {
-      {{{"type", "image"}}, "materials.checker.diffuse_texture.type: ", "expected \"checker\""},
+      {{{"type", "marble"}},
+       "materials.checker.diffuse_texture.type: ",
+       "expected \"checker\" or \"image\""},
       {json::object(), "materials.checker.diffuse_texture.type: ", "missing required field"},
       {{{"type", "checker"}, {"mapping", "planar"}},
        "materials.checker.diffuse_texture.mapping: ",

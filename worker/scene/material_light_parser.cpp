@@ -1,6 +1,8 @@
 // Materials and lights (docs/scene-format.md, "materials" and "lights").
 #include <array>
 #include <cmath>
+#include <filesystem>
+#include <system_error>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/string_view.h"
@@ -30,16 +32,88 @@ absl::StatusOr<glm::dvec3> ReadDirection(const ObjectReader& light, absl::string
   return direction / length;
 }
 
+// "diffuse_texture": {"type": "image", "file": "wood.png", "color_space": "srgb" | "linear",
+//                     "wrap": "repeat" | "clamp" | "mirror", "scale": 1, "factor": colour}.
+absl::StatusOr<ImageTexture> ParseImageTexture(const Json& value, const std::string& path,
+                                               const std::filesystem::path& root) {
+  SCENE_ASSIGN_OR_RETURN(
+      const ObjectReader texture,
+      ObjectReader::Open(value, path, {"type", "file", "color_space", "wrap", "scale", "factor"}));
+  ImageTexture out;
+  std::string file;
+  SCENE_RETURN_IF_ERROR(texture.GetString("file", Presence::kRequired, &file));
+  const std::string file_path = texture.PathOf("file");
+  if (file.empty()) return InvalidAt(file_path, "must not be empty");
+  absl::StatusOr<ConfinedPath> confined = ResolveInsideRoot(root, {}, file);
+  if (!confined.ok()) return InvalidAt(file_path, confined.status().message());
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(confined->resolved, error)) {
+    return absl::NotFoundError(absl::StrCat(file_path, ": \"", file,
+                                            "\": file not found (resolved to ",
+                                            confined->resolved.string(), ")"));
+  }
+  out.file = confined->resolved;
+  out.name = absl::StrCat("\"", confined->lexical.generic_string(), "\"");
+  std::string color_space = "srgb";
+  SCENE_RETURN_IF_ERROR(texture.GetString("color_space", Presence::kOptional, &color_space));
+  if (color_space == "srgb") {
+    out.color_space = TextureColorSpace::kSrgb;
+  } else if (color_space == "linear") {
+    out.color_space = TextureColorSpace::kLinear;
+  } else {
+    return InvalidAt(texture.PathOf("color_space"),
+                     absl::StrCat("unknown colour space \"", color_space,
+                                  "\"; expected \"srgb\" or \"linear\""));
+  }
+  std::string wrap = "repeat";
+  SCENE_RETURN_IF_ERROR(texture.GetString("wrap", Presence::kOptional, &wrap));
+  if (wrap == "repeat") {
+    out.wrap = TextureWrap::kRepeat;
+  } else if (wrap == "clamp") {
+    out.wrap = TextureWrap::kClamp;
+  } else if (wrap == "mirror") {
+    out.wrap = TextureWrap::kMirror;
+  } else {
+    return InvalidAt(
+        texture.PathOf("wrap"),
+        absl::StrCat("unknown wrap \"", wrap, "\"; expected \"repeat\", \"clamp\" or \"mirror\""));
+  }
+  SCENE_RETURN_IF_ERROR(texture.GetNumber("scale", Presence::kOptional, &out.scale));
+  if (!(out.scale > 0.0 && out.scale <= 1e9)) {
+    return InvalidAt(texture.PathOf("scale"), "must be in (0, 1e9] repeats per unit");
+  }
+  SCENE_RETURN_IF_ERROR(texture.GetColor("factor", Presence::kOptional, &out.factor));
+  SCENE_RETURN_IF_ERROR(CheckAtMostOne(out.factor, texture.PathOf("factor")));
+  return out;
+}
+
 // "diffuse_texture": {"type": "checker", "mapping": "uv" | "object", "scale": 8,
-//                     "colors": [colour0, colour1]}.
-absl::StatusOr<CheckerTexture> ParseDiffuseTexture(const Json& value, const std::string& path) {
+//                     "colors": [colour0, colour1]}, or an image (ParseImageTexture).
+absl::Status ParseDiffuseTexture(const Json& value, const std::string& path,
+                                 const std::filesystem::path& root, MaterialDesc* material) {
+  // The type decides which keys are allowed, so it is looked at before the keys are checked.
+  if (value.is_object()) {
+    const auto type = value.find("type");
+    if (type != value.end() && type->is_string()) {
+      const std::string name = type->get<std::string>();
+      if (name == "image") {
+        SCENE_ASSIGN_OR_RETURN(material->diffuse_image, ParseImageTexture(value, path, root));
+        return absl::OkStatus();
+      }
+      if (name != "checker") {
+        return InvalidAt(
+            FieldPath(path, "type"),
+            absl::StrCat("unknown texture type \"", name, "\"; expected \"checker\" or \"image\""));
+      }
+    }
+  }
   SCENE_ASSIGN_OR_RETURN(const ObjectReader texture,
                          ObjectReader::Open(value, path, {"type", "mapping", "scale", "colors"}));
   std::string type;
   SCENE_RETURN_IF_ERROR(texture.GetString("type", Presence::kRequired, &type));
   if (type != "checker") {
-    return InvalidAt(texture.PathOf("type"),
-                     absl::StrCat("unknown texture type \"", type, "\"; expected \"checker\""));
+    return InvalidAt(texture.PathOf("type"), absl::StrCat("unknown texture type \"", type,
+                                                          "\"; expected \"checker\" or \"image\""));
   }
   CheckerTexture out;
   std::string mapping = "uv";
@@ -68,7 +142,8 @@ absl::StatusOr<CheckerTexture> ParseDiffuseTexture(const Json& value, const std:
       (i == 0 ? out.color0 : out.color1) = color;
     }
   }
-  return out;
+  material->diffuse_texture = out;
+  return absl::OkStatus();
 }
 
 constexpr std::array<absl::string_view, 4> kLightTypes = {"point", "directional", "spot", "area"};
@@ -76,7 +151,8 @@ constexpr std::array<absl::string_view, 4> kLightTypes = {"point", "directional"
 }  // namespace
 
 absl::StatusOr<MaterialDesc> ParseMaterial(const Json& value, const std::string& path,
-                                           const std::string& name) {
+                                           const std::string& name,
+                                           const std::filesystem::path& root) {
   SCENE_ASSIGN_OR_RETURN(
       const ObjectReader material,
       ObjectReader::Open(value, path,
@@ -93,8 +169,8 @@ absl::StatusOr<MaterialDesc> ParseMaterial(const Json& value, const std::string&
       return InvalidAt(material.PathOf("diffuse_texture"),
                        "replaces \"diffuse\"; give one of them, not both");
     }
-    SCENE_ASSIGN_OR_RETURN(out.diffuse_texture,
-                           ParseDiffuseTexture(*texture, material.PathOf("diffuse_texture")));
+    SCENE_RETURN_IF_ERROR(
+        ParseDiffuseTexture(*texture, material.PathOf("diffuse_texture"), root, &out));
   }
   SCENE_RETURN_IF_ERROR(material.GetColor("specular", Presence::kOptional, &out.specular));
   SCENE_RETURN_IF_ERROR(material.GetColor("emission", Presence::kOptional, &out.emission));

@@ -146,8 +146,102 @@ absl::StatusOr<MaterialDesc> ConvertMaterial(const aiMaterial& source, std::stri
   return material;
 }
 
+// Where a mesh file's texture images resolve: inside the scene's folder `root`, relative to
+// the mesh file's own folder `mesh_folder` (given relative to the root).
+struct TextureFiles {
+  const std::filesystem::path& root;
+  std::filesystem::path mesh_folder;
+};
+
+absl::StatusOr<TextureWrap> ConvertWrap(aiTextureMapMode mode, absl::string_view subject,
+                                        absl::string_view material) {
+  switch (mode) {
+    case aiTextureMapMode_Wrap:
+      return TextureWrap::kRepeat;
+    case aiTextureMapMode_Clamp:
+      return TextureWrap::kClamp;
+    case aiTextureMapMode_Mirror:
+      return TextureWrap::kMirror;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat(subject, ": material \"", material,
+                       "\": its base colour texture has a wrap mode (decal) tilecast does not "
+                       "support; use repeat, clamp or mirror"));
+  }
+}
+
+// The material's base colour texture (glTF baseColorTexture, MTL map_Kd), if it has one, as
+// `material`'s diffuse_image: the image times the material's diffuse colour (glTF
+// baseColorFactor, MTL Kd), in sRGB as both formats define it.
+absl::Status ImportDiffuseTexture(const aiScene& scene, const aiMaterial& source,
+                                  const TextureFiles& files, absl::string_view subject,
+                                  MaterialDesc* material) {
+  aiTextureType type = aiTextureType_DIFFUSE;
+  if (source.GetTextureCount(type) == 0) type = aiTextureType_BASE_COLOR;
+  if (source.GetTextureCount(type) == 0) return absl::OkStatus();
+  aiString path;
+  unsigned uv_index = 0;
+  aiTextureMapMode map_modes[3] = {aiTextureMapMode_Wrap, aiTextureMapMode_Wrap,
+                                   aiTextureMapMode_Wrap};
+  if (source.GetTexture(type, 0, &path, nullptr, &uv_index, nullptr, nullptr, map_modes) !=
+      AI_SUCCESS) {
+    return absl::InvalidArgumentError(absl::StrCat(subject, ": material \"", material->name,
+                                                   "\": its base colour texture cannot be read"));
+  }
+  // Only the first UV set is imported (TEXCOORD_0, OBJ vt).
+  if (uv_index != 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        subject, ": material \"", material->name, "\": its base colour texture reads UV set ",
+        uv_index, " (TEXCOORD_", uv_index, "); tilecast reads TEXCOORD_0 only"));
+  }
+  ImageTexture texture;
+  SCENE_ASSIGN_OR_RETURN(texture.wrap, ConvertWrap(map_modes[0], subject, material->name));
+  SCENE_ASSIGN_OR_RETURN(const TextureWrap wrap_t,
+                         ConvertWrap(map_modes[1], subject, material->name));
+  if (wrap_t != texture.wrap) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(subject, ": material \"", material->name,
+                     "\": its base colour texture wraps u and v differently; tilecast needs one "
+                     "wrap mode for both"));
+  }
+  texture.factor = material->diffuse;
+  texture.color_space = TextureColorSpace::kSrgb;
+  if (const aiTexture* embedded = scene.GetEmbeddedTexture(path.C_Str())) {
+    if (embedded->mHeight != 0 || embedded->pcData == nullptr) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(subject, ": material \"", material->name,
+                       "\": its embedded texture is raw texels; tilecast reads embedded image "
+                       "files (PNG, JPEG) only"));
+    }
+    texture.encoded = std::make_shared<const std::string>(
+        reinterpret_cast<const char*>(embedded->pcData), size_t(embedded->mWidth));
+    texture.encoded_extension =
+        absl::StrCat(".", absl::AsciiStrToLower(std::string(embedded->achFormatHint)));
+    texture.name = absl::StrCat(subject, ": embedded image ", path.C_Str());
+  } else {
+    const std::string written = path.C_Str();
+    absl::StatusOr<ConfinedPath> confined =
+        ResolveInsideRoot(files.root, files.mesh_folder, written);
+    if (!confined.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(subject, ": material \"", material->name,
+                                                     "\": texture image ",
+                                                     confined.status().message()));
+    }
+    std::error_code error;
+    if (!std::filesystem::is_regular_file(confined->resolved, error)) {
+      return absl::NotFoundError(
+          absl::StrCat(subject, ": material \"", material->name, "\": texture image \"", written,
+                       "\": file not found (resolved to ", confined->resolved.string(), ")"));
+    }
+    texture.file = confined->resolved;
+    texture.name = absl::StrCat("\"", confined->lexical.generic_string(), "\"");
+  }
+  material->diffuse_image = std::move(texture);
+  return absl::OkStatus();
+}
+
 absl::Status ImportMaterials(const aiScene& scene, absl::string_view mesh_name,
-                             absl::string_view subject,
+                             absl::string_view subject, const TextureFiles& texture_files,
                              const std::vector<unsigned>& file_material_per_triangle,
                              ImportedMesh* imported) {
   // Only materials that some triangle uses, in the file's order.
@@ -171,6 +265,7 @@ absl::Status ImportMaterials(const aiScene& scene, absl::string_view mesh_name,
     SCENE_ASSIGN_OR_RETURN(
         MaterialDesc material,
         ConvertMaterial(source, absl::StrCat(mesh_name, ":", material_name), subject));
+    SCENE_RETURN_IF_ERROR(ImportDiffuseTexture(scene, source, texture_files, subject, &material));
     local_index = static_cast<uint32_t>(imported->materials.size());
     imported->materials.push_back(std::move(material));
   }
@@ -414,8 +509,10 @@ absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolve
   }
   // Also catches coordinates that a node transform pushed out of range.
   SCENE_RETURN_IF_ERROR(ValidateMeshData(out, subject));
-  SCENE_RETURN_IF_ERROR(
-      ImportMaterials(*scene, mesh_name, subject, file_material_per_triangle, &imported));
+  SCENE_RETURN_IF_ERROR(ImportMaterials(
+      *scene, mesh_name, subject,
+      TextureFiles{root, std::filesystem::path(std::string(mesh_name)).parent_path()},
+      file_material_per_triangle, &imported));
   return imported;
 }
 

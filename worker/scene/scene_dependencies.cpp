@@ -75,9 +75,17 @@ std::string PercentDecode(absl::string_view uri) {
   return decoded;
 }
 
+// A file a mesh file names. Required: the import fails without it (a texture image), so a
+// missing one is refused at submit; otherwise the importer goes on without it (an OBJ without
+// its .mtl gets a default material), and so does the bundle.
+struct Reference {
+  std::string name;
+  bool required = false;
+};
+
 // File names an OBJ pulls in: its mtllib lines. Like assimp, the rest of the line is one name.
-std::vector<std::string> ObjReferences(const fs::path& obj_path) {
-  std::vector<std::string> names;
+std::vector<Reference> ObjReferences(const fs::path& obj_path) {
+  std::vector<Reference> names;
   std::ifstream in(obj_path, std::ios::binary);
   std::string line;
   while (std::getline(in, line)) {
@@ -85,14 +93,32 @@ std::vector<std::string> ObjReferences(const fs::path& obj_path) {
     if (!absl::ConsumePrefix(&rest, "mtllib")) continue;
     if (rest.empty() || !absl::ascii_isspace(static_cast<unsigned char>(rest.front()))) continue;
     rest = absl::StripAsciiWhitespace(rest);
-    if (!rest.empty()) names.emplace_back(rest);
+    if (!rest.empty()) names.push_back({std::string(rest), false});
+  }
+  return names;
+}
+
+// The diffuse texture images of an MTL file (map_Kd lines, the file name last, after any
+// options such as "-s 2 2 1"), which the importer reads as the materials' image textures.
+std::vector<Reference> MtlReferences(const fs::path& mtl_path) {
+  std::vector<Reference> names;
+  std::ifstream in(mtl_path, std::ios::binary);
+  std::string line;
+  while (std::getline(in, line)) {
+    absl::string_view rest = absl::StripLeadingAsciiWhitespace(line);
+    if (!absl::ConsumePrefix(&rest, "map_Kd")) continue;
+    if (rest.empty() || !absl::ascii_isspace(static_cast<unsigned char>(rest.front()))) continue;
+    rest = absl::StripAsciiWhitespace(rest);
+    const size_t last_space = rest.find_last_of(" \t");
+    if (last_space != absl::string_view::npos) rest.remove_prefix(last_space + 1);
+    if (!rest.empty()) names.push_back({std::string(rest), true});
   }
   return names;
 }
 
 // External buffers and images of a glTF JSON document (data: URIs are embedded, not files).
-std::vector<std::string> GltfJsonReferences(absl::string_view json_text) {
-  std::vector<std::string> names;
+std::vector<Reference> GltfJsonReferences(absl::string_view json_text) {
+  std::vector<Reference> names;
   absl::StatusOr<Json> document =
       scene_internal::ParseJsonText(json_text, scene_internal::DuplicateKeys::kKeepLast);
   if (!document.ok() || !document->is_object()) return names;
@@ -105,14 +131,14 @@ std::vector<std::string> GltfJsonReferences(absl::string_view json_text) {
       if (uri == entry.end() || !uri->is_string()) continue;
       const std::string value = uri->get<std::string>();
       if (value.empty() || absl::StartsWithIgnoreCase(value, "data:")) continue;
-      names.push_back(PercentDecode(value));
+      names.push_back({PercentDecode(value), std::string(list) == "images"});
     }
   }
   return names;
 }
 
 // A .glb starts with a 12-byte header and a JSON chunk; only that chunk is read.
-std::vector<std::string> GlbReferences(const fs::path& glb_path) {
+std::vector<Reference> GlbReferences(const fs::path& glb_path) {
   std::ifstream in(glb_path, std::ios::binary);
   unsigned char header[20];
   if (!in.read(reinterpret_cast<char*>(header), sizeof(header))) return {};
@@ -134,12 +160,13 @@ std::vector<std::string> GlbReferences(const fs::path& glb_path) {
   return GltfJsonReferences(json_text);
 }
 
-std::vector<std::string> ReferencedFileNames(const fs::path& mesh_path) {
+std::vector<Reference> ReferencedFileNames(const fs::path& mesh_path) {
   const std::string extension = absl::AsciiStrToLower(mesh_path.extension().string());
   if (extension == ".obj") return ObjReferences(mesh_path);
+  if (extension == ".mtl") return MtlReferences(mesh_path);
   if (extension == ".gltf") {
     absl::StatusOr<std::string> text = scene_internal::ReadWholeFile(mesh_path, "glTF file");
-    return text.ok() ? GltfJsonReferences(*text) : std::vector<std::string>{};
+    return text.ok() ? GltfJsonReferences(*text) : std::vector<Reference>{};
   }
   if (extension == ".glb") return GlbReferences(mesh_path);
   return {};
@@ -171,20 +198,60 @@ absl::StatusOr<std::vector<std::string>> ListDependencies(const fs::path& scene_
                        ": file not found (resolved to ", mesh->resolved.string(), ")"));
     }
     dependencies.insert(mesh->lexical.generic_string());
-    if (!scanned_meshes.insert(mesh->resolved).second) continue;
-    for (const std::string& name : ReferencedFileNames(mesh->resolved)) {
-      absl::StatusOr<scene_internal::ConfinedPath> referenced =
-          scene_internal::ResolveInsideRoot(scene_root, mesh->lexical.parent_path(), name);
-      if (!referenced.ok()) {
-        return absl::InvalidArgumentError(
-            absl::StrCat(scene_internal::MeshSubject(mesh->lexical.generic_string()), ": ",
-                         referenced.status().message()));
+    // The mesh file, then what it names (an OBJ's .mtl files, and their texture images).
+    std::vector<scene_internal::ConfinedPath> to_scan = {*mesh};
+    while (!to_scan.empty()) {
+      const scene_internal::ConfinedPath file = std::move(to_scan.back());
+      to_scan.pop_back();
+      if (!scanned_meshes.insert(file.resolved).second) continue;
+      for (const Reference& reference : ReferencedFileNames(file.resolved)) {
+        absl::StatusOr<scene_internal::ConfinedPath> referenced = scene_internal::ResolveInsideRoot(
+            scene_root, file.lexical.parent_path(), reference.name);
+        if (!referenced.ok()) {
+          return absl::InvalidArgumentError(
+              absl::StrCat(scene_internal::MeshSubject(mesh->lexical.generic_string()), ": ",
+                           referenced.status().message()));
+        }
+        if (fs::is_regular_file(referenced->resolved, error)) {
+          dependencies.insert(referenced->lexical.generic_string());
+          to_scan.push_back(*referenced);
+        } else if (reference.required) {
+          return absl::NotFoundError(absl::StrCat(
+              scene_internal::MeshSubject(mesh->lexical.generic_string()), ": texture image \"",
+              reference.name, "\" named in ", file.lexical.generic_string(),
+              ": file not found (resolved to ", referenced->resolved.string(), ")"));
+        }
       }
-      // A reference to a missing file is left out: the importers go on without it too (an OBJ
-      // without its .mtl gets a default material).
-      if (fs::is_regular_file(referenced->resolved, error)) {
-        dependencies.insert(referenced->lexical.generic_string());
+    }
+  }
+  // The scene's own image textures.
+  if (const auto materials = root.find("materials");
+      materials != root.end() && materials->is_object()) {
+    for (const auto& [name, material] : materials->items()) {
+      if (!material.is_object()) continue;
+      const auto texture = material.find("diffuse_texture");
+      if (texture == material.end() || !texture->is_object()) continue;
+      const auto type = texture->find("type");
+      const auto file = texture->find("file");
+      if (type == texture->end() || *type != "image" || file == texture->end() ||
+          !file->is_string()) {
+        continue;  // Not an image texture, or one the loader refuses with its own message.
       }
+      const std::string field = scene_internal::FieldPath(
+          scene_internal::FieldPath(scene_internal::FieldPath("materials", name),
+                                    "diffuse_texture"),
+          "file");
+      const std::string written = file->get<std::string>();
+      absl::StatusOr<scene_internal::ConfinedPath> image =
+          scene_internal::ResolveInsideRoot(scene_root, {}, written);
+      if (!image.ok()) return scene_internal::InvalidAt(field, image.status().message());
+      std::error_code error;
+      if (!fs::is_regular_file(image->resolved, error)) {
+        return absl::NotFoundError(absl::StrCat(field, ": \"", written,
+                                                "\": file not found (resolved to ",
+                                                image->resolved.string(), ")"));
+      }
+      dependencies.insert(image->lexical.generic_string());
     }
   }
   return std::vector<std::string>(dependencies.begin(), dependencies.end());

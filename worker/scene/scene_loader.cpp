@@ -160,12 +160,13 @@ absl::Status ParseAccel(const Json& value, AccelOptions* accel) {
   return reader.GetBool("compact", Presence::kOptional, &accel->compact);
 }
 
-absl::Status ParseMaterials(const Json& value, SceneDesc* scene,
-                            std::map<std::string, uint32_t>* material_index) {
+absl::Status ParseMaterials(const Json& value, const std::filesystem::path& base_dir,
+                            SceneDesc* scene, std::map<std::string, uint32_t>* material_index) {
   if (!value.is_object()) {
     return InvalidAt("materials", absl::StrCat("must be an object mapping names to materials, not ",
                                                scene_internal::JsonTypeName(value)));
   }
+  const std::filesystem::path root = scene_internal::CanonicalRoot(base_dir);
   for (const auto& [name, material] : value.items()) {
     const std::string path = scene_internal::FieldPath("materials", name);
     if (name.empty()) return InvalidAt(path, "material names must not be empty");
@@ -174,7 +175,7 @@ absl::Status ParseMaterials(const Json& value, SceneDesc* scene,
       return InvalidAt(path, "material names must not contain ':' (reserved for file materials)");
     }
     SCENE_ASSIGN_OR_RETURN(MaterialDesc parsed,
-                           scene_internal::ParseMaterial(material, path, name));
+                           scene_internal::ParseMaterial(material, path, name, root));
     material_index->emplace(name, static_cast<uint32_t>(scene->materials.size()));
     scene->materials.push_back(std::move(parsed));
   }
@@ -216,7 +217,7 @@ absl::StatusOr<SceneDesc> ParseSceneJson(const Json& root, const std::filesystem
   SCENE_RETURN_IF_ERROR(reader.GetColor("ambient", Presence::kOptional, &scene.ambient));
   std::map<std::string, uint32_t> material_index;
   if (const Json* materials = reader.Find("materials")) {
-    SCENE_RETURN_IF_ERROR(ParseMaterials(*materials, &scene, &material_index));
+    SCENE_RETURN_IF_ERROR(ParseMaterials(*materials, base_dir, &scene, &material_index));
   }
   if (const Json* lights = reader.Find("lights")) {
     SCENE_RETURN_IF_ERROR(ParseLights(*lights, &scene));

@@ -32,8 +32,10 @@ inline constexpr int kMaxAreaLightSamples = ::tilecast::kMaxLightSamples;
 inline constexpr int kMaxGroupDepth = 100;
 
 // `path` is the material's JSON path ("materials.glass"); `name` becomes MaterialDesc::name.
+// Image texture files resolve inside `root` (the scene's folder, canonical).
 absl::StatusOr<MaterialDesc> ParseMaterial(const Json& value, const std::string& path,
-                                           const std::string& name);
+                                           const std::string& name,
+                                           const std::filesystem::path& root);
 
 absl::StatusOr<LightDesc> ParseLight(const Json& value, const std::string& path);
 
