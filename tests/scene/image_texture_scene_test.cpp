@@ -159,6 +159,54 @@ int CompareWithTexture(const fs::path& scene_path, const LinearImage& image, Rgb
   return compared;
 }
 
+TEST(ImageTextureScene, TheShippedCrateShowsItsImageUprightOnEveryFace) {
+  // The crate's glTF UVs put the image's top row at the top of each side face; seen from the
+  // front, right and above, the three faces must show it that way up (a flipped v would show
+  // the arrow pointing down, and fail).
+  TempDir dir;
+  const fs::path meshes = SourceDir() / "scenes" / "meshes";
+  for (const char* file : {"textured_crate.gltf", "textured_crate.bin", "textured_crate.png"}) {
+    dir.Copy(meshes / file, fs::path("meshes") / file);
+  }
+  const fs::path scene =
+      dir.Write("scene.json", AssetScene("meshes/textured_crate.gltf", {1.3, 1.0, 1.9}, 96).dump());
+  const LinearImage image = LinearImage::FromFile(meshes / "textured_crate.png");
+  EXPECT_GT(CompareWithTexture(scene, image, Rgb(0.9f), dir), 2500);
+
+  // And the arrow itself, without the mesh's UVs: the front face (z = 0.5) seen head-on has
+  // the image's top row at its top edge.
+  const fs::path front =
+      dir.Write("front.json", AssetScene("meshes/textured_crate.gltf", {0, 0, 3}, 64).dump());
+  absl::StatusOr<SceneDesc> desc = LoadSceneFile(front);
+  ASSERT_TRUE(desc.ok()) << desc.status();
+  ASSERT_TRUE(PrepareImageTextures(&*desc, {dir.path() / "converted"}).ok());
+  auto built = BuildRenderScene(*desc);
+  ASSERT_TRUE(built.ok()) << built.status();
+  RenderSettings settings;
+  settings.width = settings.height = 64;
+  settings.spp = 1;  // At the pixel centre.
+  settings.max_depth = 1;
+  Image rendered(64, 64);
+  ASSERT_TRUE(RenderTile(**built, settings, {0, 0, 64, 64}, nullptr, rendered.rgba, nullptr).ok());
+  const Camera camera(desc->camera, 64, 64);
+  int compared = 0;
+  for (int y = 0; y < 64; ++y) {
+    for (int x = 0; x < 64; ++x) {
+      const glm::dvec3 d(camera.ConstructRayThroughPixel(x + 0.5f, y + 0.5f).dir);
+      const glm::dvec3 p = desc->camera.eye + ((0.5 - desc->camera.eye.z) / d.z) * d;  // z = 0.5.
+      const double px = p.x, py = p.y;
+      if (std::abs(px) > 0.48 || std::abs(py) > 0.48) continue;  // On the face, off its edges.
+      for (int c = 0; c < 3; ++c) {
+        const double expected = 0.9 * image.Sample(px + 0.5, 0.5 - py, c);
+        EXPECT_NEAR(rendered.pixel(x, y)[c], expected, 3e-3 + 3e-3 * expected)
+            << x << "," << y << " channel " << c;
+      }
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 1000);
+}
+
 TEST(ImageTextureScene, TheKhronosTexturedBoxRendersItsEmbeddedTexture) {
   TempDir dir;
   dir.Copy(SourceDir() / "tests/scene/fixtures/khronos_BoxTextured_embedded.gltf", "box.gltf");

@@ -39,6 +39,26 @@ TEST(SampleScenes, EveryShippedSceneLoads) {
   }
 }
 
+TEST(SampleScenes, TexturedCrateBundlesItsGltfBufferAndImage) {
+  const std::filesystem::path scene = SourceDir() / "scenes/textured_crate.json";
+  const absl::StatusOr<std::vector<std::string>> files = ListSceneDependencies(scene);
+  ASSERT_TRUE(files.ok()) << files.status();
+  EXPECT_EQ(*files,
+            (std::vector<std::string>{"meshes/textured_crate.bin", "meshes/textured_crate.gltf",
+                                      "meshes/textured_crate.png"}));
+  const absl::StatusOr<SceneDesc> loaded = LoadSceneFile(scene);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  int textured = 0;
+  for (const MaterialDesc& m : loaded->materials) {
+    if (!m.diffuse_image) continue;
+    ++textured;
+    EXPECT_EQ(m.name, "meshes/textured_crate.gltf:planks");
+    EXPECT_EQ(m.diffuse_image->file.filename(), "textured_crate.png");
+    EXPECT_EQ(m.diffuse_image->factor, Rgb(0.9f));  // baseColorFactor.
+  }
+  EXPECT_EQ(textured, 1) << "two crates, one file, one material";
+}
+
 TEST(SampleScenes, CornellBox) {
   const absl::StatusOr<SceneDesc> scene = LoadSceneFile(SourceDir() / "scenes/cornell_box.json");
   ASSERT_TRUE(scene.ok()) << scene.status();
