@@ -217,6 +217,19 @@ TEST(ImageTexture, MissingUnreadableAndUnpreparedImagesAreClearErrors) {
                                "image OpenImageIO can read"))
       << status;
 
+  // A float image is taken as stored ("linear"), so it may hold what no reflectance can.
+  OIIO::ImageBuf bright(OIIO::ImageSpec(2, 1, 3, OIIO::TypeDesc::FLOAT));
+  const float values[6] = {0.5f, 0.5f, 0.5f, 0.25f, 3.5f, 0.25f};
+  bright.set_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, values);
+  ASSERT_TRUE(bright.write((folder.path() / "bright.exr").string())) << bright.geterror();
+  SceneDesc too_bright = QuadScene(folder.path() / "bright.exr", TextureFiltering::kCone);
+  too_bright.materials[0].diffuse_image->color_space = TextureColorSpace::kLinear;
+  status = PrepareImageTextures(&too_bright, {folder.path() / "converted"});
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument) << status;
+  EXPECT_EQ(status.message(),
+            "material \"pictured\": image texture bright.exr: texel (1, 0) is 3.5; texels are "
+            "reflectances in [0, 1]");
+
   const SceneDesc unprepared = QuadScene(folder.path() / "absent.png", TextureFiltering::kCone);
   const auto built = BuildRenderScene(unprepared);
   EXPECT_EQ(built.status().code(), absl::StatusCode::kFailedPrecondition) << built.status();

@@ -155,12 +155,22 @@ absl::StatusOr<std::string> ConvertTexture(const MaterialDesc& material,
   if (rgb.has_error()) {
     return ImageError(material, texture, absl::StatusCode::kInvalidArgument, rgb.geterror());
   }
+  std::vector<float> texels(size_t(spec.width) * spec.height * 3);
+  rgb.get_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, texels.data());
   if (texture.color_space == TextureColorSpace::kSrgb) {
-    std::vector<float> texels(size_t(spec.width) * spec.height * 3);
-    rgb.get_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, texels.data());
     for (float& value : texels) value = float(SrgbToLinear(value));
-    rgb.set_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, texels.data());
   }
+  // Reflectances, like a material's diffuse: a float image may hold anything.
+  for (size_t i = 0; i < texels.size(); ++i) {
+    if (!(texels[i] >= 0.0f && texels[i] <= 1.0f)) {
+      const size_t texel = i / 3;
+      return ImageError(
+          material, texture, absl::StatusCode::kInvalidArgument,
+          absl::StrCat("texel (", texel % size_t(spec.width), ", ", texel / size_t(spec.width),
+                       ") is ", texels[i], "; texels are reflectances in [0, 1]"));
+    }
+  }
+  rgb.set_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, texels.data());
 
   // Named by what it holds: the same linear texels, from whatever file or job, are one file.
   const std::string digest = OIIO::ImageBufAlgo::computePixelHashSHA1(rgb);
