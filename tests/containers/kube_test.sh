@@ -64,7 +64,9 @@ if ! (wait_until 90 "the two worker pods attached" workers_listed 2); then
   fail "the worker pods did not attach"
 fi
 job_args=(--size 320x240 --tile 16)
-in_network submit /scenes/business_card.json "${job_args[@]}" -o /out/kube.exr >/dev/null
+# Its output only when it fails: podman_quiet merges the CLI's stderr into what is printed.
+submit_log=$(in_network submit /scenes/business_card.json "${job_args[@]}" -o /out/kube.exr) ||
+  fail "submit through the Service failed: $submit_log"
 [[ -f $WORK/out/kube.exr ]] || fail "no image from the kube farm: $(in_network jobs)"
 "$TILECAST_CLI" render "$TILECAST_SOURCE_DIR/scenes/business_card.json" "${job_args[@]}" \
   -o "$WORK/local.exr" >/dev/null
