@@ -50,6 +50,18 @@ def main():
         header, rows = read(path)
         scene = rows[0]["scene"]
         fig, ax = plt.subplots(figsize=(7, 5))
+        # Texture LOD rows: one line per lookup mode, so cones and point sampling read as two
+        # curves over spp.
+        for mode, colour in (("cone", "C0"), ("point", "C3")):
+            pts = sorted((r for r in rows if r["knob"] == "texture_filtering"
+                          and r["value"].startswith(mode + "/")), key=lambda r: r["total_s"])
+            if pts:
+                ax.plot([r["total_s"] for r in pts], [r["relmse"] for r in pts], "o-", color=colour,
+                        ms=4, label=f"texture_filtering={mode}", zorder=3)
+                for r in pts:
+                    ax.annotate(r["value"].split("/")[1] + " spp", (r["total_s"], r["relmse"]),
+                                textcoords="offset points", xytext=(5, 5 if mode == "cone" else -12),
+                                fontsize=8, color=colour)
         for knob, colour in colours.items():
             pts = [r for r in rows if r["knob"] == knob]
             if not pts:
@@ -73,8 +85,10 @@ def main():
         fig.tight_layout()
         # A filter-only sweep (--only filter) gets its own file next to the full sweep's.
         only_filters = all(r["knob"] == "filter" for r in rows)
-        out = os.path.join(args.out_dir,
-                           f"accuracy_filters_{scene}.png" if only_filters else f"accuracy_{scene}.png")
+        only_lod = all(r["knob"] == "texture_filtering" for r in rows)
+        name = (f"accuracy_filters_{scene}.png" if only_filters
+                else f"accuracy_texture_lod_{scene}.png" if only_lod else f"accuracy_{scene}.png")
+        out = os.path.join(args.out_dir, name)
         fig.savefig(out, dpi=110)
         print(f"\n### {scene} — Pareto front ({header.lstrip('# ')})\n")
         print("| knob | value | spp | depth | light samples | time [s] | RMSE | PSNR [dB] | relMSE |")
