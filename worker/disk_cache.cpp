@@ -32,7 +32,7 @@ absl::StatusOr<DiskCache::Recovered> DiskCache::Recover() {
     const std::string name = it->path().filename().string();
     std::error_code entry_ec;
     const bool regular = it->is_regular_file(entry_ec);
-    // A download cut short (the worker was killed): `<digest>.part<N>`, never renamed.
+    // A download cut short (the worker was killed): `<digest>.part<pid>-<N>`, never renamed.
     if (name.find(".part") != std::string::npos) {
       const int64_t size = regular ? int64_t(it->file_size(entry_ec)) : 0;
       if (fs::remove_all(it->path(), entry_ec) == 0 || entry_ec) {

@@ -152,7 +152,9 @@ absl::Status BundleSceneBuilder::FetchFile(const v1::BundleFile& file, const fs:
 
 absl::Status BundleSceneBuilder::Download(const v1::BundleFile& file, const fs::path& dest,
                                           bool* out_of_space) {
-  const fs::path temp = dest.string() + absl::StrCat(".part", ++file_seq_);
+  // Named by process too: a folder shared by mistake (podman plays a Deployment's emptyDir as
+  // one volume for every replica) must not have two workers write one temporary file.
+  const fs::path temp = dest.string() + absl::StrCat(".part", getpid(), "-", ++file_seq_);
   // POSIX writes, each checked: a failed write must surface as itself (ENOSPC above all), not
   // later as a digest mismatch of a silently short file.
   const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);

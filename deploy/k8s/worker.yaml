@@ -65,16 +65,17 @@ spec:
             failureThreshold: 6
           resources:
             # Requests equal limits (Guaranteed QoS): render threads never wait for CPU.
-            # Memory: the scene cache (--cache-mb, 4096) plus tiles in flight.
-            requests: {cpu: "2", memory: 5Gi}
-            limits: {cpu: "2", memory: 5Gi}
+            # Memory: the scene cache (--cache-mb, 4096) plus tiles in flight. Ephemeral
+            # storage: the scene files fetched from the coordinator (--disk-cache-mb, 10 GiB
+            # by default), kept in the container's own /var/lib/tilecast, one per worker as
+            # --cache-dir requires. Not an emptyDir: podman 4.3's kube play makes one volume
+            # of it for every replica, and two workers in one cache folder corrupt each
+            # other's files (tests/containers/kube_test.sh saw it as an empty scene file).
+            requests: {cpu: "2", memory: 5Gi, ephemeral-storage: 12Gi}
+            limits: {cpu: "2", memory: 5Gi, ephemeral-storage: 12Gi}
           volumeMounts:
-            - {name: cache, mountPath: /var/lib/tilecast}
             - {name: secrets, mountPath: /run/secrets/tilecast, readOnly: true}
       volumes:
-        # Scene files fetched from the coordinator (--disk-cache-mb, 10 GiB by default).
-        - name: cache
-          emptyDir: {sizeLimit: 12Gi}
         - name: secrets
           # optional: false spelled out: podman 4.3's kube play crashes without it (podman#16636).
           secret: {secretName: tilecast-worker, defaultMode: 0444, optional: false}
