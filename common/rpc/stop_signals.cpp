@@ -1,23 +1,29 @@
 #include "common/rpc/stop_signals.h"
 
-#include <fcntl.h>
 #include <pthread.h>
-#include <unistd.h>
+#include <signal.h>
 
-#include <cerrno>
-#include <csignal>
+#include <atomic>
 
 namespace tilecast::rpc {
 namespace {
 
-int g_pipe[2] = {-1, -1};  // Written by the handler, read by WaitForStopSignal.
+// The thread parked in WaitForStopSignal, once there is one.
+std::atomic<bool> g_have_waiter{false};
+pthread_t g_waiter;
+// A stop signal that landed before any thread waited (on a thread of a library's), replayed
+// to the first waiter.
+std::atomic<int> g_early_signal{0};  // Lock-free: async-signal-safe.
 
-void OnStopSignal(int signal) {
-  const int saved_errno = errno;
-  const unsigned char number = static_cast<unsigned char>(signal);
-  // A full pipe (hundreds of unread signals) drops this one: the program is stopping anyway.
-  [[maybe_unused]] const ssize_t ignored = write(g_pipe[1], &number, 1);
-  errno = saved_errno;
+// Runs only on threads that do not block the signals: threads libraries started before
+// main() blocked them. It hands the signal to the waiting thread, which blocks it and takes it
+// with sigwait (pthread_kill is async-signal-safe).
+void ForwardStopSignal(int signal) {
+  if (g_have_waiter.load(std::memory_order_acquire)) {
+    pthread_kill(g_waiter, signal);
+  } else {
+    g_early_signal.store(signal, std::memory_order_relaxed);
+  }
 }
 
 sigset_t StopSet() {
@@ -33,9 +39,8 @@ sigset_t StopSet() {
 void InstallStopSignals() {
   const sigset_t set = StopSet();
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
-  if (g_pipe[0] < 0 && pipe2(g_pipe, O_CLOEXEC) != 0) return;  // WaitForStopSignal sigwaits.
   struct sigaction action = {};
-  action.sa_handler = OnStopSignal;
+  action.sa_handler = ForwardStopSignal;
   sigemptyset(&action.sa_mask);
   action.sa_flags = SA_RESTART;
   sigaction(SIGTERM, &action, nullptr);
@@ -44,19 +49,17 @@ void InstallStopSignals() {
 
 int WaitForStopSignal() {
   const sigset_t set = StopSet();
-  if (g_pipe[0] < 0) {  // No pipe (InstallStopSignals could not make one): the plain way.
-    int signal = SIGTERM;
-    sigwait(&set, &signal);
-    return signal;
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);  // sigwait takes them; the handler never runs here.
+  if (!g_have_waiter.load(std::memory_order_relaxed)) {  // Set once: handlers read it after.
+    g_waiter = pthread_self();
+    g_have_waiter.store(true, std::memory_order_release);
   }
-  pthread_sigmask(SIG_UNBLOCK, &set, nullptr);
-  unsigned char number = 0;
-  while (true) {
-    const ssize_t n = read(g_pipe[0], &number, 1);
-    if (n == 1) return number;
-    if (n < 0 && errno == EINTR) continue;
-    return SIGTERM;  // Unreachable: the write end stays open for the process's life.
+  if (const int early = g_early_signal.exchange(0, std::memory_order_relaxed); early != 0) {
+    return early;
   }
+  int signal = SIGTERM;
+  sigwait(&set, &signal);
+  return signal;
 }
 
 }  // namespace tilecast::rpc
