@@ -457,7 +457,7 @@ TEST(Errors, HealthAndUnavailableWhileDraining) {
   ASSERT_TRUE(Submit(stub, ValidJob(scene), &job_id).ok());  // Queued: no workers.
   cluster.coordinator().Signal(SIGTERM);
   // The queued job keeps the coordinator draining (up to --drain-timeout).
-  ASSERT_TRUE(WaitFor([&] { return serving() == 2; }, absl::Seconds(5)));
+  ASSERT_TRUE(WaitFor([&] { return serving() == 2; }, ScaledTimeout(absl::Seconds(5))));
   EXPECT_EQ(cli_health(cluster.address(), &output), 1) << output;
   EXPECT_EQ(output, cluster.address() + " NOT_SERVING\n");
   EXPECT_STATUS(Submit(stub, ValidJob(scene)), UNAVAILABLE,
