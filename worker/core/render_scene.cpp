@@ -416,6 +416,23 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> RenderScene::Build(const Scen
   return scene;
 }
 
+namespace {
+
+// A sphere hit's place in a uv-mapped texture of `scale` cells (or repeats) per unit of u and v:
+// u runs once around a circle of latitude (2 pi r sin(theta) long), v from pole to pole.
+TextureSite SphereUvSite(const glm::dvec3& normal, double radius, double scale) {
+  TextureSite site;
+  const double sin_theta = std::sqrt(std::max(0.0, 1.0 - normal.y * normal.y));
+  site.axes = 2;
+  site.cells = glm::dvec3(SphereUv(normal) * scale, 0.0);
+  site.cells_per_length =
+      glm::dvec3(scale / (2.0 * std::numbers::pi * radius * std::max(sin_theta, 1e-6)),
+                 scale / (std::numbers::pi * radius), 0.0);
+  return site;
+}
+
+}  // namespace
+
 void RenderScene::SphereSurface(uint32_t sphere, float t, const Ray& ray,
                                 const SphereOrigin* origin, SurfacePoint* surface) const {
   const SphereView& s = spheres_[sphere];
@@ -446,14 +463,8 @@ void RenderScene::SphereSurface(uint32_t sphere, float t, const Ray& ray,
     const MaterialDesc& material = materials_[sp.material];
     if (const auto& image = material.diffuse_image) {
       // Image (s, t): u around, t = v from the north pole down, as the image's rows run.
-      TextureSite& site = sp.texture;
-      site.image = &*image;
-      const glm::dvec2 uv = SphereUv(normal);
-      const double sin_theta = std::sqrt(std::max(0.0, 1.0 - normal.y * normal.y));
-      site.cells = glm::dvec3(uv * image->scale, 0.0);
-      site.cells_per_length =
-          glm::dvec3(image->scale / (2.0 * std::numbers::pi * s.radius * std::max(sin_theta, 1e-6)),
-                     image->scale / (std::numbers::pi * s.radius), 0.0);
+      sp.texture = SphereUvSite(normal, s.radius, image->scale);
+      sp.texture.image = &*image;
     } else if (const auto& texture = material.diffuse_texture) {
       TextureSite& site = sp.texture;
       site.checker = &*texture;
@@ -464,14 +475,8 @@ void RenderScene::SphereSurface(uint32_t sphere, float t, const Ray& ray,
         site.cells = offset * scale + 0.5;
         site.cells_per_length = glm::dvec3(scale);
       } else {
-        // u runs once around a circle of latitude (2 pi r sin(theta) long), v from pole to pole.
-        const glm::dvec2 uv = SphereUv(normal);
-        const double sin_theta = std::sqrt(std::max(0.0, 1.0 - normal.y * normal.y));
-        site.axes = 2;
-        site.cells = glm::dvec3(uv * scale, 0.0);
-        site.cells_per_length =
-            glm::dvec3(scale / (2.0 * std::numbers::pi * s.radius * std::max(sin_theta, 1e-6)),
-                       scale / (std::numbers::pi * s.radius), 0.0);
+        site = SphereUvSite(normal, s.radius, scale);
+        site.checker = &*texture;
       }
     }
   }

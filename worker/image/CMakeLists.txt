@@ -11,4 +11,4 @@ add_library(tilecast_texture_images texture_images.cpp)
 add_library(tilecast::texture_images ALIAS tilecast_texture_images)
 target_link_libraries(tilecast_texture_images
   PUBLIC tilecast::core absl::status absl::statusor
-  PRIVATE OpenImageIO::OpenImageIO absl::strings tilecast::warnings tilecast::opt)
+  PRIVATE tilecast::image_io OpenImageIO::OpenImageIO absl::strings tilecast::warnings tilecast::opt)

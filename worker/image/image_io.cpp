@@ -20,11 +20,11 @@ uint8_t EncodeSrgb8(float linear) {
   return uint8_t(std::lround(encoded * 255.0f));
 }
 
+}  // namespace
+
 float DecodeSrgb(float encoded) {
   return encoded <= 0.04045f ? encoded / 12.92f : std::pow((encoded + 0.055f) / 1.055f, 2.4f);
 }
-
-}  // namespace
 
 absl::Status WriteImage(const Image& image, const std::filesystem::path& path) {
   auto format = ImageFormatFromPath(path);

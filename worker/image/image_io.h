@@ -33,4 +33,8 @@ absl::Status WriteImage(const Image& image, const std::filesystem::path& path);
 absl::Status WriteImage(const Image& image, const std::filesystem::path& path, ImageFormat format);
 absl::StatusOr<Image> ReadImage(const std::filesystem::path& path);  // As linear float RGBA.
 
+// The sRGB transfer curve, decoded: an 8-bit-style value in [0, 1] to linear. Used when reading
+// sRGB images and image textures.
+float DecodeSrgb(float encoded);
+
 }  // namespace tilecast

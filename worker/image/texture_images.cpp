@@ -18,6 +18,7 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
+#include "worker/image/image_io.h"
 
 namespace tilecast {
 namespace {
@@ -62,10 +63,6 @@ class ProcessTextureFolder {
 const fs::path& DefaultConvertedDir() {
   static const ProcessTextureFolder folder;
   return folder.path();
-}
-
-double SrgbToLinear(double encoded) {
-  return encoded <= 0.04045 ? encoded / 12.92 : std::pow((encoded + 0.055) / 1.055, 2.4);
 }
 
 class TextureSystemSampler final : public ImageTextureSampler {
@@ -158,7 +155,7 @@ absl::StatusOr<std::string> ConvertTexture(const MaterialDesc& material,
   std::vector<float> texels(size_t(spec.width) * spec.height * 3);
   rgb.get_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, texels.data());
   if (texture.color_space == TextureColorSpace::kSrgb) {
-    for (float& value : texels) value = float(SrgbToLinear(value));
+    for (float& value : texels) value = DecodeSrgb(value);
   }
   // Reflectances, like a material's diffuse: a float image may hold anything.
   for (size_t i = 0; i < texels.size(); ++i) {
