@@ -1,7 +1,11 @@
 #include "common/types/pixel_filter.h"
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
+#include <mutex>
 #include <numbers>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 
@@ -94,6 +98,12 @@ bool IsUnitBox(const PixelFilter& filter) {
   return filter.type == PixelFilterType::kBox && EffectiveRadius(filter) == 0.5;
 }
 
+int SplatBorder(const PixelFilter& filter) {
+  // A sample at q + j, j in [0, 1), is within the radius of p's centre p + 1/2 only if
+  // |q - p| - 1/2 < radius.
+  return std::max(0, int(std::ceil(EffectiveRadius(filter) - 0.5)));
+}
+
 absl::Status ValidatePixelFilter(const PixelFilter& filter) {
   if (PixelFilterName(filter.type) == "unknown") {
     return absl::InvalidArgumentError(
@@ -133,6 +143,41 @@ FilterProfile::FilterProfile(const PixelFilter& filter)
   for (int i = 1; i < kIntervals; ++i) sum += (i % 2 == 1 ? 4.0 : 2.0) * Raw(-radius_ + i * h);
   const double integral = sum * h / 3.0;
   normalisation_ = integral > 0.0 ? 1.0 / integral : 1.0;
+  // The entry past the radius holds the value at the radius, so that the last interval before
+  // it interpolates towards the filter's own edge (0, or the box's constant).
+  table_.resize(size_t(std::ceil(radius_ * kTablePerPixel)) + 1);
+  for (size_t i = 0; i < table_.size(); ++i) {
+    table_[i] = float((*this)(std::min(radius_, double(i) / kTablePerPixel)));
+  }
+}
+
+float FilterProfile::Lookup(float x) const {
+  if (!(std::abs(double(x)) <= radius_)) return 0.0f;
+  const float at = std::abs(x) * float(kTablePerPixel);
+  const size_t i = std::min(size_t(at), table_.size() - 2);
+  // Entries lie 1 / kTablePerPixel apart, except the last, which is at the radius.
+  const float next = i + 2 == table_.size() ? float(radius_ * kTablePerPixel) : float(i + 1);
+  const float t = next > float(i) ? std::min(1.0f, (at - float(i)) / (next - float(i))) : 0.0f;
+  return table_[i] + t * (table_[i + 1] - table_[i]);
+}
+
+std::shared_ptr<const FilterProfile> SharedFilterProfile(const PixelFilter& filter) {
+  static std::mutex mutex;
+  // Most recent last. Few filters are in use at once; 16 covers any real mix.
+  static std::vector<std::shared_ptr<const FilterProfile>> cache;
+  std::lock_guard lock(mutex);
+  for (auto it = cache.begin(); it != cache.end(); ++it) {
+    if ((*it)->filter() == filter) {
+      std::shared_ptr<const FilterProfile> found = *it;
+      cache.erase(it);
+      cache.push_back(found);
+      return found;
+    }
+  }
+  constexpr size_t kCachedFilters = 16;
+  if (cache.size() == kCachedFilters) cache.erase(cache.begin());
+  cache.push_back(std::make_shared<const FilterProfile>(filter));
+  return cache.back();
 }
 
 double FilterProfile::Raw(double x) const {

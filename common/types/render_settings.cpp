@@ -1,5 +1,8 @@
 #include "common/types/render_settings.h"
 
+#include <cmath>
+#include <memory>
+
 #include "absl/strings/str_cat.h"
 
 namespace tilecast {
@@ -25,7 +28,31 @@ absl::Status ValidateRenderSettings(const RenderSettings& settings) {
     return absl::InvalidArgumentError(absl::StrCat(
         "light_samples: must be in [0, ", kMaxLightSamples, "], got ", settings.light_samples));
   }
+  if (settings.filter_estimator != FilterEstimator::kSplat &&
+      settings.filter_estimator != FilterEstimator::kImportanceSampling) {
+    return absl::InvalidArgumentError("filter_estimator: must be splat or importance sampling");
+  }
   return ValidatePixelFilter(settings.filter);
+}
+
+bool SplatsFilter(const RenderSettings& settings) {
+  return settings.filter_estimator == FilterEstimator::kSplat && !IsUnitBox(settings.filter) &&
+         EffectiveRadius(settings.filter) > 0.5;
+}
+
+int TracedBorder(const RenderSettings& settings) {
+  if (!SplatsFilter(settings)) return 0;
+  const int border = SplatBorder(settings.filter);
+  if (settings.spp > 1) return border;
+  const std::shared_ptr<const FilterProfile> shared = SharedFilterProfile(settings.filter);
+  const FilterProfile& profile = *shared;
+  // sin(pi k) is not exactly 0 in floating point: Lanczos is ~1e-17 at its zeros.
+  const double negligible = 1e-9 * std::abs(profile(0.0));
+  int reach = 0;
+  for (int k = 1; k <= border; ++k) {
+    if (k < profile.radius() && std::abs(profile(double(k))) > negligible) reach = k;
+  }
+  return reach;
 }
 
 }  // namespace tilecast

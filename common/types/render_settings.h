@@ -16,6 +16,22 @@ inline constexpr int kMaxSpp = 65536;
 inline constexpr int kMaxDepth = 64;
 inline constexpr int kMaxLightSamples = 4096;
 
+// How camera samples become pixels under a filter other than the one-pixel box.
+enum class FilterEstimator {
+  // Each sample is added into every pixel whose filter reaches it, weighted by the filter, and a
+  // pixel is the weight-normalised sum. A tile also traces the samples of the border its own
+  // pixels' filters reach (TracedBorder pixels wide), so tiles stay independent and the image is
+  // the same bits at any tile size. What jobs use, for filters wider than a pixel (radius above
+  // 1/2): a narrower one cannot share samples between pixels, and may reach none of a pixel's
+  // samples, so its pixels are importance sampled.
+  kSplat,
+  // Filter importance sampling (pbrt-v4): each sample's offset is drawn from the filter and it
+  // counts only for its own pixel, with weight +1 or -1. No border, but noisier at equal
+  // samples, much so for Mitchell and Lanczos (bench/results/filter_splatting.md). Kept for
+  // that comparison; jobs cannot select it.
+  kImportanceSampling,
+};
+
 // Per-job settings. Every value is validated by ValidateRenderSettings.
 struct RenderSettings {
   int width = 640;  // Image size in pixels.
@@ -24,12 +40,23 @@ struct RenderSettings {
   int max_depth = 5;      // Maximum number of reflection/refraction bounces (0: primary rays only).
   int light_samples = 0;  // Area-light samples per shading point; 0 uses each light's own.
   uint32_t seed = 0;      // Mixed into every per-pixel random sequence.
-  // How camera samples spread around a pixel and weigh in its value; the default one-pixel box
-  // is a plain average. With spp 1 every filter samples the pixel centre.
+  // How camera samples weigh in the pixels around them; the default one-pixel box is the plain
+  // average of a pixel's own samples. With spp 1 each pixel's one sample is at its centre (a
+  // wider filter then blends those of its neighbours).
   PixelFilter filter;
+  FilterEstimator filter_estimator = FilterEstimator::kSplat;
 };
 
 absl::Status ValidateRenderSettings(const RenderSettings& settings);
+
+// True when the render splats its filter's samples (FilterEstimator::kSplat).
+bool SplatsFilter(const RenderSettings& settings);
+
+// How many pixels of border a tile of this render traces around itself: SplatBorder(filter) when
+// splatting, 0 otherwise; less at 1 spp, where each sample sits on its pixel's centre and a
+// neighbour k pixels away counts only if the filter is non-zero at k (the tent of radius 1 and
+// Lanczos, zero at every integer offset, need none: their 1-spp image is the box's).
+int TracedBorder(const RenderSettings& settings);
 
 // Ray counts of one render. Adding them up over tiles gives the frame's counts.
 struct RenderStats {

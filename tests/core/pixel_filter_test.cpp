@@ -1,6 +1,8 @@
 // Pixel reconstruction filters: their normalisation and shape against textbook formulas written
-// out here, the sampler's distribution, the rendered profile of a step edge, bit-identical images
-// at every tile size, and the validation messages.
+// out here, the importance sampler's distribution, the rendered profile of a step edge and
+// bit-identical images at every tile size with both estimators (splatting, what jobs use, and
+// filter importance sampling), splatting at 1 spp as a convolution of the pixel centres, and the
+// validation messages.
 #include "common/types/pixel_filter.h"
 
 #include <gtest/gtest.h>
@@ -8,6 +10,7 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tests/core/test_scenes.h"
@@ -88,7 +91,14 @@ std::vector<PixelFilter> AllFilters() {
   catmull_rom.c = 0.5;
   filters.push_back(catmull_rom);
   filters.push_back(Filter(PixelFilterType::kLanczos, 2.0));
+  // Inside its pixel: importance sampled even when splatting is asked for.
+  filters.push_back(Filter(PixelFilterType::kGaussian, 0.45));
   return filters;
+}
+
+std::vector<std::pair<FilterEstimator, std::string>> Estimators() {
+  return {{FilterEstimator::kSplat, "splat"},
+          {FilterEstimator::kImportanceSampling, "importance sampling"}};
 }
 
 std::string Describe(const PixelFilter& f) {
@@ -108,6 +118,11 @@ TEST(PixelFilter, EveryFilterIntegratesToOneAndHasItsTextbookShape) {
     const double scale = profile(0.0) / TextbookFilter(f, 0.0);
     for (double x = -r * 1.1; x <= r * 1.1; x += r / 37.0) {
       EXPECT_NEAR(profile(x), scale * TextbookFilter(f, x), 1e-9) << Describe(f) << " x " << x;
+    }
+    // The table splatting reads: close to the exact value everywhere, 0 beyond the radius.
+    for (double x = -r * 1.1; x <= r * 1.1; x += r / 1013.0) {
+      EXPECT_NEAR(profile.Lookup(float(x)), profile(x), 2e-6 * profile(0.0))
+          << Describe(f) << " x " << x;
     }
   }
 }
@@ -161,19 +176,23 @@ TEST(PixelFilter, StepEdgeHasTheAnalyticFilteredProfile) {
           AddMaterial(desc, Emissive(Rgb(1.0f))));
   const auto scene = Build(desc);
 
-  for (const PixelFilter& f : AllFilters()) {
-    RenderSettings settings = Settings(kWidth, kHeight, /*spp=*/8192, /*max_depth=*/0);
-    settings.filter = f;
-    const Image image = RenderWhole(*scene, settings);
-    const double r = EffectiveRadius(f);
-    const double mass = Integrate([&](double s) { return TextbookFilter(f, s); }, -r, r);
-    for (int x = 0; x < kWidth; ++x) {
-      const double t = kEdgeColumn - (x + 0.5);
-      const double expected = t >= r ? 1.0
-                                     : Integrate([&](double s) { return TextbookFilter(f, s); }, -r,
-                                                 std::max(-r, t), 20000) /
-                                           mass;
-      EXPECT_NEAR(image.pixel(x, 1)[0], expected, 3e-3) << Describe(f) << " column " << x;
+  for (const auto& [estimator, estimator_name] : Estimators()) {
+    for (const PixelFilter& f : AllFilters()) {
+      SCOPED_TRACE(estimator_name);
+      RenderSettings settings = Settings(kWidth, kHeight, /*spp=*/8192, /*max_depth=*/0);
+      settings.filter = f;
+      settings.filter_estimator = estimator;
+      const Image image = RenderWhole(*scene, settings);
+      const double r = EffectiveRadius(f);
+      const double mass = Integrate([&](double s) { return TextbookFilter(f, s); }, -r, r);
+      for (int x = 0; x < kWidth; ++x) {
+        const double t = kEdgeColumn - (x + 0.5);
+        const double expected = t >= r ? 1.0
+                                       : Integrate([&](double s) { return TextbookFilter(f, s); },
+                                                   -r, std::max(-r, t), 20000) /
+                                             mass;
+        EXPECT_NEAR(image.pixel(x, 1)[0], expected, 3e-3) << Describe(f) << " column " << x;
+      }
     }
   }
 }
@@ -183,7 +202,7 @@ std::string Bytes(const Image& image) {
                      image.rgba.size() * sizeof(float));
 }
 
-TEST(PixelFilter, EveryFilterGivesTheSameBitsForTileSizes1And7And64AndWhole) {
+SceneDesc SphereOnAFloor() {
   SceneDesc desc;
   desc.camera.eye = {0, 1, 4};
   desc.camera.look_at = {0, 0.5, 0};
@@ -195,28 +214,136 @@ TEST(PixelFilter, EveryFilterGivesTheSameBitsForTileSizes1And7And64AndWhole) {
   lamp.position = {2, 3, 2};
   lamp.intensity = 30;
   desc.lights.push_back(lamp);
-  const auto scene = Build(desc);
-  for (const PixelFilter& f : AllFilters()) {
-    RenderSettings settings = Settings(71, 45, /*spp=*/4);
-    settings.filter = f;
-    std::string reference;
-    for (int tile : {1 << 20, 1, 7, 64}) {
-      FrameOptions options;
-      options.tile_size = tile;
-      options.threads = tile == 1 << 20 ? 1 : 2;
-      const auto frame = RenderFrame(*scene, settings, options);
-      ASSERT_TRUE(frame.ok()) << frame.status();
-      if (reference.empty()) {
-        reference = Bytes(frame->image);
-      } else {
-        EXPECT_EQ(Bytes(frame->image), reference) << Describe(f) << " tile " << tile;
+  return desc;
+}
+
+TEST(PixelFilter, EveryFilterGivesTheSameBitsForTileSizes1And7And64AndWhole) {
+  const auto scene = Build(SphereOnAFloor());
+  for (const auto& [estimator, estimator_name] : Estimators()) {
+    for (const PixelFilter& f : AllFilters()) {
+      SCOPED_TRACE(estimator_name);
+      // Odd sizes: tiles of 7 and 64 end inside the last packet and inside the border.
+      RenderSettings settings = Settings(71, 45, /*spp=*/4);
+      settings.filter = f;
+      settings.filter_estimator = estimator;
+      std::string reference;
+      for (int tile : {1 << 20, 1, 7, 64}) {
+        FrameOptions options;
+        options.tile_size = tile;
+        options.threads = tile == 1 << 20 ? 1 : 2;
+        const auto frame = RenderFrame(*scene, settings, options);
+        ASSERT_TRUE(frame.ok()) << frame.status();
+        if (reference.empty()) {
+          reference = Bytes(frame->image);
+        } else {
+          EXPECT_EQ(Bytes(frame->image), reference) << Describe(f) << " tile " << tile;
+        }
+      }
+      if (!IsUnitBox(f)) {  // The filter reaches the image: it differs from the box's.
+        RenderSettings box = settings;
+        box.filter = PixelFilter{};
+        EXPECT_NE(Bytes(RenderWhole(*scene, box)), reference) << Describe(f);
       }
     }
-    if (!IsUnitBox(f)) {  // The filter reaches the image: it differs from the box's.
-      RenderSettings box = settings;
-      box.filter = PixelFilter{};
-      EXPECT_NE(Bytes(RenderWhole(*scene, box)), reference) << Describe(f);
+  }
+}
+
+// With one sample per pixel, at its centre, splatting is a discrete convolution of the
+// box-filtered image (whose pixels are those centre samples) with the filter's weights at
+// integer offsets, normalised by their sum. Checked on pixels whose neighbourhood lies inside
+// the image (the splatted image also traces centres outside it).
+TEST(PixelFilter, SplattingOneSamplePerPixelConvolvesThePixelCentres) {
+  const auto scene = Build(SphereOnAFloor());
+  const RenderSettings box = Settings(48, 36, /*spp=*/1);
+  const Image centres = RenderWhole(*scene, box);
+  for (const PixelFilter& f : AllFilters()) {
+    if (IsUnitBox(f)) continue;
+    RenderSettings settings = box;
+    settings.filter = f;
+    const Image image = RenderWhole(*scene, settings);
+    const double r = EffectiveRadius(f);
+    const int reach = int(std::ceil(r)) - 1;  // Integer offsets strictly inside the radius.
+    double max_error = 0.0;
+    for (int y = reach; y < box.height - reach; ++y) {
+      for (int x = reach; x < box.width - reach; ++x) {
+        double sum[3] = {0, 0, 0}, weight_sum = 0;
+        for (int dy = -reach; dy <= reach; ++dy) {
+          for (int dx = -reach; dx <= reach; ++dx) {
+            if (std::abs(dx) >= r || std::abs(dy) >= r) continue;
+            const double w = TextbookFilter(f, dx) * TextbookFilter(f, dy);
+            for (int c = 0; c < 3; ++c) sum[c] += w * centres.pixel(x + dx, y + dy)[c];
+            weight_sum += w;
+          }
+        }
+        for (int c = 0; c < 3; ++c) {
+          max_error = std::max(max_error, std::abs(image.pixel(x, y)[c] - sum[c] / weight_sum));
+        }
+      }
     }
+    EXPECT_LT(max_error, 1e-5) << Describe(f);
+  }
+}
+
+// A splatting tile traces the border its filter reaches; at 1 spp the samples sit on pixel
+// centres, and filters that are zero at every integer offset reach no neighbour: their image is
+// the box's, bit for bit, at the box's cost.
+TEST(PixelFilter, SplattingTracesOnlyTheBorderItsFilterReaches) {
+  const auto at = [](const PixelFilter& f, int spp) {
+    RenderSettings settings = Settings(8, 8, spp);
+    settings.filter = f;
+    return TracedBorder(settings);
+  };
+  EXPECT_EQ(at(Filter(PixelFilterType::kBox), 4), 0);
+  EXPECT_EQ(at(Filter(PixelFilterType::kTent), 4), 1);
+  EXPECT_EQ(at(Filter(PixelFilterType::kGaussian), 4), 1);
+  EXPECT_EQ(at(Filter(PixelFilterType::kMitchell), 4), 2);
+  EXPECT_EQ(at(Filter(PixelFilterType::kLanczos), 4), 3);
+  EXPECT_EQ(at(Filter(PixelFilterType::kTent, 1.7), 4), 2);
+  EXPECT_EQ(at(Filter(PixelFilterType::kGaussian, 0.45), 4), 0);  // Importance sampled.
+  EXPECT_EQ(at(Filter(PixelFilterType::kTent), 1), 0);
+  EXPECT_EQ(at(Filter(PixelFilterType::kLanczos), 1), 0);
+  EXPECT_EQ(at(Filter(PixelFilterType::kGaussian), 1), 1);  // exp(-2) - exp(-4.5) at 1 px.
+  EXPECT_EQ(at(Filter(PixelFilterType::kMitchell), 1), 1);  // B / 18 at 1 px, 0 at 2.
+  RenderSettings importance = Settings(8, 8, 4);
+  importance.filter = Filter(PixelFilterType::kLanczos);
+  importance.filter_estimator = FilterEstimator::kImportanceSampling;
+  EXPECT_EQ(TracedBorder(importance), 0);
+
+  const auto scene = Build(SphereOnAFloor());
+  const RenderSettings box = Settings(40, 30, /*spp=*/1);
+  const std::string box_bits = Bytes(RenderWhole(*scene, box));
+  for (PixelFilterType type : {PixelFilterType::kTent, PixelFilterType::kLanczos}) {
+    RenderSettings settings = box;
+    settings.filter = Filter(type);
+    EXPECT_EQ(Bytes(RenderWhole(*scene, settings)), box_bits) << PixelFilterName(type);
+  }
+}
+
+// Splatting shares each sample between neighbouring pixels; at equal samples its image is closer
+// to the converged one than filter importance sampling's, most for negative lobes (the
+// measurement behind making it the default: bench/results/filter_splatting.md).
+TEST(PixelFilter, SplattingIsCloserToTheConvergedImageThanImportanceSampling) {
+  const auto scene = Build(SphereOnAFloor());
+  PixelFilter mitchell = Filter(PixelFilterType::kMitchell);
+  for (const PixelFilter& f : {Filter(PixelFilterType::kGaussian), mitchell}) {
+    RenderSettings settings = Settings(48, 36, /*spp=*/256);
+    settings.filter = f;
+    const Image converged = RenderWhole(*scene, settings);
+    settings.spp = 4;
+    const Image splatted = RenderWhole(*scene, settings);
+    settings.filter_estimator = FilterEstimator::kImportanceSampling;
+    const Image importance = RenderWhole(*scene, settings);
+    const auto rmse = [&](const Image& image) {
+      double sum = 0;
+      for (size_t i = 0; i < image.rgba.size(); ++i) {
+        const double d = double(image.rgba[i]) - converged.rgba[i];
+        sum += d * d;
+      }
+      return std::sqrt(sum / double(image.rgba.size()));
+    };
+    EXPECT_LT(rmse(splatted), 0.5 * rmse(importance))
+        << Describe(f) << ": splatting " << rmse(splatted) << ", importance sampling "
+        << rmse(importance);
   }
 }
 
@@ -242,6 +369,10 @@ TEST(PixelFilter, ValidationNamesTheField) {
   EXPECT_EQ(message(f), "filter.c: must be in [0, 1], got -0.1");
   f = Filter(PixelFilterType(17));
   EXPECT_EQ(message(f), "filter.type: must be one of box, tent, gaussian, mitchell, lanczos");
+  RenderSettings settings;
+  settings.filter_estimator = FilterEstimator(5);
+  EXPECT_EQ(ValidateRenderSettings(settings).message(),
+            "filter_estimator: must be splat or importance sampling");
   EXPECT_EQ(PixelFilterFromName("mitchell"), PixelFilterType::kMitchell);
   EXPECT_EQ(PixelFilterFromName("Mitchell"), std::nullopt);
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 namespace tilecast {
 
@@ -13,7 +14,8 @@ FilterSampler::FilterSampler(const PixelFilter& filter)
     bin_width_ = 1.0;
     return;
   }
-  const FilterProfile profile(filter);
+  const std::shared_ptr<const FilterProfile> shared = SharedFilterProfile(filter);
+  const FilterProfile& profile = *shared;
   const int bins = std::max(1, int(std::ceil(2.0 * radius_ * kBinsPerPixel)));
   bin_width_ = 2.0 * radius_ / bins;
   cdf_.assign(size_t(bins) + 1, 0.0);

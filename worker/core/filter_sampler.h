@@ -1,7 +1,8 @@
 // Filter importance sampling (pbrt-v4, 5.4.3): each camera sample's offset from its pixel's
 // centre is drawn from the pixel filter itself, and the pixel is the weighted mean of its own
-// samples. No sample is shared between pixels, so tiles stay independent and an image is the
-// same bits at any tile size; the cost over the box filter is one table lookup per sample.
+// samples. No sample is shared between pixels, so tiles need no border; the cost over the box
+// filter is one table lookup per sample. Jobs use it only for filters within one pixel (radius
+// <= 1/2); wider ones are splatted, which is less noisy at equal samples (FilterEstimator).
 #pragma once
 
 #include <vector>

@@ -67,7 +67,10 @@ RayCaster::RayCaster(const RenderScene& scene, const RenderSettings& settings, R
       settings_(settings),
       stats_(stats),
       camera_(scene.camera(), settings.width, settings.height),
-      filter_(settings.filter),
+      // Splatting weighs samples itself (render_tile.cpp); only importance sampling draws them.
+      importance_sample_filter_(!IsUnitBox(settings.filter) && !SplatsFilter(settings)),
+      filter_(importance_sample_filter_ ? settings.filter : PixelFilter{}),
+      splat_border_(TracedBorder(settings)),
       // A camera ray's cone spreads by one pixel's angle, 2 tan(vfov / 2) / height radians,
       // divided by sqrt(spp): the stratified samples of a pixel each stand for their own
       // 1/spp of it, and the pixel average does the rest. Otherwise the texture would be
@@ -82,15 +85,15 @@ RayCaster::RayCaster(const RenderScene& scene, const RenderSettings& settings, R
                                                                             : 0) {}
 
 void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane_begin,
-                                  int lane_end, Rgb (&colors)[kPacketSize],
-                                  float (&weights)[kPacketSize]) const {
+                                  int lane_end, PacketSamples& out) const {
   Ray rays[kPacketSize];
   bool active[kPacketSize];
   for (int i = 0; i < kPacketSize; ++i) {
     const int x = block_x + i;
-    weights[i] = 1.0f;
-    // Lanes beyond the image edge stay empty; which lanes those are depends only on the image.
-    active[i] = x < settings_.width;
+    out.weights[i] = 1.0f;
+    // Lanes outside the image and its splatting border stay empty; which lanes those are
+    // depends only on the image.
+    active[i] = x >= -splat_border_ && x < settings_.width + splat_border_;
     if (!active[i]) continue;
     float jitter_x = 0.5f;
     float jitter_y = 0.5f;
@@ -99,16 +102,18 @@ void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane
           settings_.seed ^ HashUint32(uint32_t(x) * 0x9e3779b1u ^ HashUint32(uint32_t(y))));
       CorrelatedMultiJitter(uint32_t(sample_index), uint32_t(settings_.spp), pattern, &jitter_x,
                             &jitter_y);
-      if (!filter_.unit_box()) {
+      if (importance_sample_filter_) {
         // The stratified jitter, warped into offsets distributed as the filter.
         float offset_x = 0.0f;
         float offset_y = 0.0f;
-        weights[i] = filter_.Sample(jitter_x, &offset_x) * filter_.Sample(jitter_y, &offset_y);
+        out.weights[i] = filter_.Sample(jitter_x, &offset_x) * filter_.Sample(jitter_y, &offset_y);
         jitter_x = 0.5f + offset_x;
         jitter_y = 0.5f + offset_y;
       }
     }
-    rays[i] = camera_.ConstructRayThroughPixel(float(x) + jitter_x, float(y) + jitter_y);
+    out.x[i] = float(x) + jitter_x;
+    out.y[i] = float(y) + jitter_y;
+    rays[i] = camera_.ConstructRayThroughPixel(out.x[i], out.y[i]);
   }
   RayHit hits[kPacketSize];
   bool found[kPacketSize];
@@ -116,13 +121,13 @@ void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane
   stats_->primary_rays += uint64_t(lane_end - lane_begin);
   for (int i = lane_begin; i < lane_end; ++i) {
     if (!found[i]) {
-      colors[i] = scene_.background();
+      out.colors[i] = scene_.background();
       continue;
     }
     SurfacePoint surface;
     scene_.Surface(hits[i], rays[i], &surface);
     SampleStream random(settings_.seed, uint32_t(block_x + i), uint32_t(y), uint32_t(sample_index));
-    colors[i] =
+    out.colors[i] =
         KeepFinite(Shade(rays[i], surface, 0, random, RayCone{0.0f, pixel_spread_}), stats_);
   }
 }

@@ -25,15 +25,23 @@ class RayCaster {
 
   static constexpr int kPacketSize = EmbreeAccelerator::kPacketSize;
 
-  // Colours of camera sample `sample_index` of the pixels (block_x + i, y), i in
-  // [lane_begin, lane_end), written to colors[i]. block_x must be a multiple of kPacketSize:
-  // camera rays travel in packets of kPacketSize horizontally adjacent pixels aligned to the
-  // image, so each pixel's rays are always traced with the same companions and its colour is a
-  // pure function of (scene, settings, pixel, sample), whatever the tile size. weights[i] is the
-  // sample's pixel-filter weight (+1 or -1; always 1 for the box): the pixel is the
-  // weight-normalised sum of its samples.
+  // One camera sample of each pixel of a packet (lanes i: pixels (block_x + i, y)).
+  struct PacketSamples {
+    Rgb colors[kPacketSize];
+    // Filter importance sampling: the sample's weight, +1 or -1 in a negative lobe. Otherwise 1.
+    float weights[kPacketSize];
+    float x[kPacketSize];  // Where the sample lies on the image plane, in pixels.
+    float y[kPacketSize];
+  };
+
+  // Camera sample `sample_index` of the pixels (block_x + i, y), i in [lane_begin, lane_end).
+  // block_x must be a multiple of kPacketSize: camera rays travel in packets of kPacketSize
+  // horizontally adjacent pixels aligned to the image, and the lanes a packet traces depend only
+  // on the image (pixels in it, or in the splatting border around it), so each pixel's rays are
+  // always traced with the same companions and its colour is a pure function of (scene,
+  // settings, pixel, sample), whatever the tile size.
   void SamplePixelPacket(int block_x, int y, int sample_index, int lane_begin, int lane_end,
-                         Rgb (&colors)[kPacketSize], float (&weights)[kPacketSize]) const;
+                         PacketSamples& out) const;
 
   const FilterSampler& filter() const { return filter_; }
 
@@ -64,8 +72,10 @@ class RayCaster {
   const RenderSettings& settings_;
   RenderStats* stats_;
   Camera camera_;
-  FilterSampler filter_;
-  float pixel_spread_;  // 0 unless the scene has textures and filters them by cones.
+  bool importance_sample_filter_;  // Offsets drawn from the filter (FilterEstimator).
+  FilterSampler filter_;           // The job's filter if importance sampled, else the box.
+  int splat_border_;               // Pixels traced around the image: TracedBorder.
+  float pixel_spread_;             // 0 unless the scene has textures and filters them by cones.
   int max_depth_;
 };
 

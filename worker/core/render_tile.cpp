@@ -2,6 +2,8 @@
 #include <xmmintrin.h>
 
 #include <algorithm>
+#include <cmath>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "worker/core/ray_caster.h"
@@ -9,6 +11,140 @@
 #include "worker/core/render_scene.h"
 
 namespace tilecast {
+
+namespace {
+
+constexpr int kPacket = RayCaster::kPacketSize;
+
+// The multiple of kPacket at or below x, also for negative x (the splatting border).
+int PacketStart(int x) {
+  return x >= 0 ? x - x % kPacket : -((-x + kPacket - 1) / kPacket) * kPacket;
+}
+
+bool Cancelled(const CancelToken* cancel) { return cancel != nullptr && cancel->cancelled(); }
+
+void WritePixel(const Rgb& color, float* pixel) {
+  pixel[0] = color.r;
+  pixel[1] = color.g;
+  pixel[2] = color.b;
+  pixel[3] = 1.0f;
+}
+
+// Each pixel is the weighted mean of its own samples: the box filter, and filter importance
+// sampling. Returns false if cancelled.
+bool AverageOwnSamples(const RayCaster& caster, const RenderSettings& settings,
+                       const TileRect& rect, const CancelToken* cancel, float* out) {
+  const float inverse_spp = 1.0f / float(settings.spp);
+  const float signed_weight_scale = caster.filter().abs_integral();
+  RayCaster::PacketSamples samples;
+  for (int y = rect.y0; y < rect.y1; ++y) {
+    if (Cancelled(cancel)) return false;
+    for (int block_x = PacketStart(rect.x0); block_x < rect.x1; block_x += kPacket) {
+      const int lane_begin = std::max(rect.x0, block_x) - block_x;
+      const int lane_end = std::min(rect.x1, block_x + kPacket) - block_x;
+      Rgb sums[kPacket] = {};
+      float weight_sums[kPacket] = {};
+      for (int s = 0; s < settings.spp; ++s) {
+        caster.SamplePixelPacket(block_x, y, s, lane_begin, lane_end, samples);
+        for (int i = lane_begin; i < lane_end; ++i) {
+          sums[i] += samples.weights[i] * samples.colors[i];
+          weight_sums[i] += samples.weights[i];
+        }
+      }
+      for (int i = lane_begin; i < lane_end; ++i) {
+        // Filters with negative lobes normalise by the weights they drew (pbrt-v4's film), so a
+        // flat region stays exactly flat; in the rare case those cancel out, by the unbiased
+        // factor instead. Box, tent and Gaussian weights are all 1: the plain mean.
+        const float normaliser =
+            weight_sums[i] > 0.0f ? 1.0f / weight_sums[i] : inverse_spp * signed_weight_scale;
+        WritePixel(
+            sums[i] * normaliser,
+            out + (size_t(y - rect.y0) * size_t(rect.width()) + size_t(block_x + i - rect.x0)) * 4);
+      }
+    }
+  }
+  return true;
+}
+
+// Splatting (FilterEstimator::kSplat): every sample of the tile and of the border around it is
+// added into each tile pixel whose centre lies within the filter's radius, weighted by the
+// filter, and a pixel is the weight-normalised sum (pbrt-v3's film). A pixel's sum receives its
+// terms in one order, by the sample's row, packet, sample index and lane, which depends only on
+// where the samples lie relative to it, so every tile that holds the pixel computes the same
+// bits. The border (TracedBorder: b pixels) costs (T + 2b)^2 / T^2 the samples of a T x T tile.
+// Returns false if cancelled.
+bool SplatTile(const RayCaster& caster, const RenderSettings& settings, const TileRect& rect,
+               const CancelToken* cancel, float* out) {
+  const std::shared_ptr<const FilterProfile> profile = SharedFilterProfile(settings.filter);
+  const float radius = float(profile->radius());
+  const int border = TracedBorder(settings);
+  const size_t width = size_t(rect.width());
+  std::vector<double> sums(size_t(rect.pixel_count()) * 3, 0.0);
+  std::vector<double> weight_sums(size_t(rect.pixel_count()), 0.0);
+  std::vector<double> abs_weight_sums(size_t(rect.pixel_count()), 0.0);
+  std::vector<double> column_weights(size_t(2 * border + 1));
+  std::vector<double> row_weights(size_t(2 * border + 1));
+  const int trace_x0 = rect.x0 - border;
+  const int trace_x1 = rect.x1 + border;
+  RayCaster::PacketSamples samples;
+  for (int y = rect.y0 - border; y < rect.y1 + border; ++y) {
+    if (Cancelled(cancel)) return false;
+    const int first_row = std::max(rect.y0, y - border);
+    const int last_row = std::min(rect.y1 - 1, y + border);
+    for (int block_x = PacketStart(trace_x0); block_x < trace_x1; block_x += kPacket) {
+      const int lane_begin = std::max(trace_x0, block_x) - block_x;
+      const int lane_end = std::min(trace_x1, block_x + kPacket) - block_x;
+      for (int s = 0; s < settings.spp; ++s) {
+        caster.SamplePixelPacket(block_x, y, s, lane_begin, lane_end, samples);
+        for (int i = lane_begin; i < lane_end; ++i) {
+          const int x = block_x + i;
+          const int first_column = std::max(rect.x0, x - border);
+          const int last_column = std::min(rect.x1 - 1, x + border);
+          // The filter is separable: one weight per row and one per column reached.
+          const auto weigh = [&](int pixel, float at) {
+            const float offset = float(pixel) + 0.5f - at;
+            return std::abs(offset) < radius ? double(profile->Lookup(offset)) : 0.0;
+          };
+          for (int row = first_row; row <= last_row; ++row) {
+            row_weights[size_t(row - first_row)] = weigh(row, samples.y[i]);
+          }
+          for (int column = first_column; column <= last_column; ++column) {
+            column_weights[size_t(column - first_column)] = weigh(column, samples.x[i]);
+          }
+          const Rgb& color = samples.colors[i];
+          for (int row = first_row; row <= last_row; ++row) {
+            const double row_weight = row_weights[size_t(row - first_row)];
+            if (row_weight == 0.0) continue;
+            for (int column = first_column; column <= last_column; ++column) {
+              const double w = row_weight * column_weights[size_t(column - first_column)];
+              if (w == 0.0) continue;
+              const size_t p = size_t(row - rect.y0) * width + size_t(column - rect.x0);
+              sums[p * 3 + 0] += w * color.r;
+              sums[p * 3 + 1] += w * color.g;
+              sums[p * 3 + 2] += w * color.b;
+              weight_sums[p] += w;
+              abs_weight_sums[p] += std::abs(w);
+            }
+          }
+        }
+      }
+    }
+  }
+  // Filters with negative lobes can gather weights that nearly cancel; dividing by their sum
+  // would then amplify noise without bound, so the divisor is at least a quarter of the
+  // weights' absolute sum (reached only under heavy cancellation, rare beyond a few samples).
+  // Without negative lobes the two sums are equal: the weighted mean, and a flat region stays flat.
+  for (size_t p = 0; p < weight_sums.size(); ++p) {
+    const double divisor = std::max(weight_sums[p], 0.25 * abs_weight_sums[p]);
+    const double normaliser = divisor > 0.0 ? 1.0 / divisor : 0.0;
+    WritePixel(Rgb(float(sums[p * 3] * normaliser), float(sums[p * 3 + 1] * normaliser),
+                   float(sums[p * 3 + 2] * normaliser)),
+               out + p * 4);
+  }
+  return true;
+}
+
+}  // namespace
 
 absl::StatusOr<std::shared_ptr<const RenderScene>> BuildRenderScene(const SceneDesc& desc) {
   return RenderScene::Build(desc);
@@ -35,47 +171,11 @@ absl::Status RenderTile(const RenderScene& scene, const RenderSettings& settings
 
   RenderStats tile_stats;
   const RayCaster caster(scene, settings, &tile_stats);
-  const float inverse_spp = 1.0f / float(settings.spp);
-  const float signed_weight_scale = caster.filter().abs_integral();
-  float* out = rgba_out.data();
-  constexpr int kPacket = RayCaster::kPacketSize;
-  for (int y = rect.y0; y < rect.y1; ++y) {
-    if (cancel != nullptr && cancel->cancelled()) {
-      if (stats != nullptr) *stats += tile_stats;
-      return absl::CancelledError("render cancelled");
-    }
-    // Packets are aligned to the image, not to the tile (see RayCaster::SamplePixelPacket).
-    for (int block_x = rect.x0 - rect.x0 % kPacket; block_x < rect.x1; block_x += kPacket) {
-      const int lane_begin = std::max(rect.x0, block_x) - block_x;
-      const int lane_end = std::min(rect.x1, block_x + kPacket) - block_x;
-      Rgb sums[kPacket] = {};
-      float weight_sums[kPacket] = {};
-      Rgb colors[kPacket];
-      float weights[kPacket];
-      for (int s = 0; s < settings.spp; ++s) {
-        caster.SamplePixelPacket(block_x, y, s, lane_begin, lane_end, colors, weights);
-        for (int i = lane_begin; i < lane_end; ++i) {
-          sums[i] += weights[i] * colors[i];
-          weight_sums[i] += weights[i];
-        }
-      }
-      for (int i = lane_begin; i < lane_end; ++i) {
-        // Filters with negative lobes normalise by the weights they drew (pbrt-v4's film), so a
-        // flat region stays exactly flat; in the rare case those cancel out, by the unbiased
-        // factor instead. Box, tent and Gaussian weights are all 1: the plain mean.
-        const float normaliser =
-            weight_sums[i] > 0.0f ? 1.0f / weight_sums[i] : inverse_spp * signed_weight_scale;
-        const Rgb mean = sums[i] * normaliser;
-        float* pixel =
-            out + (size_t(y - rect.y0) * size_t(rect.width()) + size_t(block_x + i - rect.x0)) * 4;
-        pixel[0] = mean.r;
-        pixel[1] = mean.g;
-        pixel[2] = mean.b;
-        pixel[3] = 1.0f;
-      }
-    }
-  }
+  const bool splat = SplatsFilter(settings);
+  const bool finished = splat ? SplatTile(caster, settings, rect, cancel, rgba_out.data())
+                              : AverageOwnSamples(caster, settings, rect, cancel, rgba_out.data());
   if (stats != nullptr) *stats += tile_stats;
+  if (!finished) return absl::CancelledError("render cancelled");
   return absl::OkStatus();
 }
 
