@@ -36,7 +36,8 @@ absl::Status ValidateRenderSettings(const RenderSettings& settings) {
 }
 
 bool SplatsFilter(const RenderSettings& settings) {
-  return settings.filter_estimator == FilterEstimator::kSplat && !IsUnitBox(settings.filter) &&
+  // Past half a pixel: the one-pixel box and narrower filters reach no neighbour.
+  return settings.filter_estimator == FilterEstimator::kSplat &&
          EffectiveRadius(settings.filter) > 0.5;
 }
 
