@@ -145,14 +145,16 @@ TEST(ImageTexture, QuadShowsItsTexelsDecodedFromSrgbAndInterpolated) {
 }
 
 TEST(ImageTexture, ConesPickCoarseMipLevelsThatAverageInLinearLight) {
-  // A 64 x 64 checkerboard of single black and white texels, seen from so far that one pixel
-  // covers about 8 x 8 of them. Averaged in linear light the quad is 0.5 everywhere (averaging
-  // the sRGB codes would give 0.21); point sampled it is the finest level's bilinear value at
-  // the hit, whatever the footprint.
+  // A 60 x 60 checkerboard of single black and white texels, seen from so far that one pixel
+  // covers about 7.5 x 7.5 of them. Averaged in linear light the quad is 0.5 everywhere
+  // (averaging the sRGB codes would give 0.21); point sampled it is the finest level's bilinear
+  // value at the hit, whatever the footprint. (Not 64: pixel centres would then hit texel
+  // corners, where the finest level's bilinear value is 0.5 too, and a renderer ignoring the
+  // mip levels would pass.)
   TempFolder folder;
-  Texels texels{64, 64, {}};
-  for (int y = 0; y < 64; ++y) {
-    for (int x = 0; x < 64; ++x) {
+  Texels texels{60, 60, {}};
+  for (int y = 0; y < 60; ++y) {
+    for (int x = 0; x < 60; ++x) {
       const unsigned char code = (x + y) % 2 == 0 ? 255 : 0;
       texels.rgb.insert(texels.rgb.end(), {code, code, code});
     }

@@ -158,20 +158,19 @@ TEST(PixelFilter, SamplerDrawsOffsetsDistributedAsTheFilter) {
 
 // An emitting half-plane x < X0 seen straight on: the image of a step edge at image column u0.
 // A pixel centred at c then has the value of the filter's cumulative integral at u0 - c.
-TEST(PixelFilter, StepEdgeHasTheAnalyticFilteredProfile) {
-  constexpr int kWidth = 40, kHeight = 3;
-  constexpr double kEdgeColumn = 20.3;  // Image x of the edge, in pixels (not on a pixel edge).
+void ExpectStepEdgeProfile(int width, double edge_column) {
+  constexpr int kHeight = 3;
   SceneDesc desc;
   desc.camera.eye = {0, 0, 0};
   desc.camera.look_at = {0, 0, -1};
   desc.camera.vfov_deg = 10;
-  const Camera camera(desc.camera, kWidth, kHeight);
+  const Camera camera(desc.camera, width, kHeight);
   const auto plane_x = [&](double u) {
     const glm::vec3 dir = camera.ConstructRayThroughPixel(float(u), 1.5f).dir;
     return double(dir.x) / -double(dir.z);
   };
-  const double x0 = plane_x(0), x1 = plane_x(kWidth);  // The plane z = -1 maps linearly.
-  const double edge = x0 + kEdgeColumn / kWidth * (x1 - x0);
+  const double x0 = plane_x(0), x1 = plane_x(width);  // The plane z = -1 maps linearly.
+  const double edge = x0 + edge_column / width * (x1 - x0);
   AddQuad(desc, {-10, -10, -1}, {edge + 10, 0, 0}, {0, 20, 0},
           AddMaterial(desc, Emissive(Rgb(1.0f))));
   const auto scene = Build(desc);
@@ -179,23 +178,32 @@ TEST(PixelFilter, StepEdgeHasTheAnalyticFilteredProfile) {
   for (const auto& [estimator, estimator_name] : Estimators()) {
     for (const PixelFilter& f : AllFilters()) {
       SCOPED_TRACE(estimator_name);
-      RenderSettings settings = Settings(kWidth, kHeight, /*spp=*/8192, /*max_depth=*/0);
+      RenderSettings settings = Settings(width, kHeight, /*spp=*/8192, /*max_depth=*/0);
       settings.filter = f;
       settings.filter_estimator = estimator;
       const Image image = RenderWhole(*scene, settings);
       const double r = EffectiveRadius(f);
       const double mass = Integrate([&](double s) { return TextbookFilter(f, s); }, -r, r);
-      for (int x = 0; x < kWidth; ++x) {
-        const double t = kEdgeColumn - (x + 0.5);
+      for (int x = 0; x < width; ++x) {
+        const double t = edge_column - (x + 0.5);
         const double expected = t >= r ? 1.0
                                        : Integrate([&](double s) { return TextbookFilter(f, s); },
                                                    -r, std::max(-r, t), 20000) /
                                              mass;
-        EXPECT_NEAR(image.pixel(x, 1)[0], expected, 3e-3) << Describe(f) << " column " << x;
+        EXPECT_NEAR(image.pixel(x, 1)[0], expected, 3e-3)
+            << Describe(f) << " edge at " << edge_column << ", column " << x;
       }
     }
   }
 }
+
+TEST(PixelFilter, StepEdgeHasTheAnalyticFilteredProfile) {
+  ExpectStepEdgeProfile(40, 20.3);  // Not on a pixel edge.
+}
+
+// The filter of a pixel at the image's edge reaches past it, and what lies there counts: an edge
+// 0.7 px inside the image gives the first columns the same profile as anywhere else.
+TEST(PixelFilter, StepEdgeAtTheImageBorderCountsWhatLiesBeyondIt) { ExpectStepEdgeProfile(8, 0.7); }
 
 std::string Bytes(const Image& image) {
   return std::string(reinterpret_cast<const char*>(image.rgba.data()),
