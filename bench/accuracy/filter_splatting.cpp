@@ -8,7 +8,7 @@
 //            on the tile size.
 //   cost     the render's wall time (1 thread, median of --runs), FIS at tiles of 32 and
 //            splatting at tiles of 16, 32 and 64: a splatting tile also traces the border of
-//            SplatBorder pixels its filter reaches, (T + 2b)^2 / T^2 the samples of a T x T tile.
+//            TracedBorder pixels its filter reaches, (T + 2b)^2 / T^2 the samples of a T x T tile.
 //            The box filter's time at tiles of 32 is the row "box".
 #include <CLI/CLI.hpp>
 #include <algorithm>

@@ -44,6 +44,8 @@ class RayCaster {
                          PacketSamples& out) const;
 
   const FilterSampler& filter() const { return filter_; }
+  // Pixels traced around each tile and the image when splatting (TracedBorder), else 0.
+  int splat_border() const { return splat_border_; }
 
   // Radiance arriving along `ray`; `depth` counts the bounces so far. `origin`: the ray leaves
   // a sphere from there (EmbreeAccelerator::Intersect).

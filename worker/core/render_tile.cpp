@@ -71,13 +71,13 @@ bool AverageOwnSamples(const RayCaster& caster, const RenderSettings& settings,
 // filter, and a pixel is the weight-normalised sum (pbrt-v3's film). A pixel's sum receives its
 // terms in one order, by the sample's row, packet, sample index and lane, which depends only on
 // where the samples lie relative to it, so every tile that holds the pixel computes the same
-// bits. The border (TracedBorder: b pixels) costs (T + 2b)^2 / T^2 the samples of a T x T tile.
-// Returns false if cancelled.
+// bits. The border (RayCaster::splat_border: b pixels) costs (T + 2b)^2 / T^2 the samples of a T x
+// T tile. Returns false if cancelled.
 bool SplatTile(const RayCaster& caster, const RenderSettings& settings, const TileRect& rect,
                const CancelToken* cancel, float* out) {
   const std::shared_ptr<const FilterProfile> profile = SharedFilterProfile(settings.filter);
   const float radius = float(profile->radius());
-  const int border = TracedBorder(settings);
+  const int border = caster.splat_border();
   const size_t width = size_t(rect.width());
   std::vector<double> sums(size_t(rect.pixel_count()) * 3, 0.0);
   std::vector<double> weight_sums(size_t(rect.pixel_count()), 0.0);
