@@ -788,22 +788,42 @@ void Coordinator::Impl::TickerLoop() {
       ExpireJobsLocked(now);
     }
     // Progress for watchers that are due (or whose job just ended).
-    std::vector<std::tuple<std::shared_ptr<Watcher>, v1::JobStatus, bool>> offers;
+    struct WatcherOffer {
+      std::shared_ptr<Watcher> watcher;
+      v1::JobStatus status;
+      bool terminal;
+      absl::Time previously_sent;
+    };
+    std::vector<WatcherOffer> offers;
     for (auto& [number, entry] : watchers_) {
       JobRecord* job = jobs_.Find(number);
       if (job == nullptr) continue;
       const bool terminal = IsTerminal(job->state);
       if (!terminal && now - entry.last_sent < entry.watcher->interval) continue;
+      WatcherOffer& offer = offers.emplace_back();
+      offer.watcher = entry.watcher;
+      FillStatusLocked(*job, &offer.status);
+      offer.terminal = terminal;
+      offer.previously_sent = entry.last_sent;
       entry.last_sent = now;
-      v1::JobStatus status;
-      FillStatusLocked(*job, &status);
-      offers.emplace_back(entry.watcher, std::move(status), terminal);
     }
     mu_.Unlock();
     sends.Flush();
-    for (auto& [watcher, status, terminal] : offers) watcher->Offer(status, terminal);
+    // A watcher still writing its previous snapshot takes none; it is due again at the next tick
+    // rather than a whole interval later (with a clock that stands still, as in tests, never).
+    std::vector<WatcherOffer> refused;
+    for (WatcherOffer& offer : offers) {
+      if (!offer.watcher->Offer(offer.status, offer.terminal)) refused.push_back(std::move(offer));
+    }
     offers.clear();
     mu_.Lock();
+    for (const WatcherOffer& offer : refused) {
+      auto [begin, end] = watchers_.equal_range(offer.watcher->job);
+      for (auto it = begin; it != end; ++it) {
+        if (it->second.watcher == offer.watcher && it->second.last_sent == now)
+          it->second.last_sent = offer.previously_sent;
+      }
+    }
   }
   mu_.Unlock();
 }

@@ -82,10 +82,11 @@ class Watcher final : public grpc::ServerWriteReactor<v1::WatchJobResponse>,
   // `replay`: with include_tiles, the job's stored tiles go out first, a page per message.
   static std::shared_ptr<Watcher> Create(Coordinator::Impl* impl, JobNumber job, bool include_tiles,
                                          bool replay, absl::Duration interval);
-  // Writes the snapshot unless a write is in flight (the next tick retries). While a replay
-  // is pending, each snapshot carries its next page (read from the store on the caller's
-  // thread, the ticker); a job that ended ends the replay, as its tiles are being dropped.
-  void Offer(const v1::JobStatus& status, bool terminal) ABSL_LOCKS_EXCLUDED(mu_);
+  // Writes the snapshot unless a write is in flight, and then returns false: the caller offers
+  // again at its next tick. While a replay is pending, each snapshot carries its next page (read
+  // from the store on the caller's thread, the ticker); a job that ended ends the replay, as its
+  // tiles are being dropped.
+  bool Offer(const v1::JobStatus& status, bool terminal) ABSL_LOCKS_EXCLUDED(mu_);
   // Queues a copy of a finished tile for the next snapshot (called outside Impl::mu_, except for
   // the rare tile accepted before a replaying watcher registered and stored after its replay
   // read the store: see CountStoredLocked).

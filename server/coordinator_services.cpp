@@ -317,7 +317,7 @@ void Watcher::AddTile(const TileRect& rect, const std::string& rgba, const std::
   preview_bytes_ += rgba.size();
 }
 
-void Watcher::Offer(const v1::JobStatus& status, bool terminal) {
+bool Watcher::Offer(const v1::JobStatus& status, bool terminal) {
   constexpr int64_t kMaxReplayBytes = 4 << 20;
   v1::WatchJobResponse* out = nullptr;
   std::vector<v1::TilePixels> page;
@@ -325,7 +325,8 @@ void Watcher::Offer(const v1::JobStatus& status, bool terminal) {
   bool more = false;
   {
     MutexLock lock(&mu_);
-    if (writing_ || finished_ || terminal_sent_) return;
+    if (finished_ || terminal_sent_) return true;
+    if (writing_) return false;
     if (terminal) replay_pending_ = false;
     last_replayed = replay_after_;
   }
@@ -349,7 +350,8 @@ void Watcher::Offer(const v1::JobStatus& status, bool terminal) {
   }
   {
     MutexLock lock(&mu_);
-    if (writing_ || finished_ || terminal_sent_) return;
+    if (finished_ || terminal_sent_) return true;
+    if (writing_) return false;
     out_.Clear();
     *out_.mutable_status() = status;
     if (replay_pending_) {
@@ -365,6 +367,7 @@ void Watcher::Offer(const v1::JobStatus& status, bool terminal) {
     out = &out_;  // Not touched again until OnWriteDone clears writing_.
   }
   StartWrite(out);
+  return true;
 }
 
 bool Watcher::ReplayPending() {
