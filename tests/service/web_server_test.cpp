@@ -40,6 +40,13 @@ std::vector<Event> ParseEvents(const std::string& stream) {
   return events;
 }
 
+// Whether `stream` holds the whole of an event `name`, data line and blank line included: a
+// reader that stops at the event's name may have only part of its data.
+bool HasWholeEvent(const std::string& stream, const std::string& name) {
+  const size_t start = stream.find("event: " + name + "\n");
+  return start != std::string::npos && stream.find("\n\n", start) != std::string::npos;
+}
+
 // The red channel of display pixel (u, v) of a snapshot or tile's binary16 RGBA.
 float Red(const nlohmann::json& rgba_base64, int u, int v, int width) {
   std::string bytes;
@@ -281,8 +288,8 @@ TEST_F(WebServerTest, AJobsEventsAreItsSnapshotThenItsTilesThenItsEnd) {
     client.Get("/api/jobs/" + job + "/events", {{"Cookie", "tilecast_session=" + alice}},
                [&](const char* data, size_t length) {
                  stream.append(data, length);
-                 if (stream.find("event: snapshot\n") != std::string::npos) snapshot = true;
-                 if (stream.find("event: end\n") != std::string::npos) ended = true;
+                 if (HasWholeEvent(stream, "snapshot")) snapshot = true;
+                 if (HasWholeEvent(stream, "end")) ended = true;
                  return !ended;
                });
   });
@@ -327,7 +334,7 @@ TEST_F(WebServerTest, AJobsEventsAreItsSnapshotThenItsTilesThenItsEnd) {
   client.Get("/api/jobs/" + job + "/events", {{"Cookie", "tilecast_session=" + bob}},
              [&](const char* data, size_t length) {
                finished.append(data, length);
-               return finished.find("event: end\n") == std::string::npos;
+               return !HasWholeEvent(finished, "end");
              });
   const std::vector<Event> late = ParseEvents(finished);
   ASSERT_GE(late.size(), 2u) << finished.substr(0, 500);
