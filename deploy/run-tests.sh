@@ -8,8 +8,8 @@
 #   and the core, service and web_logic labels under AddressSanitizer and UndefinedBehaviorSanitizer
 #   (docs/testing.md; why not scene there).
 # - ThreadSanitizer: a clang build in build-tsan (-fsanitize=thread, and -Wthread-safety as an
-#   error) running the integration, service and faults labels, all but the soak
-#   (docs/architecture.md, "What the ThreadSanitizer tier can and cannot see").
+#   error) running the integration, service and faults labels, all but the soak and six corners of
+#   one matrix (docs/architecture.md, "What the ThreadSanitizer tier can and cannot see").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/build.sh
@@ -59,7 +59,11 @@ cmake --build "$tsan_dir" -j "$(nproc)" --target tilecast_integration_tests \
 # its bounded waits by this factor.
 export TILECAST_TEST_TIMEOUT_SCALE=3
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp"
-# The soak (label soak) runs in the ASan tier, under LeakSanitizer, not here.
+# The soak (label soak) runs in the ASan tier, under LeakSanitizer, not here. Of the tile-size x
+# worker-count matrix (BitsEqualLocal, which checks bits and runs whole in the first tier) two
+# corners run here: 3 workers with 1-pixel tiles (the most messages between the most threads) and
+# 1 worker with the default tiles; the other six walk the same code and cost 75 s of 550.
 ctest --test-dir "$tsan_dir" --output-on-failure -j "$(nproc)" --timeout 900 \
-  -L 'integration|service|faults'
+  -L 'integration|service|faults' \
+  -E 'BitsEqualLocal\.SampleScenes/(1workers_tile(1 |16|whole)|3workers_tile(16|whole|default))'
 echo "run-tests: ThreadSanitizer tier took $(($(date +%s) - start)) s (build + tests)"

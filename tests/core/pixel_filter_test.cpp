@@ -197,8 +197,9 @@ void ExpectStepEdgeProfile(int width, double edge_column) {
   }
 }
 
+// 16 px leave flat columns on both sides of the widest filter (Lanczos, radius 3).
 TEST(PixelFilter, StepEdgeHasTheAnalyticFilteredProfile) {
-  ExpectStepEdgeProfile(40, 20.3);  // Not on a pixel edge.
+  ExpectStepEdgeProfile(16, 8.3);  // Not on a pixel edge.
 }
 
 // The filter of a pixel at the image's edge reaches past it, and what lies there counts: an edge
