@@ -60,7 +60,7 @@ function(tilecast_add_fuzz_target name source)
 endfunction()
 
 tilecast_add_fuzz_target(scene_json scene_json_fuzzer.cpp tilecast::scene)
-# One target per mesh format the loader reads through assimp (docs/scene-format.md).
+# One target per mesh format the loader reads (docs/scene-format.md).
 foreach(format obj ply gltf glb stl)
   tilecast_add_fuzz_target(mesh_${format} mesh_import_fuzzer.cpp tilecast::scene)
   foreach(variant replay fuzzer)
@@ -70,15 +70,10 @@ foreach(format obj ply gltf glb stl)
     endif()
   endforeach()
 endforeach()
-# Debian's assimp 5.2 PLY reader itself reads out of bounds (SEGV inside Importer::ReadFile) on
-# some malformed binary PLY files within ~100 executions; tilecast cannot guard a crash inside
-# the library, and the fix is a PLY reader of tilecast's own (bench/results/fuzz.md). Two aborts
-# it found are fixed and replayed from regressions/mesh_ply; the SEGV input is kept in
-# open/mesh_ply. The target still builds and replays; its bounded run is disabled until then.
-if(TEST fuzz.mesh_ply)
-  set_tests_properties(fuzz.mesh_ply PROPERTIES DISABLED TRUE)
-endif()
-# The same for glTF: a clean-clone CI run's 20-s fuzz found a heap-buffer-overflow inside
+# PLY files are read by tilecast's own reader (worker/scene/ply_reader.cpp), not assimp, whose
+# PLY reader crashed (SEGV inside Importer::ReadFile) on malformed binary files within ~100
+# executions; that input and two aborts it found are replayed from regressions/mesh_ply.
+# glTF: a clean-clone CI run's 20-s fuzz found a heap-buffer-overflow inside
 # assimp's glTF importer (a memcpy of 288 bytes past the end of a 648-byte buffer the library
 # allocated, under Importer::ReadFile) within 6 s. Input kept in open/mesh_gltf; bounded run
 # disabled until tilecast checks glTF buffers and accessors itself before assimp reads them.

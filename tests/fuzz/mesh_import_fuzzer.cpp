@@ -1,8 +1,9 @@
-// Fuzzes mesh import (worker/scene/mesh_import.cpp: assimp plus tilecast's checks) for one file
-// format, chosen at build time by TILECAST_FUZZ_MESH_EXTENSION (".obj", ".ply", ...): the input
-// is written to a file with that extension, which is how the loader picks assimp's importer.
-// Debian's assimp is not instrumented, so coverage guidance comes from tilecast's code and
-// ASan sees assimp's heap use only through malloc/free; a crash anywhere is still a finding.
+// Fuzzes mesh import (worker/scene/mesh_import.cpp: assimp plus tilecast's checks, or for PLY
+// tilecast's own reader, ply_reader.cpp) for one file format, chosen at build time by
+// TILECAST_FUZZ_MESH_EXTENSION (".obj", ".ply", ...): the input is written to a file with that
+// extension, which is how the loader picks the reader. Debian's assimp is not instrumented, so
+// coverage guidance comes from tilecast's code and ASan sees assimp's heap use only through
+// malloc/free; a crash anywhere is still a finding.
 #include <cstdint>
 #include <string>
 
@@ -31,9 +32,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                             mesh.positions.size());
       }
     }
-    TILECAST_FUZZ_CHECK(imported->triangle_material.size() == mesh.triangles.size(),
+    // One material index per triangle, or none at all (PLY files carry no materials).
+    TILECAST_FUZZ_CHECK(imported->triangle_material.empty() ||
+                            imported->triangle_material.size() == mesh.triangles.size(),
                         "%zu material indices for %zu triangles",
                         imported->triangle_material.size(), mesh.triangles.size());
+    TILECAST_FUZZ_CHECK(!imported->has_own_materials || !imported->triangle_material.empty(),
+                        "own materials but no triangle mapped to one");
     for (const uint32_t material : imported->triangle_material) {
       TILECAST_FUZZ_CHECK(material < imported->materials.size(), "material %u of %zu", material,
                           imported->materials.size());

@@ -3,6 +3,7 @@ add_executable(scene_tests
   image_texture_scene_test.cpp
   mesh_loading_test.cpp
   mesh_normals_test.cpp
+  ply_reader_test.cpp
   sample_scenes_test.cpp
   scene_parsing_test.cpp
   texture_parsing_test.cpp

@@ -9,6 +9,7 @@ add_library(tilecast_scene
   mesh_normals.cpp
   mesh_validation.cpp
   object_parser.cpp
+  ply_reader.cpp
   scene_dependencies.cpp
   scene_loader.cpp
   transform_parser.cpp

@@ -22,6 +22,7 @@
 #include "absl/strings/str_split.h"
 #include "worker/scene/confined_path.h"
 #include "worker/scene/mesh_validation.h"
+#include "worker/scene/ply_reader.h"
 #include "worker/scene/status_macros.h"
 
 namespace tilecast::scene_internal {
@@ -276,62 +277,26 @@ absl::Status ImportMaterials(const aiScene& scene, absl::string_view mesh_name,
   return absl::OkStatus();
 }
 
-// Debian's assimp 5.2 trusts two header fields it should not (found by tests/fuzz): a GLB chunk
-// length is allocated before it is compared with the file (0xffffffff asks for 4 GiB), and a PLY
-// header without an end_header line makes it loop forever. Both are checked here first.
-absl::Status CheckHeaderBeforeAssimp(const std::filesystem::path& path,
-                                     const std::string& extension, absl::string_view subject) {
-  if (extension != ".glb" && extension != ".ply") return absl::OkStatus();
+// Debian's assimp 5.2 trusts a header field it should not (found by tests/fuzz): a GLB chunk
+// length is allocated before it is compared with the file (0xffffffff asks for 4 GiB). It is
+// checked here first. (PLY files, whose headers it trusted too, no longer reach assimp.)
+absl::Status CheckGlbHeader(const std::filesystem::path& path, absl::string_view subject) {
   std::error_code error;
   const uintmax_t file_size = std::filesystem::file_size(path, error);
   if (error) {
     return absl::InvalidArgumentError(absl::StrCat(subject, ": cannot be read: ", error.message()));
   }
   std::ifstream in(path, std::ios::binary);
-  if (extension == ".glb") {
-    unsigned char header[20] = {};
-    in.read(reinterpret_cast<char*>(header), sizeof(header));
-    if (in.gcount() < std::streamsize(sizeof(header)))
-      return absl::OkStatus();  // assimp rejects it.
-    uint32_t total_length = 0, json_length = 0;
-    std::memcpy(&total_length, header + 8, sizeof(total_length));  // Little-endian, as the file.
-    std::memcpy(&json_length, header + 12, sizeof(json_length));
-    if (total_length > file_size || json_length > file_size - sizeof(header)) {
-      return absl::InvalidArgumentError(absl::StrCat(subject, ": GLB header gives lengths ",
-                                                     total_length, " and ", json_length,
-                                                     " for a file of ", file_size, " bytes"));
-    }
-    return absl::OkStatus();
-  }
-  // PLY: the header is text and ends with an "end_header" line.
-  constexpr size_t kMaxPlyHeader = size_t(1) << 20;
-  std::string header(std::min<uintmax_t>(file_size, kMaxPlyHeader), '\0');
-  in.read(header.data(), std::streamsize(header.size()));
-  header.resize(size_t(in.gcount()));
-  const size_t end = header.find("end_header");
-  if (end == std::string::npos || (end > 0 && header[end - 1] != '\n' && header[end - 1] != '\r')) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(subject, ": PLY header has no end_header line in its first 1 MiB"));
-  }
-  // Positions need x, y and z. Without one of them assimp 5.2 hits an internal assertion in
-  // its triangulation step and aborts the whole process (found by tests/fuzz/mesh_ply).
-  bool in_vertex = false;
-  std::set<std::string> axes;
-  for (absl::string_view line : absl::StrSplit(absl::string_view(header).substr(0, end), '\n')) {
-    std::vector<absl::string_view> words =
-        absl::StrSplit(absl::StripAsciiWhitespace(line), ' ', absl::SkipEmpty());
-    if (words.empty()) continue;
-    if (words[0] == "element") in_vertex = words.size() >= 2 && words[1] == "vertex";
-    if (in_vertex && words[0] == "property" && words.size() >= 3) {
-      axes.insert(std::string(words.back()));
-    }
-  }
-  for (const char* axis : {"x", "y", "z"}) {
-    if (!axes.contains(axis)) {
-      return absl::InvalidArgumentError(absl::StrCat(subject,
-                                                     ": PLY header declares no vertex property \"",
-                                                     axis, "\" (positions need x, y, z)"));
-    }
+  unsigned char header[20] = {};
+  in.read(reinterpret_cast<char*>(header), sizeof(header));
+  if (in.gcount() < std::streamsize(sizeof(header))) return absl::OkStatus();  // assimp rejects it.
+  uint32_t total_length = 0, json_length = 0;
+  std::memcpy(&total_length, header + 8, sizeof(total_length));  // Little-endian, as the file.
+  std::memcpy(&json_length, header + 12, sizeof(json_length));
+  if (total_length > file_size || json_length > file_size - sizeof(header)) {
+    return absl::InvalidArgumentError(absl::StrCat(subject, ": GLB header gives lengths ",
+                                                   total_length, " and ", json_length,
+                                                   " for a file of ", file_size, " bytes"));
   }
   return absl::OkStatus();
 }
@@ -367,15 +332,24 @@ absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolve
                                             absl::string_view mesh_name,
                                             const std::filesystem::path& root) {
   const std::string subject = MeshSubject(mesh_name);
+  const std::string extension = absl::AsciiStrToLower(resolved_path.extension().string());
+  if (extension == ".ply") {
+    // tilecast's own reader (ply_reader.h): PLY pulls in no other files and has no materials.
+    SCENE_ASSIGN_OR_RETURN(MeshData read, ReadPlyFile(resolved_path, subject));
+    read.name = std::string(mesh_name);
+    SCENE_RETURN_IF_ERROR(ValidateMeshData(read, subject));
+    ImportedMesh imported;
+    imported.mesh = std::make_shared<MeshData>(std::move(read));
+    return imported;
+  }
   Assimp::Importer importer;
   importer.SetIOHandler(new ConfinedIOSystem(root));  // The importer owns it.
-  const std::string extension = absl::AsciiStrToLower(resolved_path.extension().string());
   if (extension.empty() || !importer.IsExtensionSupported(extension)) {
     return absl::InvalidArgumentError(absl::StrCat(
         subject, ": unknown mesh format \"", extension,
         "\": assimp cannot read it (supported formats include .obj, .ply, .gltf, .glb, .stl)"));
   }
-  SCENE_RETURN_IF_ERROR(CheckHeaderBeforeAssimp(resolved_path, extension, subject));
+  if (extension == ".glb") SCENE_RETURN_IF_ERROR(CheckGlbHeader(resolved_path, subject));
   SCENE_RETURN_IF_ERROR(RefuseFormatSniffing(importer, resolved_path, extension, subject));
   // Two passes: read and validate, then post-process. assimp 5.2's triangulation asserts, and
   // aborts the whole process, when a mesh claims polygons (mPrimitiveTypes) that none of its

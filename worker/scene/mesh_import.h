@@ -1,6 +1,7 @@
-// Reads one mesh file through assimp into a single object-space MeshData, with the file's node
-// hierarchy applied (glTF files place their meshes with node transforms) and the file's own
-// materials converted to MaterialDesc.
+// Reads one mesh file into a single object-space MeshData: PLY through tilecast's own reader
+// (ply_reader.h), the other formats through assimp, with the file's node hierarchy applied (glTF
+// files place their meshes with node transforms) and the file's own materials converted to
+// MaterialDesc.
 #pragma once
 
 #include <cstdint>
@@ -32,7 +33,7 @@ struct ImportedMesh {
 // `mesh_name` is the path as written in the scene; it names the mesh and its materials in
 // messages. The file must exist (the caller reports NOT_FOUND). The files it pulls in are read
 // only from inside `root` (canonical; see confined_path.h): one outside is treated as missing.
-// Errors: INVALID_ARGUMENT for a format assimp does not know, a file it cannot parse, or invalid
+// Errors: INVALID_ARGUMENT for a format neither reader knows, a file it cannot parse, or invalid
 // content.
 absl::StatusOr<ImportedMesh> ImportMeshFile(const std::filesystem::path& resolved_path,
                                             absl::string_view mesh_name,
