@@ -1,9 +1,11 @@
-// Mesh import and BVH build against triangle count: tilecast's PLY reader (worker/scene/
-// ply_reader.cpp) side by side with assimp 5.2 reading the same binary PLY the way the loader
-// used to (Triangulate | JoinIdenticalVertices | ValidateDataStructure), then the Embree BVH
-// built from the mesh read. The meshes are displaced icospheres generated here, 20 * 4^level
-// triangles (level 9: 5,242,880, the large mesh of issue 8). Runs alternate between the two
-// readers; medians are printed as CSV lines and a Markdown table.
+// Mesh import, BVH build and primary-ray time against triangle count: tilecast's PLY reader
+// (worker/scene/ply_reader.cpp) side by side with assimp 5.2 reading the same binary PLY the way
+// the loader used to (Triangulate | JoinIdenticalVertices | ValidateDataStructure), then the
+// Embree BVH built from the mesh read and primary rays traced through it (RenderFrame, 1 spp,
+// depth 0, no lights: one closest hit per pixel). The meshes are displaced icospheres generated
+// here, 20 * 4^level triangles (level 9: 5,242,880, the large mesh of issue 8), filling most of
+// the view. Runs alternate between the two readers; medians are printed as CSV lines, a
+// Markdown table and, with --summary, a CSV of one row per mesh for bench/core/plot_mesh_scaling.py.
 #include "worker/scene/mesh_import.h"
 
 #include <assimp/postprocess.h>
@@ -94,7 +96,7 @@ void WriteBinaryPly(const tilecast::MeshData& mesh, const std::filesystem::path&
 }
 
 struct Timing {
-  std::vector<double> ours, assimp, build;
+  std::vector<double> ours, assimp, build, ray_ns;
   size_t bvh_bytes = 0;
   size_t mesh_bytes = 0;
 };
@@ -111,6 +113,14 @@ int main(int argc, char** argv) {
   app.add_option("--levels", levels, "Icosphere subdivision levels (20 * 4^level triangles)");
   app.add_option("--runs", runs, "Alternating runs per reader and level")->check(CLI::Range(1, 50));
   app.add_option("--dir", dir, "Scratch folder for the generated PLY files (removed at the end)");
+  int size = 512;
+  int threads = 2;
+  std::string summary;
+  app.add_option("--size", size, "Image width and height for the primary rays")
+      ->check(CLI::Range(16, 4096));
+  app.add_option("--threads", threads, "Render threads for the primary rays")
+      ->check(CLI::Range(1, 256));
+  app.add_option("--summary", summary, "Write the medians, one row per mesh, to this CSV file");
   app.add_flag("--no-assimp", no_assimp,
                "Time tilecast's reader only, so that the peak RSS printed is its own");
   CLI11_PARSE(app, argc, argv);
@@ -152,6 +162,7 @@ int main(int argc, char** argv) {
         instance.mesh = 0;
         instance.material = 0;
         desc.mesh_instances.push_back(instance);
+        desc.camera.eye = {0.0, 0.0, 2.6};  // The sphere of radius ~1 fills most of the view.
         const auto build_start = Clock::now();
         auto scene = tilecast::BuildRenderScene(desc);
         const double build_seconds = Seconds(build_start);
@@ -162,6 +173,25 @@ int main(int argc, char** argv) {
         row.timing.build.push_back(build_seconds);
         row.timing.bvh_bytes = size_t((*scene)->bvh_bytes());
         std::printf("%d,%zu,%d,bvh_build,%.6f\n", level, row.triangles, run, build_seconds);
+        tilecast::RenderSettings settings;
+        settings.width = size;
+        settings.height = size;
+        settings.spp = 1;
+        settings.max_depth = 0;
+        tilecast::FrameOptions options;
+        options.threads = threads;
+        std::vector<double> frames;
+        for (int frame = 0; frame < 3; ++frame) {
+          auto rendered = tilecast::RenderFrame(**scene, settings, options);
+          if (!rendered.ok()) {
+            std::cerr << "error: " << rendered.status() << "\n";
+            return 1;
+          }
+          frames.push_back(rendered->seconds / double(rendered->stats.primary_rays) * 1e9);
+        }
+        row.timing.ray_ns.push_back(Median(frames));
+        std::printf("%d,%zu,%d,primary_ns_per_ray,%.3f\n", level, row.triangles, run,
+                    row.timing.ray_ns.back());
       }
       if (with_assimp) {
         const auto start = Clock::now();
@@ -187,8 +217,15 @@ int main(int argc, char** argv) {
   getrusage(RUSAGE_SELF, &usage);
   std::printf(
       "\n| triangles | tilecast import s | M tri/s | assimp import s | M tri/s | speed-up | "
-      "mesh B/tri | BVH build s | ns/tri | BVH B/tri "
-      "|\n|---|---|---|---|---|---|---|---|---|---|\n");
+      "mesh B/tri | BVH build s | ns/tri | BVH B/tri | primary ray ns (%d threads) |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|\n",
+      threads);
+  std::FILE* csv = summary.empty() ? nullptr : std::fopen(summary.c_str(), "w");
+  if (csv != nullptr) {
+    std::fprintf(csv,
+                 "triangles,import_s,assimp_import_s,bvh_build_s,bvh_bytes,mesh_bytes,"
+                 "primary_ns_per_ray,threads,size\n");
+  }
   for (const Row& row : rows) {
     const double ours = Median(row.timing.ours);
     const double build = Median(row.timing.build);
@@ -201,10 +238,17 @@ int main(int argc, char** argv) {
                     theirs / ours);
       assimp_cells = cells;
     }
-    std::printf("| %zu | %.4f | %.1f | %s | %.1f | %.3f | %.0f | %.1f |\n", row.triangles, ours,
-                tri / ours / 1e6, assimp_cells.c_str(), double(row.timing.mesh_bytes) / tri, build,
-                build / tri * 1e9, double(row.timing.bvh_bytes) / tri);
+    const double ray_ns = Median(row.timing.ray_ns);
+    std::printf("| %zu | %.4f | %.1f | %s | %.1f | %.3f | %.0f | %.1f | %.1f |\n", row.triangles,
+                ours, tri / ours / 1e6, assimp_cells.c_str(), double(row.timing.mesh_bytes) / tri,
+                build, build / tri * 1e9, double(row.timing.bvh_bytes) / tri, ray_ns);
+    if (csv != nullptr) {
+      std::fprintf(csv, "%zu,%.6f,%.6f,%.6f,%zu,%zu,%.3f,%d,%d\n", row.triangles, ours,
+                   row.timing.assimp.empty() ? -1.0 : Median(row.timing.assimp), build,
+                   row.timing.bvh_bytes, row.timing.mesh_bytes, ray_ns, threads, size);
+    }
   }
+  if (csv != nullptr) std::fclose(csv);
   // With --no-assimp and one level: the generator's mesh, the file, the mesh read and the BVH.
   std::printf("\npeak RSS of this process: %.0f MiB\n", double(usage.ru_maxrss) / 1024.0);
   return 0;
