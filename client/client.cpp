@@ -229,9 +229,12 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
     }
   }
   if (!request.width || !request.height || (!preset && (!request.spp || !request.max_depth))) {
-    absl::StatusOr<SceneDesc> desc = LoadSceneFile(request.scene);
-    if (!desc.ok()) return desc.status();
-    defaults = desc->defaults;
+    // The whole scene is checked, its mesh files found but not imported: a 5 M-triangle mesh
+    // is read once, by the worker, not also here (docs/scene-format.md, "Where scenes are
+    // checked").
+    absl::StatusOr<RenderDefaults> checked = CheckSceneFile(request.scene);
+    if (!checked.ok()) return checked.status();
+    defaults = *checked;
   } else if (!request.filter) {
     // Every other value was given, but the scene's filter is still needed: read only the
     // scene's defaults, without importing its meshes (a job-per-second client, like the

@@ -5,7 +5,8 @@
 // depth 0, no lights: one closest hit per pixel). The meshes are displaced icospheres generated
 // here, 20 * 4^level triangles (level 9: 5,242,880, the large mesh of issue 8), filling most of
 // the view. Runs alternate between the two readers; medians are printed as CSV lines, a
-// Markdown table and, with --summary, a CSV of one row per mesh for bench/core/plot_mesh_scaling.py.
+// Markdown table and, with --summary, a CSV of one row per mesh for
+// bench/core/plot_mesh_scaling.py.
 #include "worker/scene/mesh_import.h"
 
 #include <assimp/postprocess.h>

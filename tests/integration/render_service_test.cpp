@@ -660,6 +660,41 @@ TEST(Cli, SubmitWritesTheImageAndRenderMatchesTheCore) {
   EXPECT_EQ(RunCli({"--help"}, cluster.dir() / "e.log"), 0);
 }
 
+// The CLI checks a scene without importing its meshes (docs/scene-format.md, "Where scenes are
+// checked"): a mesh file that exists but cannot be read reaches the worker, whose message fails
+// the job and is what the user reads; a missing one is still refused before any upload.
+TEST(Cli, AMeshFileThatCannotBeReadFailsTheJobWithTheWorkersMessage) {
+  const fs::path dir = fs::path(::testing::TempDir()) / absl::StrCat("tilecast-broken-", getpid());
+  fs::create_directories(dir);
+  std::ofstream(dir / "broken.obj") << "this is not an OBJ file\n";
+  std::ofstream(dir / "scene.json")
+      << R"({"camera": {"eye": [0, 0, 5], "look_at": [0, 0, 0]}, "image": {"width": 32, )"
+      << R"("height": 24}, "materials": {"white": {"diffuse": 0.8}}, )"
+      << R"("objects": [{"type": "mesh", "file": "broken.obj", "material": "white"}]})";
+  const auto read_log = [](const fs::path& log) {
+    std::ifstream in(log);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  EXPECT_EQ(RunCli({"render", (dir / "scene.json").string(), "-o", (dir / "out.png").string(),
+                    "--threads", "1"},
+                   dir / "broken.log"),
+            1);
+  const std::string broken = read_log(dir / "broken.log");
+  EXPECT_NE(broken.find("FAILED: worker w-1: mesh \"broken.obj\": cannot be read: "),
+            std::string::npos)
+      << broken;
+  EXPECT_FALSE(fs::exists(dir / "out.png"));
+
+  fs::remove(dir / "broken.obj");
+  EXPECT_EQ(RunCli({"render", (dir / "scene.json").string(), "-o", (dir / "out.png").string()},
+                   dir / "missing.log"),
+            1);
+  const std::string missing = read_log(dir / "missing.log");
+  EXPECT_NE(missing.find("mesh \"broken.obj\": file not found"), std::string::npos) << missing;
+  EXPECT_EQ(missing.find("job-"), std::string::npos) << "no job was submitted: " << missing;
+  fs::remove_all(dir);
+}
+
 // `tilecast workers`: one line per worker and the coordinator's stats line of
 // docs/operations.md, with the counts of what this cluster did.
 TEST(Cli, WorkersPrintsEachWorkerAndTheCoordinatorStats) {

@@ -609,6 +609,45 @@ TEST(SceneValidation, UnparsableMeshFileNamesTheFile) {
                        "mesh \"broken.ply\": "));
 }
 
+// CheckSceneFile (what a client runs before uploading) checks what LoadSceneFile checks except a
+// mesh file's contents: the same messages for fields and for files not found, and no import.
+TEST(SceneValidation, CheckSceneFileFindsMeshFilesButLeavesTheirContentsToTheLoader) {
+  TempDir dir;
+  dir.Write("broken.obj", "this is not an OBJ file\n");
+  json scene = MinimalScene();
+  scene["image"] = {{"width", 40}, {"height", 30}};
+  // Without `material`: whether the file has materials of its own is only known by reading it.
+  scene["objects"] = {json{{"type", "mesh"}, {"file", "broken.obj"}}};
+  const std::filesystem::path scene_file = dir.Write("scene.json", scene.dump());
+  EXPECT_TRUE(HasError(LoadSceneFile(scene_file).status(), absl::StatusCode::kInvalidArgument,
+                       "mesh \"broken.obj\": cannot be read"));
+  const absl::StatusOr<RenderDefaults> checked = CheckSceneFile(scene_file);
+  ASSERT_TRUE(checked.ok()) << checked.status();
+  EXPECT_EQ(checked->width, 40);
+  EXPECT_EQ(checked->height, 30);
+
+  const auto same_error = [&](const json& bad, absl::StatusCode code, const std::string& prefix) {
+    const std::filesystem::path file = dir.Write("bad.json", bad.dump());
+    const absl::Status loaded = LoadSceneFile(file).status();
+    const absl::Status found = CheckSceneFile(file).status();
+    EXPECT_TRUE(HasError(found, code, prefix)) << bad.dump();
+    EXPECT_EQ(found, loaded) << bad.dump();
+  };
+  json missing = scene;
+  missing["objects"][0]["file"] = "meshes/none.obj";
+  same_error(missing, absl::StatusCode::kNotFound, "mesh \"meshes/none.obj\": file not found");
+  json outside = scene;
+  outside["objects"][0]["file"] = "../outside.obj";
+  same_error(outside, absl::StatusCode::kInvalidArgument, "objects[0].file");
+  json bad_field = scene;
+  bad_field["objects"].insert(bad_field["objects"].begin(), Sphere({0, 0, 0}, -1.0));
+  same_error(bad_field, absl::StatusCode::kInvalidArgument, "objects[0].radius");
+  json bad_crease = scene;
+  bad_crease["objects"][0]["normals"] = "smooth";
+  bad_crease["objects"][0]["crease_angle_deg"] = 270;
+  same_error(bad_crease, absl::StatusCode::kInvalidArgument, "objects[0].crease_angle_deg");
+}
+
 // An MTL's Kd is the same reflectance as `diffuse`: above 1 is refused, naming file and material.
 TEST(SceneValidation, MtlDiffuseAboveOneIsRefused) {
   TempDir dir;

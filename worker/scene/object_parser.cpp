@@ -262,12 +262,25 @@ absl::StatusOr<uint32_t> ObjectParser::LoadMeshFile(const ObjectReader& object,
   size_t file_index = files_.size();
   if (const auto it = file_by_path_.find(resolved); it != file_by_path_.end()) {
     file_index = it->second;
+  } else if (mesh_files_ == MeshFiles::kFindOnly) {
+    ImportedMesh unread;
+    unread.mesh = std::make_shared<MeshData>();
+    unread.mesh->name = mesh_name;
+    // Not known without reading the file: an object without `material` is left to the loader.
+    unread.has_own_materials = true;
+    files_.push_back(FileEntry{.imported = std::move(unread)});
+    file_by_path_.emplace(resolved, file_index);
   } else {
     SCENE_ASSIGN_OR_RETURN(ImportedMesh imported, ImportMeshFile(resolved, mesh_name, root_));
     files_.push_back(FileEntry{.imported = std::move(imported)});
     file_by_path_.emplace(resolved, file_index);
   }
   const std::shared_ptr<MeshData>& imported = files_[file_index].imported.mesh;
+  if (mesh_files_ == MeshFiles::kFindOnly) {
+    const uint32_t index = static_cast<uint32_t>(meshes_.size());
+    meshes_.push_back(MeshEntry{.mesh = imported, .file = file_index});
+    return index;
+  }
   const bool file_has_normals = !imported->normals.empty();
 
   using Mode = NormalsChoice::Mode;

@@ -196,7 +196,8 @@ absl::Status ParseLights(const Json& value, SceneDesc* scene) {
   return absl::OkStatus();
 }
 
-absl::StatusOr<SceneDesc> ParseSceneJson(const Json& root, const std::filesystem::path& base_dir) {
+absl::StatusOr<SceneDesc> ParseSceneJson(const Json& root, const std::filesystem::path& base_dir,
+                                         scene_internal::MeshFiles mesh_files) {
   SCENE_ASSIGN_OR_RETURN(
       const ObjectReader reader,
       ObjectReader::Open(root, "",
@@ -223,7 +224,7 @@ absl::StatusOr<SceneDesc> ParseSceneJson(const Json& root, const std::filesystem
     SCENE_RETURN_IF_ERROR(ParseLights(*lights, &scene));
   }
   if (const Json* objects = reader.Find("objects")) {
-    scene_internal::ObjectParser object_parser(base_dir, material_index, &scene);
+    scene_internal::ObjectParser object_parser(base_dir, material_index, &scene, mesh_files);
     SCENE_RETURN_IF_ERROR(
         object_parser.ParseObjectList(*objects, "objects", glm::dmat4(1.0), /*depth=*/0));
     object_parser.Finish();
@@ -242,7 +243,7 @@ absl::StatusOr<SceneDesc> ParseScene(const std::string& json_text,
   // get a Status.
   try {
     SCENE_ASSIGN_OR_RETURN(const Json root, scene_internal::ParseJsonText(json_text));
-    return ParseSceneJson(root, base_dir);
+    return ParseSceneJson(root, base_dir, scene_internal::MeshFiles::kImport);
   } catch (const std::bad_alloc&) {
     return absl::ResourceExhaustedError("scene: out of memory while loading");
   } catch (const nlohmann::json::exception& exception) {
@@ -262,6 +263,27 @@ absl::StatusOr<SceneDesc> LoadSceneFile(const std::filesystem::path& scene_path)
     return ParseScene(text, absolute.parent_path());
   } catch (const std::bad_alloc&) {
     return absl::ResourceExhaustedError("scene: out of memory while loading");
+  } catch (const std::exception& exception) {
+    return absl::InternalError(absl::StrCat("scene: unexpected error: ", exception.what()));
+  }
+}
+
+absl::StatusOr<RenderDefaults> CheckSceneFile(const std::filesystem::path& scene_path) {
+  try {
+    SCENE_ASSIGN_OR_RETURN(const std::string text,
+                           scene_internal::ReadWholeFile(scene_path, "scene file"));
+    std::error_code error;
+    std::filesystem::path absolute = std::filesystem::absolute(scene_path, error);
+    if (error) absolute = scene_path;
+    SCENE_ASSIGN_OR_RETURN(const Json root, scene_internal::ParseJsonText(text));
+    SCENE_ASSIGN_OR_RETURN(
+        const SceneDesc scene,
+        ParseSceneJson(root, absolute.parent_path(), scene_internal::MeshFiles::kFindOnly));
+    return scene.defaults;
+  } catch (const std::bad_alloc&) {
+    return absl::ResourceExhaustedError("scene: out of memory while loading");
+  } catch (const nlohmann::json::exception& exception) {
+    return absl::InvalidArgumentError(absl::StrCat("scene: invalid JSON: ", exception.what()));
   } catch (const std::exception& exception) {
     return absl::InternalError(absl::StrCat("scene: unexpected error: ", exception.what()));
   }

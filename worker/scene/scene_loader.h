@@ -16,6 +16,14 @@ namespace tilecast {
 // Errors: NOT_FOUND for a missing scene or mesh file, INVALID_ARGUMENT for anything malformed.
 absl::StatusOr<SceneDesc> LoadSceneFile(const std::filesystem::path& scene_path);
 
+// Every field of the scene checked as LoadSceneFile checks it, and every mesh file found inside
+// the scene's folder, but no mesh imported: what a client checks before uploading, in time that
+// does not grow with the meshes. Their contents (and what depends on them: whether an object
+// without `material` may use the file's own, whether `"normals": "file"` has any) are checked
+// by whoever loads the scene, a worker, whose error fails the job naming the file. Returns the
+// scene's defaults. Errors as LoadSceneFile's.
+absl::StatusOr<RenderDefaults> CheckSceneFile(const std::filesystem::path& scene_path);
+
 // Only the scene's "image" and "render" objects (the defaults a client fills a job's settings
 // from), validated as LoadSceneFile does; nothing else is read and no mesh is imported.
 absl::StatusOr<RenderDefaults> LoadSceneDefaults(const std::filesystem::path& scene_path);

@@ -42,12 +42,21 @@ absl::StatusOr<LightDesc> ParseLight(const Json& value, const std::string& path)
 // Walks "objects" (spheres, meshes, groups), placing spheres in world space and meshes as
 // instances; each mesh file is imported once, and shared by all its instances that ask for the
 // same normals.
+// kImport reads every mesh file; kFindOnly checks that each is found inside the scene's folder
+// and is a regular file, and leaves its contents (and what depends on them: whether it has
+// materials or normals of its own) to whoever loads the scene; its meshes come out empty.
+enum class MeshFiles { kImport, kFindOnly };
+
 class ObjectParser {
  public:
   // `materials` maps the scene's own material names to indices in scene->materials.
   ObjectParser(const std::filesystem::path& base_dir,
-               const std::map<std::string, uint32_t>& materials, SceneDesc* scene)
-      : root_(CanonicalRoot(base_dir)), materials_(materials), scene_(scene) {}
+               const std::map<std::string, uint32_t>& materials, SceneDesc* scene,
+               MeshFiles mesh_files = MeshFiles::kImport)
+      : root_(CanonicalRoot(base_dir)),
+        materials_(materials),
+        scene_(scene),
+        mesh_files_(mesh_files) {}
 
   absl::Status ParseObjectList(const Json& objects, const std::string& path,
                                const glm::dmat4& parent_to_world, int depth);
@@ -96,6 +105,7 @@ class ObjectParser {
   std::filesystem::path root_;
   const std::map<std::string, uint32_t>& materials_;
   SceneDesc* scene_;
+  MeshFiles mesh_files_;
   std::vector<MeshEntry> meshes_;  // Same indices as scene_->meshes will have.
   std::vector<FileEntry> files_;
   std::map<std::filesystem::path, size_t> file_by_path_;  // Canonical path -> files_ index.
