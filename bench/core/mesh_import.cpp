@@ -122,9 +122,16 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "Render threads for the primary rays")
       ->check(CLI::Range(1, 256));
   app.add_option("--summary", summary, "Write the medians, one row per mesh, to this CSV file");
+  std::string write_only;
+  app.add_option("--write", write_only,
+                 "Only write the mesh of the first --levels entry to this PLY file, and exit");
   app.add_flag("--no-assimp", no_assimp,
                "Time tilecast's reader only, so that the peak RSS printed is its own");
   CLI11_PARSE(app, argc, argv);
+  if (!write_only.empty()) {
+    WriteBinaryPly(DisplacedIcosphere(levels.at(0)), write_only);
+    return 0;
+  }
   std::filesystem::create_directories(dir);
 
   std::printf("level,triangles,run,reader,seconds\n");
