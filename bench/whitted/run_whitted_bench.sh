@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# Issue 8's Whitted rows, side by side: `tilecast render` of whitted_spheres.json (5 spheres with a
+# mirror and a glass one, a floor, 2 point lights, depth 8, 1024x1024, 1 ray per pixel) against
+# POV-Ray 3.7 (Debian's `povray`) tracing whitted_spheres.pov, the same scene in its conventions,
+# with anti-aliasing off (-A) and hard shadows, at 1 and 2 threads, alternating REPS times.
+# Compares tilecast's job render time with POV-Ray's "Trace Time" (neither counts its parsing or
+# process start), and writes both images side by side to OUT_PNG when given.
+#   bench/whitted/run_whitted_bench.sh [BUILD_DIR] [REPS] [OUT_PNG]
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+build=${1:-$here/../../build}
+reps=${2:-3}
+picture=${3:-}
+command -v povray >/dev/null || { echo "povray not found: apt-get install povray" >&2; exit 1; }
+tmp=$(mktemp -d /tmp/tilecast-whitted-XXXXXX)
+trap 'rm -rf "$tmp"' EXIT
+median() { sort -g | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
+echo "threads,run,program,seconds,rays"
+rows=()
+for threads in 1 2; do
+  : >"$tmp/ours"; : >"$tmp/theirs"
+  for ((r = 0; r < reps; ++r)); do
+    line=$("$build/client/tilecast" render "$here/whitted_spheres.json" -o "$tmp/tilecast.png" \
+      --threads "$threads" 2>&1 | tail -1)
+    s=$(echo "$line" | sed -n 's/.*(render \([0-9.]*\) s).*/\1/p')
+    rays=$(echo "$line" | sed -n 's/.* \([0-9.]*\) Mrays,.*/\1/p')
+    echo "$s" >>"$tmp/ours"; echo "$threads,$r,tilecast,$s,${rays}e6"
+    povray +I"$here/whitted_spheres.pov" +O"$tmp/povray.png" +W1024 +H1024 -A +Q9 +WT"$threads" \
+      -D +FN >"$tmp/pov.log" 2>&1
+    s=$(sed -n 's/.*Trace Time:.*(\([0-9.]*\) seconds).*/\1/p' "$tmp/pov.log")
+    rays=$(awk '/^Rays:/ {r = $2} /^Shadow Ray Tests:/ {s = $4} END {print r + s}' "$tmp/pov.log")
+    echo "$s" >>"$tmp/theirs"; echo "$threads,$r,povray,$s,$rays"
+  done
+  o=$(median <"$tmp/ours"); t=$(median <"$tmp/theirs")
+  rows+=("$(awk -v n="$threads" -v o="$o" -v t="$t" \
+    'BEGIN {printf "| %d | %.3f | %.3f | %.2f | **%.2f** |", n, o, t, o / t, t / o}')")
+done
+echo
+echo "| threads | tilecast render s | POV-Ray trace s | tilecast / POV-Ray time | speed-up (goal >= 3) |"
+echo "|---|---|---|---|---|"
+printf '%s\n' "${rows[@]}"
+grep -E "^(Rays|Shadow Ray Tests|Reflected Rays|Refracted Rays):" "$tmp/pov.log" | sed 's/^/povray: /'
+if [[ -n $picture ]]; then
+  "${PYTHON:-/usr/bin/python3}" - "$tmp/povray.png" "$tmp/tilecast.png" "$picture" <<'PY'
+import sys
+import matplotlib.image as image
+import numpy as np
+a, b = (image.imread(p)[:, :, :3] for p in sys.argv[1:3])
+side = np.concatenate([a, b], axis=1)[::2, ::2]  # Half size: 1024x512.
+image.imsave(sys.argv[3], side)
+PY
+fi
