@@ -130,11 +130,9 @@ absl::StatusOr<Header> ParseHeader(std::string_view bytes, absl::string_view sub
       format_seen = true;
     } else if (words[0] == "element") {
       uint64_t count = 0;
-      if (words.size() != 3 ||
-          std::from_chars(words[2].data(), words[2].data() + words[2].size(), count).ec !=
-              std::errc() ||
-          std::from_chars(words[2].data(), words[2].data() + words[2].size(), count).ptr !=
-              words[2].data() + words[2].size()) {
+      const char* count_end = words.size() == 3 ? words[2].data() + words[2].size() : nullptr;
+      if (count_end == nullptr || std::from_chars(words[2].data(), count_end, count) !=
+                                      std::from_chars_result{count_end, std::errc()}) {
         return error(line_number, "expected \"element <name> <count>\"");
       }
       Element& element = header.elements.emplace_back();

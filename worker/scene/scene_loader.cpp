@@ -235,58 +235,55 @@ absl::StatusOr<SceneDesc> ParseSceneJson(const Json& root, const std::filesystem
   return scene;
 }
 
+// The text of a scene whose mesh paths resolve relative to `base_dir`. The boundary for
+// exceptions: nlohmann, assimp and the standard library may throw, callers get a Status.
+absl::StatusOr<SceneDesc> ParseSceneText(const std::string& json_text,
+                                         const std::filesystem::path& base_dir,
+                                         scene_internal::MeshFiles mesh_files) {
+  try {
+    SCENE_ASSIGN_OR_RETURN(const Json root, scene_internal::ParseJsonText(json_text));
+    return ParseSceneJson(root, base_dir, mesh_files);
+  } catch (const std::bad_alloc&) {
+    return absl::ResourceExhaustedError("scene: out of memory while loading");
+  } catch (const nlohmann::json::exception& exception) {
+    return absl::InvalidArgumentError(absl::StrCat("scene: invalid JSON: ", exception.what()));
+  } catch (const std::exception& exception) {
+    return absl::InternalError(absl::StrCat("scene: unexpected error: ", exception.what()));
+  }
+}
+
+// The scene file at `scene_path`, its mesh paths relative to the file's folder.
+absl::StatusOr<SceneDesc> ParseSceneFile(const std::filesystem::path& scene_path,
+                                         scene_internal::MeshFiles mesh_files) {
+  try {
+    SCENE_ASSIGN_OR_RETURN(const std::string text,
+                           scene_internal::ReadWholeFile(scene_path, "scene file"));
+    std::error_code error;
+    std::filesystem::path absolute = std::filesystem::absolute(scene_path, error);
+    if (error) absolute = scene_path;
+    return ParseSceneText(text, absolute.parent_path(), mesh_files);
+  } catch (const std::bad_alloc&) {
+    return absl::ResourceExhaustedError("scene: out of memory while loading");
+  } catch (const std::exception& exception) {
+    return absl::InternalError(absl::StrCat("scene: unexpected error: ", exception.what()));
+  }
+}
+
 }  // namespace
 
 absl::StatusOr<SceneDesc> ParseScene(const std::string& json_text,
                                      const std::filesystem::path& base_dir) {
-  // The boundary for exceptions: nlohmann, assimp and the standard library may throw, callers
-  // get a Status.
-  try {
-    SCENE_ASSIGN_OR_RETURN(const Json root, scene_internal::ParseJsonText(json_text));
-    return ParseSceneJson(root, base_dir, scene_internal::MeshFiles::kImport);
-  } catch (const std::bad_alloc&) {
-    return absl::ResourceExhaustedError("scene: out of memory while loading");
-  } catch (const nlohmann::json::exception& exception) {
-    return absl::InvalidArgumentError(absl::StrCat("scene: invalid JSON: ", exception.what()));
-  } catch (const std::exception& exception) {
-    return absl::InternalError(absl::StrCat("scene: unexpected error: ", exception.what()));
-  }
+  return ParseSceneText(json_text, base_dir, scene_internal::MeshFiles::kImport);
 }
 
 absl::StatusOr<SceneDesc> LoadSceneFile(const std::filesystem::path& scene_path) {
-  try {
-    SCENE_ASSIGN_OR_RETURN(const std::string text,
-                           scene_internal::ReadWholeFile(scene_path, "scene file"));
-    std::error_code error;
-    std::filesystem::path absolute = std::filesystem::absolute(scene_path, error);
-    if (error) absolute = scene_path;
-    return ParseScene(text, absolute.parent_path());
-  } catch (const std::bad_alloc&) {
-    return absl::ResourceExhaustedError("scene: out of memory while loading");
-  } catch (const std::exception& exception) {
-    return absl::InternalError(absl::StrCat("scene: unexpected error: ", exception.what()));
-  }
+  return ParseSceneFile(scene_path, scene_internal::MeshFiles::kImport);
 }
 
 absl::StatusOr<RenderDefaults> CheckSceneFile(const std::filesystem::path& scene_path) {
-  try {
-    SCENE_ASSIGN_OR_RETURN(const std::string text,
-                           scene_internal::ReadWholeFile(scene_path, "scene file"));
-    std::error_code error;
-    std::filesystem::path absolute = std::filesystem::absolute(scene_path, error);
-    if (error) absolute = scene_path;
-    SCENE_ASSIGN_OR_RETURN(const Json root, scene_internal::ParseJsonText(text));
-    SCENE_ASSIGN_OR_RETURN(
-        const SceneDesc scene,
-        ParseSceneJson(root, absolute.parent_path(), scene_internal::MeshFiles::kFindOnly));
-    return scene.defaults;
-  } catch (const std::bad_alloc&) {
-    return absl::ResourceExhaustedError("scene: out of memory while loading");
-  } catch (const nlohmann::json::exception& exception) {
-    return absl::InvalidArgumentError(absl::StrCat("scene: invalid JSON: ", exception.what()));
-  } catch (const std::exception& exception) {
-    return absl::InternalError(absl::StrCat("scene: unexpected error: ", exception.what()));
-  }
+  SCENE_ASSIGN_OR_RETURN(const SceneDesc scene,
+                         ParseSceneFile(scene_path, scene_internal::MeshFiles::kFindOnly));
+  return scene.defaults;
 }
 
 absl::StatusOr<RenderDefaults> LoadSceneDefaults(const std::filesystem::path& scene_path) {
