@@ -121,9 +121,15 @@ void AddJobFlags(CLI::App* cmd, SubmitArgs* a) {
   cmd->add_option("--light-samples", a->request.light_samples,
                   "Area-light samples per shading point (default: each light's own)")
       ->check(CLI::Range(1, kMaxLightSamples));
+  cmd->add_option("--min-ray-weight", a->request.min_ray_weight,
+                  "Adaptive depth: reflection and refraction rays weighing less than this in "
+                  "their pixel are not traced (0: every ray to --max-depth; default: the "
+                  "preset's, else 0)")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--quality", a->request.quality,
                   "Quality preset: draft, preview or final (docs/quality-presets.md); it sets "
-                  "--spp, --max-depth and --light-samples unless they are given")
+                  "--spp, --max-depth, --light-samples and --min-ray-weight unless they are "
+                  "given")
       ->check([](const std::string& name) -> std::string {
         absl::StatusOr<QualityPreset> preset = FindQualityPreset(name);
         return preset.ok() ? "" : std::string(preset.status().message());

@@ -275,6 +275,7 @@ absl::StatusOr<Submitted> Submit(const CallOptions& call, const JobRequest& requ
     settings->set_max_depth(request.max_depth.value_or(defaults.max_depth));
   }
   if (request.light_samples) settings->set_light_samples(*request.light_samples);
+  if (request.min_ray_weight) settings->set_min_ray_weight(*request.min_ray_weight);
   // Left out for the box, so such a job's request is what it was before filters existed.
   if (!(*filter == PixelFilter{})) *settings->mutable_filter() = wire::ToProto(*filter);
   submit.set_quality(request.quality);

@@ -28,7 +28,8 @@ struct JobRequest {
   std::filesystem::path scene;
   // Unset: the quality preset's value if `quality` is set, else the scene's default.
   std::optional<int> width, height, spp, max_depth, light_samples;
-  std::string quality;  // Preset name (draft, preview, final) or empty.
+  std::optional<float> min_ray_weight;  // Unset: the preset's value if `quality` is set, else 0.
+  std::string quality;                  // Preset name (draft, preview, final) or empty.
   // Pixel filter. Unset filter: the scene's "render.filter" (the box when it has none); set, it
   // replaces the scene's filter whole. The parameters override those of the filter in effect
   // and must belong to its type (sigma: gaussian; b, c: mitchell).

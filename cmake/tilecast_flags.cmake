@@ -11,8 +11,11 @@ add_library(tilecast::warnings ALIAS tilecast_warnings)
 add_library(tilecast_opt INTERFACE)
 # The renderer must stay IEEE-exact: no -ffast-math, which would break the error-bounded ray
 # offsets and the bit-identical images across tile sizes.
-target_compile_options(tilecast_opt INTERFACE $<$<NOT:$<CONFIG:Debug>>:-O2> -march=x86-64-v2 -ffp-contract=off)
+target_compile_options(tilecast_opt INTERFACE $<$<NOT:$<CONFIG:Debug>>:-O2> -march=x86-64-v2 -ffp-contract=off
+  -fno-math-errno)
 # -ffp-contract=off: no fused multiply-add, so every build and machine gives the same bits.
+# -fno-math-errno: std::sqrt becomes one sqrtss with no errno branch and call; it changes no value
+# (nothing in tilecast reads errno after maths).
 add_library(tilecast::opt ALIAS tilecast_opt)
 # RelWithDebInfo (the default of deploy/build.sh) keeps line tables, not full debug information:
 # backtraces, perf and sanitizer reports still name functions, files and lines, and the CI build on

@@ -184,6 +184,7 @@ absl::Status Coordinator::Impl::ValidateSubmit(const v1::SubmitJobRequest& reque
     if (s.spp() == 0) s.set_spp(preset->spp);
     if (!s.has_max_depth()) s.set_max_depth(preset->max_depth);
     if (s.light_samples() == 0) s.set_light_samples(preset->light_samples);
+    if (!s.has_min_ray_weight()) s.set_min_ray_weight(preset->min_ray_weight);
   }
   if (s.width() < 1) return absl::InvalidArgumentError("settings.width: must be >= 1");
   if (s.height() < 1) return absl::InvalidArgumentError("settings.height: must be >= 1");

@@ -1,6 +1,6 @@
 // Named quality presets: the RenderSettings knobs that trade speed for accuracy (samples per
-// pixel, bounce depth, area-light samples), chosen from the measured Pareto front in
-// bench/results/accuracy.md (docs/quality-presets.md explains the choice).
+// pixel, bounce depth, area-light samples, the ray-weight cut-off), chosen from the measured Pareto
+// front in bench/results/accuracy.md (docs/quality-presets.md explains the choice).
 #pragma once
 
 #include <span>
@@ -16,7 +16,8 @@ struct QualityPreset {
   std::string_view name;
   int spp;
   int max_depth;
-  int light_samples;  // Per shading point for area lights (RenderSettings::light_samples).
+  int light_samples;     // Per shading point for area lights (RenderSettings::light_samples).
+  float min_ray_weight;  // Adaptive tree depth (RenderSettings::min_ray_weight).
 };
 
 // All presets, fastest first.
@@ -25,8 +26,8 @@ std::span<const QualityPreset> QualityPresets();
 // The preset called `name`; INVALID_ARGUMENT naming the field and the valid names otherwise.
 absl::StatusOr<QualityPreset> FindQualityPreset(std::string_view name);
 
-// Sets settings->spp, max_depth and light_samples from the preset called `name`; leaves the
-// other fields (size, seed) alone. Same errors as FindQualityPreset.
+// Sets settings->spp, max_depth, light_samples and min_ray_weight from the preset called `name`;
+// leaves the other fields (size, seed) alone. Same errors as FindQualityPreset.
 absl::Status ApplyQualityPreset(std::string_view name, RenderSettings* settings);
 
 }  // namespace tilecast

@@ -28,6 +28,11 @@ absl::Status ValidateRenderSettings(const RenderSettings& settings) {
     return absl::InvalidArgumentError(absl::StrCat(
         "light_samples: must be in [0, ", kMaxLightSamples, "], got ", settings.light_samples));
   }
+  // Written so that NaN fails too.
+  if (!(settings.min_ray_weight >= 0.0f && settings.min_ray_weight <= 1.0f)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("min_ray_weight: must be in [0, 1], got ", settings.min_ray_weight));
+  }
   if (settings.filter_estimator != FilterEstimator::kSplat &&
       settings.filter_estimator != FilterEstimator::kImportanceSampling) {
     return absl::InvalidArgumentError("filter_estimator: must be splat or importance sampling");

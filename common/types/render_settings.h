@@ -39,7 +39,11 @@ struct RenderSettings {
   int spp = 4;            // Camera samples per pixel, stratified; 1 samples the pixel centre.
   int max_depth = 5;      // Maximum number of reflection/refraction bounces (0: primary rays only).
   int light_samples = 0;  // Area-light samples per shading point; 0 uses each light's own.
-  uint32_t seed = 0;      // Mixed into every per-pixel random sequence.
+  // Adaptive tree depth: a reflection or refraction ray whose weight in its pixel (the product of
+  // the reflection and transmission factors along its path) is below this in every channel is
+  // not traced (POV-Ray's adc_bailout, 1/255 there). 0 traces every ray to max_depth. In [0, 1].
+  float min_ray_weight = 0.0f;
+  uint32_t seed = 0;  // Mixed into every per-pixel random sequence.
   // How camera samples weigh in the pixels around them; the default one-pixel box is the plain
   // average of a pixel's own samples. With spp 1 each pixel's one sample is at its centre (a
   // wider filter then blends those of its neighbours).

@@ -185,6 +185,8 @@ v1::RenderSettings ToProto(const RenderSettings& settings) {
   out.set_max_depth(settings.max_depth);
   out.set_light_samples(settings.light_samples);
   out.set_seed(settings.seed);
+  // Left out when off, so such a job's settings are what they were before the knob existed.
+  if (settings.min_ray_weight != 0.0f) out.set_min_ray_weight(settings.min_ray_weight);
   *out.mutable_filter() = ToProto(settings.filter);
   return out;
 }
@@ -197,6 +199,7 @@ RenderSettings FromProto(const v1::RenderSettings& s) {
   out.max_depth = s.max_depth();
   out.light_samples = s.light_samples();
   out.seed = s.seed();
+  out.min_ray_weight = s.min_ray_weight();  // 0 when absent.
   if (s.has_filter()) {
     // The coordinator checks the filter with the StatusOr FromProto before it stores a job, so a
     // bad one only reaches here from a request that was never validated; it stays the box.

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 namespace tilecast {
 namespace {
 
@@ -41,6 +43,22 @@ TEST(RenderSettingsTest, EveryLimitHoldsExactlyAtItsBound) {
     s.*c.field = c.lowest - 1;
     EXPECT_EQ(ValidateRenderSettings(s).code(), absl::StatusCode::kInvalidArgument);
   }
+}
+
+TEST(RenderSettingsTest, MinRayWeightIsAFractionAndNeverNan) {
+  RenderSettings s = Valid();
+  for (float ok : {0.0f, 1.0f / 255, 1.0f}) {
+    s.min_ray_weight = ok;
+    EXPECT_TRUE(ValidateRenderSettings(s).ok()) << ok;
+  }
+  s.min_ray_weight = std::nextafter(1.0f, 2.0f);
+  EXPECT_EQ(ValidateRenderSettings(s).message(), "min_ray_weight: must be in [0, 1], got 1");
+  s.min_ray_weight = -0.25f;
+  EXPECT_EQ(ValidateRenderSettings(s).message(), "min_ray_weight: must be in [0, 1], got -0.25");
+  s.min_ray_weight = std::nanf("");
+  const absl::Status nan = ValidateRenderSettings(s);
+  EXPECT_EQ(nan.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(nan.message(), "min_ray_weight: must be in [0, 1], got nan");
 }
 
 }  // namespace

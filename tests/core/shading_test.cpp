@@ -111,7 +111,9 @@ TEST(ShadingTest, MirrorSphereReflectsWhatIsBehindTheCamera) {
   EXPECT_EQ(image.pixel(0, 0)[2], 0.3f);
 }
 
-TEST(ShadingTest, GlassSphereAtNormalIncidenceFollowsFresnel) {
+// A glass sphere (ior 1.5) straight ahead on a red background, a green glow behind the camera:
+// at the image centre each path's colour says which way it left the glass.
+SceneDesc GlassSphereBeforeGreenGlow() {
   SceneDesc desc;
   desc.camera = LookDownMinusZ(20);
   desc.background = Rgb(1.0f, 0.0f, 0.0f);
@@ -120,7 +122,11 @@ TEST(ShadingTest, GlassSphereAtNormalIncidenceFollowsFresnel) {
   glass.ior = 1.5f;
   desc.spheres.push_back({{0, 0, -5}, 1.0, AddMaterial(desc, glass)});
   AddGlowBehindCamera(desc, Rgb(0.0f, 1.0f, 0.0f));
-  auto scene = Build(desc);
+  return desc;
+}
+
+TEST(ShadingTest, GlassSphereAtNormalIncidenceFollowsFresnel) {
+  auto scene = Build(GlassSphereBeforeGreenGlow());
   // Normal-incidence Fresnel reflectance for ior 1.5: ((1.5-1)/(1.5+1))^2 = 0.04, both ways.
   const double f = 0.04;
   {
@@ -148,6 +154,69 @@ TEST(ShadingTest, GlassSphereAtNormalIncidenceFollowsFresnel) {
     // Red: straight through, plus once reflected twice inside then out of the back.
     EXPECT_NEAR(c[0], (1 - f) * (1 - f) + (1 - f) * f * f * (1 - f), 1e-5);
   }
+}
+
+// Adaptive tree depth on the glass sphere above: at normal incidence the paths' weights are
+// known (reflection 0.04, transmission 0.96 at each face), so each cut-off removes exactly the
+// paths whose weight falls below it.
+TEST(ShadingTest, MinRayWeightDropsExactlyThePathsWeighingLessThanIt) {
+  auto scene = Build(GlassSphereBeforeGreenGlow());
+  const double f = 0.04;
+  const auto render = [&](float min_ray_weight, RenderStats* stats) {
+    RenderSettings settings = Settings(9, 9, 1, 4);
+    settings.min_ray_weight = min_ray_weight;
+    return RenderWhole(*scene, settings, stats);
+  };
+  RenderStats all_stats, cut_stats, deeper_stats;
+  const Image all = render(0.0f, &all_stats);
+  {
+    // 0.039: the front reflection (0.04) stays; the first internal reflection (0.96 * 0.04 =
+    // 0.0384) and everything after it go, so the glow's second path and the red light that
+    // took two internal reflections are gone.
+    const Image image = render(0.039f, &cut_stats);
+    const float* c = image.pixel(4, 4);
+    EXPECT_NEAR(c[1], f, 1e-5);
+    EXPECT_NEAR(c[0], (1 - f) * (1 - f), 1e-5);
+    EXPECT_LT(cut_stats.secondary_rays, all_stats.secondary_rays);
+  }
+  {
+    // 0.03: the internal reflection (0.0384) and its way out to the glow (0.0369) stay; the
+    // second internal reflection (0.0015) goes, and with it the red path reflected twice.
+    const Image image = render(0.03f, &deeper_stats);
+    const float* c = image.pixel(4, 4);
+    EXPECT_NEAR(c[1], f + (1 - f) * f * (1 - f), 1e-5);
+    EXPECT_NEAR(c[0], (1 - f) * (1 - f), 1e-5);
+    EXPECT_GT(deeper_stats.secondary_rays, cut_stats.secondary_rays);
+    EXPECT_LT(deeper_stats.secondary_rays, all_stats.secondary_rays);
+  }
+  // No cut-off: the full depth-4 answer of the test above.
+  EXPECT_NEAR(all.pixel(4, 4)[0], (1 - f) * (1 - f) + (1 - f) * f * f * (1 - f), 1e-5);
+}
+
+// A ray is cut only when all three channels of its weight are below the cut-off: a mirror that
+// reflects red strongly keeps bouncing for red's sake. Between two such mirrors the weights are
+// 0.5^k (red): 0.5, 0.25, 0.125 stay above 0.1 and 0.0625 does not, so the image is bit for bit
+// the one of max_depth 3 with no cut-off.
+TEST(ShadingTest, MinRayWeightCutsARayOnlyWhenEveryChannelIsBelowIt) {
+  SceneDesc desc;
+  desc.camera = LookDownMinusZ(20);
+  desc.camera.eye = {0, 0, -0.5};
+  desc.camera.look_at = {0, 0, -1.5};
+  desc.ambient = Rgb(0.2f);
+  MaterialDesc mirror = Diffuse(Rgb(0.3f));
+  mirror.ambient = Rgb(1.0f);
+  mirror.reflectivity = Rgb(0.5f, 0.05f, 0.05f);
+  const uint32_t m = AddMaterial(desc, mirror);
+  AddQuad(desc, {-50, -50, -3}, {100, 0, 0}, {0, 100, 0}, m);  // In front of the camera.
+  AddQuad(desc, {-50, -50, 0}, {0, 100, 0}, {100, 0, 0}, m);   // Behind it, facing it.
+  auto scene = Build(desc);
+  RenderSettings cut = Settings(5, 5, 1, 8);
+  cut.min_ray_weight = 0.1f;
+  const Image cut_image = RenderWhole(*scene, cut);
+  const Image depth3 = RenderWhole(*scene, Settings(5, 5, 1, 3));
+  const Image depth8 = RenderWhole(*scene, Settings(5, 5, 1, 8));
+  EXPECT_EQ(cut_image.rgba, depth3.rgba);
+  EXPECT_NE(cut_image.rgba, depth8.rgba);  // The cut-off did remove bounces.
 }
 
 TEST(ShadingTest, ShadowOfASphereCoversExactlyTheOccludedFloor) {

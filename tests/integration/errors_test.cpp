@@ -404,17 +404,26 @@ TEST(Quality, PresetFillsWhatTheRequestLeavesUnset) {
   EXPECT_EQ(job->settings().spp(), 16);
   EXPECT_EQ(job->settings().max_depth(), 8);
   EXPECT_EQ(job->settings().light_samples(), 16);
+  EXPECT_EQ(job->settings().min_ray_weight(), 1.0f / 1024);
 
-  // Explicit values win over the preset's.
+  // Explicit values win over the preset's, 0 for the cut-off too (present: off).
   auto explicit_spp = preset_only;
   explicit_spp.mutable_settings()->set_spp(2);
   explicit_spp.mutable_settings()->set_light_samples(3);
+  explicit_spp.mutable_settings()->set_min_ray_weight(0.0f);
   ASSERT_TRUE(Submit(stub, explicit_spp, &job_id).ok());
   job = cluster.GetJob(job_id);
   ASSERT_TRUE(job.ok()) << job.status();
   EXPECT_EQ(job->settings().spp(), 2);
   EXPECT_EQ(job->settings().max_depth(), 8);
   EXPECT_EQ(job->settings().light_samples(), 3);
+  EXPECT_FALSE(job->settings().has_min_ray_weight());  // Resolved to off, sent as absent.
+
+  // A cut-off outside [0, 1] names the field.
+  auto heavy = preset_only;
+  heavy.mutable_settings()->set_min_ray_weight(2.0f);
+  EXPECT_STATUS(Submit(stub, heavy), INVALID_ARGUMENT,
+                "settings.min_ray_weight: must be in [0, 1], got 2");
 
   // Without a preset, unset knobs are still an error naming the field.
   auto no_preset = preset_only;

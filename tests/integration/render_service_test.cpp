@@ -762,8 +762,8 @@ TEST(Cli, QualityPresetSetsTheKnobsItWasNotGiven) {
   const fs::path dir = fs::path(::testing::TempDir()) / absl::StrCat("tilecast-quality-", getpid());
   fs::create_directories(dir);
   const fs::path scene = WriteTestScene(dir / "scene");
-  // draft = spp 1, max_depth 2, light_samples 1 (worker/core/quality_presets.cpp); --spp
-  // overrides its spp.
+  // draft = spp 1, max_depth 2, light_samples 1, min_ray_weight 1/64
+  // (common/types/quality_presets.cpp); --spp overrides its spp.
   const fs::path out = dir / "draft.exr";
   ASSERT_EQ(RunCli({"render", scene.string(), "-o", out.string(), "--quality", "draft", "--spp",
                     "2", "--threads", "2"},
@@ -771,9 +771,39 @@ TEST(Cli, QualityPresetSetsTheKnobsItWasNotGiven) {
             0);
   auto image = ReadImage(out);
   ASSERT_TRUE(image.ok()) << image.status();
-  auto local = RenderLocally(scene, 64, 48, /*spp=*/2, /*max_depth=*/2, /*light_samples=*/1);
+  RenderSettings draft;
+  draft.width = 64;
+  draft.height = 48;
+  draft.spp = 2;
+  draft.max_depth = 2;
+  draft.light_samples = 1;
+  draft.min_ray_weight = 1.0f / 64;
+  auto local = RenderLocally(scene, draft);
   ASSERT_TRUE(local.ok());
   EXPECT_EQ(CompareBits(*local, *image), "");
+
+  // --min-ray-weight wins over the preset's. The scene's mirror reflects 0.8, so 0.9 cuts its
+  // reflection, which the draft's 1/64 keeps.
+  const fs::path cut = dir / "cut.exr";
+  ASSERT_EQ(RunCli({"render", scene.string(), "-o", cut.string(), "--quality", "draft", "--spp",
+                    "2", "--min-ray-weight", "0.9", "--threads", "2"},
+                   dir / "cut.log"),
+            0);
+  auto cut_image = ReadImage(cut);
+  ASSERT_TRUE(cut_image.ok()) << cut_image.status();
+  draft.min_ray_weight = 0.9f;
+  auto cut_local = RenderLocally(scene, draft);
+  ASSERT_TRUE(cut_local.ok());
+  EXPECT_EQ(CompareBits(*cut_local, *cut_image), "");
+  EXPECT_NE(CompareBits(*cut_local, *image), "") << "--min-ray-weight 0.9 changed nothing";
+  EXPECT_EQ(
+      RunCli({"render", scene.string(), "-o", (dir / "y.exr").string(), "--min-ray-weight", "1.5"},
+             dir / "heavy.log"),
+      105);
+  std::ifstream heavy_log(dir / "heavy.log");
+  const std::string heavy((std::istreambuf_iterator<char>(heavy_log)),
+                          std::istreambuf_iterator<char>());
+  EXPECT_NE(heavy.find("--min-ray-weight"), std::string::npos) << heavy;
 
   EXPECT_EQ(RunCli({"render", scene.string(), "-o", (dir / "x.exr").string(), "--quality", "ultra"},
                    dir / "ultra.log"),

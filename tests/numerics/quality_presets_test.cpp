@@ -14,7 +14,10 @@ TEST(QualityPresets, KnownPresetsSetDocumentedKnobsOnly) {
   const struct {
     const char* name;
     int spp, max_depth, light_samples;
-  } expected[] = {{"draft", 1, 2, 1}, {"preview", 8, 4, 4}, {"final", 16, 8, 16}};
+    float min_ray_weight;
+  } expected[] = {{"draft", 1, 2, 1, 1.0f / 64},
+                  {"preview", 8, 4, 4, 1.0f / 255},
+                  {"final", 16, 8, 16, 1.0f / 1024}};
   ASSERT_EQ(QualityPresets().size(), std::size(expected));
   for (const auto& e : expected) {
     RenderSettings settings;
@@ -24,6 +27,7 @@ TEST(QualityPresets, KnownPresetsSetDocumentedKnobsOnly) {
     EXPECT_EQ(settings.spp, e.spp) << e.name;
     EXPECT_EQ(settings.max_depth, e.max_depth) << e.name;
     EXPECT_EQ(settings.light_samples, e.light_samples) << e.name;
+    EXPECT_EQ(settings.min_ray_weight, e.min_ray_weight) << e.name;
     EXPECT_EQ(settings.width, 123);
     EXPECT_EQ(settings.seed, 9u);
     EXPECT_TRUE(ValidateRenderSettings(settings).ok()) << e.name;

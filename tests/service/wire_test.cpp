@@ -20,6 +20,7 @@ TEST(Wire, RenderSettingsKeepEveryField) {
   settings.max_depth = 0;  // Explicit presence: 0 must still be sent.
   settings.light_samples = 9;
   settings.seed = 0xdeadbeefu;
+  settings.min_ray_weight = 1.0f / 255;
   const v1::RenderSettings proto = ToProto(settings);
   EXPECT_TRUE(proto.has_max_depth());
   EXPECT_EQ(proto.width(), 321);
@@ -34,6 +35,18 @@ TEST(Wire, RenderSettingsKeepEveryField) {
   EXPECT_EQ(back.max_depth, 0);
   EXPECT_EQ(back.light_samples, 9);
   EXPECT_EQ(back.seed, 0xdeadbeefu);
+  EXPECT_EQ(back.min_ray_weight, 1.0f / 255);
+}
+
+// Off (0) is left out of the message, so a job without the cut-off sends what it sent before
+// the field existed; absent reads back as off.
+TEST(Wire, MinRayWeightOffIsAbsent) {
+  RenderSettings settings;
+  const v1::RenderSettings proto = ToProto(settings);
+  EXPECT_FALSE(proto.has_min_ray_weight());
+  EXPECT_EQ(FromProto(proto).min_ray_weight, 0.0f);
+  settings.min_ray_weight = 0.5f;
+  EXPECT_TRUE(ToProto(settings).has_min_ray_weight());
 }
 
 // Every type with non-default values of its own parameters survives ToProto and FromProto,

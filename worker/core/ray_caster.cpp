@@ -47,6 +47,11 @@ SphereOrigin LeaveSphere(const SurfacePoint& surface, const glm::vec3& w) {
 
 bool IsBlack(const Rgb& c) { return c.r <= 0.0f && c.g <= 0.0f && c.b <= 0.0f; }
 
+// True when every channel of a path weight is below `cutoff` (0: never).
+bool BelowWeight(const Rgb& weight, float cutoff) {
+  return weight.r < cutoff && weight.g < cutoff && weight.b < cutoff;
+}
+
 float SmoothStep(float edge0, float edge1, float x) {
   if (edge1 <= edge0) return x >= edge1 ? 1.0f : 0.0f;
   const float t = std::clamp((x - edge0) / (edge1 - edge0), 0.0f, 1.0f);
@@ -82,7 +87,8 @@ RayCaster::RayCaster(const RenderScene& scene, const RenderSettings& settings, R
                                 (settings.height * std::sqrt(double(settings.spp))))
                         : 0.0f),
       max_depth_(scene.features().reflection || scene.features().refraction ? settings.max_depth
-                                                                            : 0) {}
+                                                                            : 0),
+      min_ray_weight_(settings.min_ray_weight) {}
 
 void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane_begin,
                                   int lane_end, PacketSamples& out) const {
@@ -119,16 +125,18 @@ void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane
   bool found[kPacketSize];
   scene_.accelerator().Intersect8(rays, active, hits, found);
   stats_->primary_rays += uint64_t(lane_end - lane_begin);
+  // One for the packet: Surface overwrites every field a hit's shading reads, so the lanes need
+  // not clear their own (a SurfacePoint is ~170 bytes).
+  SurfacePoint surface;
   for (int i = lane_begin; i < lane_end; ++i) {
     if (!found[i]) {
       out.colors[i] = scene_.background();
       continue;
     }
-    SurfacePoint surface;
     scene_.Surface(hits[i], rays[i], &surface);
     SampleStream random(settings_.seed, uint32_t(block_x + i), uint32_t(y), uint32_t(sample_index));
-    out.colors[i] =
-        KeepFinite(Shade(rays[i], surface, 0, random, RayCone{0.0f, pixel_spread_}), stats_);
+    out.colors[i] = KeepFinite(
+        Shade(rays[i], surface, 0, Rgb(1.0f), random, RayCone{0.0f, pixel_spread_}), stats_);
   }
 }
 
@@ -141,14 +149,14 @@ bool RayCaster::FindIntersection(const Ray& ray, bool coherent, SurfacePoint* su
 }
 
 Rgb RayCaster::GetColor(const Ray& ray, int depth, bool coherent, SampleStream& random,
-                        const SphereOrigin* origin, RayCone cone) const {
+                        const SphereOrigin* origin, RayCone cone, const Rgb& weight) const {
   SurfacePoint surface;
   if (!FindIntersection(ray, coherent, &surface, origin)) return scene_.background();
-  return Shade(ray, surface, depth, random, cone);
+  return Shade(ray, surface, depth, weight, random, cone);
 }
 
-Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth, SampleStream& random,
-                     RayCone cone) const {
+Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth, const Rgb& weight,
+                     SampleStream& random, RayCone cone) const {
   const MaterialDesc& material = scene_.materials()[surface.material];
 
   // Orient both normals towards the side the ray came from.
@@ -174,11 +182,9 @@ Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth, Sam
                   ? EvaluateChecker(surface.texture, footprint)
                   : EvaluateImage(surface.texture, *scene_.texture_images(), footprint);
   }
-  if (!IsBlack(diffuse) || !IsBlack(material.specular)) {
+  if (!scene_.lights().empty() && (!IsBlack(diffuse) || !IsBlack(material.specular))) {
     // Direct lighting works with the normal on the viewer's side (shadow-ray offsets too).
-    SurfacePoint facing = surface;
-    facing.geometric_normal = facing_geometric;
-    color += DirectLight(facing, material, diffuse, normal, to_eye, random);
+    color += DirectLight(surface, facing_geometric, material, diffuse, normal, to_eye, random);
   }
   if (depth >= max_depth_) return color;
 
@@ -209,7 +215,14 @@ Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth, Sam
     reflect_weight += material.transparency * reflectance;
   }
 
-  if (!IsBlack(reflect_weight)) {
+  // Adaptive tree depth (Hall and Greenberg 1983; POV-Ray's adc_bailout): a ray whose weight in
+  // the pixel, the product of the reflection and transmission factors along its path, is below
+  // min_ray_weight in every channel is not traced. Its light is lost, at most that fraction of
+  // what it would have carried; the cut depends on the path alone, so the bits still do not
+  // depend on tiles or threads.
+  const Rgb reflect_path_weight = weight * reflect_weight;
+  const Rgb refract_path_weight = weight * refract_weight;
+  if (!IsBlack(reflect_weight) && !BelowWeight(reflect_path_weight, min_ray_weight_)) {
     glm::vec3 reflected = glm::reflect(ray.dir, normal);
     // An interpolated normal can send the mirror ray below the surface; use the true one then.
     if (glm::dot(reflected, facing_geometric) <= 0.0f)
@@ -217,35 +230,36 @@ Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth, Sam
     // The mirror direction turns by 2 cos_i times the normal's turn.
     const RayCone reflected_cone{hit_width,
                                  cone.spread + 2.0f * cos_incident * curvature * hit_width};
-    color += reflect_weight *
-             TraceSecondary(surface, facing_geometric, reflected, depth, random, reflected_cone);
+    color += reflect_weight * TraceSecondary(surface, facing_geometric, reflected, depth,
+                                             reflect_path_weight, random, reflected_cone);
   }
-  if (!IsBlack(refract_weight) && glm::dot(refracted, facing_geometric) < 0.0f) {
-    color += refract_weight *
-             TraceSecondary(surface, facing_geometric, refracted, depth, random, refracted_cone);
+  if (!IsBlack(refract_weight) && !BelowWeight(refract_path_weight, min_ray_weight_) &&
+      glm::dot(refracted, facing_geometric) < 0.0f) {
+    color += refract_weight * TraceSecondary(surface, facing_geometric, refracted, depth,
+                                             refract_path_weight, random, refracted_cone);
   }
   return color;
 }
 
 Rgb RayCaster::TraceSecondary(const SurfacePoint& surface, const glm::vec3& facing_geometric,
-                              const glm::vec3& dir, int depth, SampleStream& random,
-                              RayCone cone) const {
+                              const glm::vec3& dir, int depth, const Rgb& weight,
+                              SampleStream& random, RayCone cone) const {
   Ray next;
   next.dir = dir;
   ++stats_->secondary_rays;
   if (surface.sphere != SurfacePoint::kNoSphere) {
     const SphereOrigin origin = LeaveSphere(surface, dir);
     next.origin = glm::vec3(scene_.sphere(origin.sphere).center + origin.offset);
-    return GetColor(next, depth + 1, /*coherent=*/false, random, &origin, cone);
+    return GetColor(next, depth + 1, /*coherent=*/false, random, &origin, cone, weight);
   }
   // The offset goes to whichever side `dir` leaves towards: outside for reflection, inside for
   // refraction.
   next.origin = OffsetRayOrigin(surface.position, surface.position_error, facing_geometric, dir);
-  return GetColor(next, depth + 1, /*coherent=*/false, random, nullptr, cone);
+  return GetColor(next, depth + 1, /*coherent=*/false, random, nullptr, cone, weight);
 }
 
-bool RayCaster::Visible(const SurfacePoint& surface, const glm::vec3& to_light,
-                        const glm::vec3* light_position,
+bool RayCaster::Visible(const SurfacePoint& surface, const glm::vec3& facing_geometric,
+                        const glm::vec3& to_light, const glm::vec3* light_position,
                         const glm::dvec3* exact_light_position) const {
   Ray shadow;
   ++stats_->shadow_rays;
@@ -263,7 +277,7 @@ bool RayCaster::Visible(const SurfacePoint& surface, const glm::vec3& to_light,
     return !scene_.accelerator().Occluded(shadow, /*coherent=*/false, &origin);
   }
   shadow.origin =
-      OffsetRayOrigin(surface.position, surface.position_error, surface.geometric_normal, to_light);
+      OffsetRayOrigin(surface.position, surface.position_error, facing_geometric, to_light);
   if (light_position != nullptr) {
     // Segment from the offset origin to the light: t in [0, 1 - epsilon].
     shadow.dir = *light_position - shadow.origin;
@@ -274,8 +288,9 @@ bool RayCaster::Visible(const SurfacePoint& surface, const glm::vec3& to_light,
   return !scene_.accelerator().Occluded(shadow, /*coherent=*/false);
 }
 
-Rgb RayCaster::DirectLight(const SurfacePoint& surface, const MaterialDesc& material,
-                           const Rgb& diffuse, const glm::vec3& normal, const glm::vec3& to_eye,
+Rgb RayCaster::DirectLight(const SurfacePoint& surface, const glm::vec3& facing_geometric,
+                           const MaterialDesc& material, const Rgb& diffuse,
+                           const glm::vec3& normal, const glm::vec3& to_eye,
                            SampleStream& random) const {
   Rgb total(0.0f);
   // Reflected radiance f * E * cos for light arriving from unit direction `l` with irradiance
@@ -311,10 +326,11 @@ Rgb RayCaster::DirectLight(const SurfacePoint& surface, const MaterialDesc& mate
     const float distance2 = glm::dot(to_target, to_target);
     if (!(distance2 > 0.0f)) return Rgb(0.0f);
     const glm::vec3 l = to_target / std::sqrt(distance2);
-    if (glm::dot(normal, l) <= 0.0f || glm::dot(surface.geometric_normal, l) <= 0.0f) {
+    if (glm::dot(normal, l) <= 0.0f || glm::dot(facing_geometric, l) <= 0.0f) {
       return Rgb(0.0f);
     }
-    if (light.casts_shadows && !Visible(surface, l, &target, &exact_target)) return Rgb(0.0f);
+    if (light.casts_shadows && !Visible(surface, facing_geometric, l, &target, &exact_target))
+      return Rgb(0.0f);
     return shade(l, strength / distance2);
   };
 
@@ -322,8 +338,8 @@ Rgb RayCaster::DirectLight(const SurfacePoint& surface, const MaterialDesc& mate
     switch (light.type) {
       case LightType::kDirectional: {
         const glm::vec3 l = -light.direction;
-        if (glm::dot(normal, l) <= 0.0f || glm::dot(surface.geometric_normal, l) <= 0.0f) break;
-        if (light.casts_shadows && !Visible(surface, l, nullptr, nullptr)) break;
+        if (glm::dot(normal, l) <= 0.0f || glm::dot(facing_geometric, l) <= 0.0f) break;
+        if (light.casts_shadows && !Visible(surface, facing_geometric, l, nullptr, nullptr)) break;
         total += shade(l, light.strength);
         break;
       }

@@ -48,27 +48,33 @@ class RayCaster {
   int splat_border() const { return splat_border_; }
 
   // Radiance arriving along `ray`; `depth` counts the bounces so far. `origin`: the ray leaves
-  // a sphere from there (EmbreeAccelerator::Intersect).
+  // a sphere from there (EmbreeAccelerator::Intersect). `weight`: the ray's weight in its pixel
+  // (1 for a camera ray), which RenderSettings::min_ray_weight compares its children's with.
   Rgb GetColor(const Ray& ray, int depth, bool coherent, SampleStream& random,
-               const SphereOrigin* origin = nullptr, RayCone cone = {}) const;
+               const SphereOrigin* origin = nullptr, RayCone cone = {},
+               const Rgb& weight = Rgb(1.0f)) const;
 
   bool FindIntersection(const Ray& ray, bool coherent, SurfacePoint* surface,
                         const SphereOrigin* origin = nullptr) const;
 
  private:
   // Colour leaving `surface` back along `ray`.
-  Rgb Shade(const Ray& ray, const SurfacePoint& surface, int depth, SampleStream& random,
-            RayCone cone) const;
+  Rgb Shade(const Ray& ray, const SurfacePoint& surface, int depth, const Rgb& weight,
+            SampleStream& random, RayCone cone) const;
   // Radiance along a reflection or refraction ray leaving `surface` in direction `dir`.
   Rgb TraceSecondary(const SurfacePoint& surface, const glm::vec3& facing_geometric,
-                     const glm::vec3& dir, int depth, SampleStream& random, RayCone cone) const;
-  Rgb DirectLight(const SurfacePoint& surface, const MaterialDesc& material, const Rgb& diffuse,
-                  const glm::vec3& normal, const glm::vec3& to_eye, SampleStream& random) const;
+                     const glm::vec3& dir, int depth, const Rgb& weight, SampleStream& random,
+                     RayCone cone) const;
+  // `facing_geometric`: the surface's geometric normal turned to the side the ray came from.
+  Rgb DirectLight(const SurfacePoint& surface, const glm::vec3& facing_geometric,
+                  const MaterialDesc& material, const Rgb& diffuse, const glm::vec3& normal,
+                  const glm::vec3& to_eye, SampleStream& random) const;
   // Casts a shadow ray from the surface along unit direction `to_light`, up to the light's
   // position if it has one (nullptr: a directional light at infinity), given in float and in
   // double (the one a sphere's surface point aims at).
-  bool Visible(const SurfacePoint& surface, const glm::vec3& to_light,
-               const glm::vec3* light_position, const glm::dvec3* exact_light_position) const;
+  bool Visible(const SurfacePoint& surface, const glm::vec3& facing_geometric,
+               const glm::vec3& to_light, const glm::vec3* light_position,
+               const glm::dvec3* exact_light_position) const;
 
   const RenderScene& scene_;
   const RenderSettings& settings_;
@@ -79,6 +85,7 @@ class RayCaster {
   int splat_border_;               // Pixels traced around the image: TracedBorder.
   float pixel_spread_;             // 0 unless the scene has textures and filters them by cones.
   int max_depth_;
+  float min_ray_weight_;  // RenderSettings::min_ray_weight: 0 traces every ray to max_depth_.
 };
 
 }  // namespace tilecast

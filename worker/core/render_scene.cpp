@@ -15,23 +15,33 @@
 namespace tilecast {
 namespace {
 
-// v normalised; nothing when v has no usable direction (zero, NaN or Inf). Returned rather
-// than written through a pointer, so that normalising a vector in place cannot alias.
-std::optional<glm::vec3> TryNormalize(const glm::vec3& v) {
+// TryNormalize's rare case: tiny vectors (whose squared length flushes to zero) and huge ones,
+// rescaled first. Out of line, so that the common case inlines into the hit-point code.
+[[gnu::noinline]] bool TryNormalizeRescaled(const glm::vec3& v, glm::vec3* unit) {
+  if (!AllFinite(v)) return false;
+  const float largest = std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)});
+  if (!(largest > 0.0f)) return false;
+  const glm::vec3 scaled = v / largest;
+  *unit = scaled * (1.0f / std::sqrt(glm::dot(scaled, scaled)));
+  return true;
+}
+
+// Writes v normalised to *unit and returns true; false (and *unit untouched) when v has no
+// usable direction (zero, NaN or Inf). Not a std::optional: on the hit-point path GCC moved
+// the optional through the stack, and the wide reload of its narrow stores stalled on store
+// forwarding (11 % of a primary-ray profile). `unit` may alias `v`.
+inline bool TryNormalize(const glm::vec3& v, glm::vec3* unit) {
   const float length2 = glm::dot(v, v);
   if (length2 > 1e-30f && length2 < 1e30f) {  // The common case: one rsqrt-free division.
-    return v * (1.0f / std::sqrt(length2));
+    *unit = v * (1.0f / std::sqrt(length2));
+    return true;
   }
-  // Tiny vectors (whose squared length flushes to zero) and huge ones: rescale first.
-  if (!AllFinite(v)) return std::nullopt;
-  const float largest = std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)});
-  if (!(largest > 0.0f)) return std::nullopt;
-  const glm::vec3 scaled = v / largest;
-  return scaled * (1.0f / std::sqrt(glm::dot(scaled, scaled)));
+  return TryNormalizeRescaled(v, unit);
 }
 
 glm::vec3 SafeNormalize(const glm::vec3& v, const glm::vec3& fallback) {
-  return TryNormalize(v).value_or(fallback);
+  glm::vec3 unit;
+  return TryNormalize(v, &unit) ? unit : fallback;
 }
 
 bool Finite(const glm::dvec3& v) {
@@ -458,7 +468,8 @@ void RenderScene::SphereSurface(uint32_t sphere, float t, const Ray& ray,
   sp.material = sphere_materials_[sphere];
   sp.sphere = sphere;
   sp.sphere_offset = offset;
-  sp.texture = TextureSite{};
+  sp.texture.checker = nullptr;  // No texture unless the material has one (MeshSurface).
+  sp.texture.image = nullptr;
   if (features_.textures) {
     const MaterialDesc& material = materials_[sp.material];
     if (const auto& image = material.diffuse_image) {
@@ -521,13 +532,23 @@ TextureSite RenderScene::MeshTextureSite(TextureMapping mapping, double scale, c
 
 void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surface,
                           const SphereOrigin* origin) const {
-  if (hit.kind == RayHit::Kind::kSphere) {
-    return SphereSurface(hit.primitive, hit.t, ray, origin, surface);
+  switch (hit.kind) {
+    case RayHit::Kind::kSphere:
+      return SphereSurface(hit.primitive, hit.t, ray, origin, surface);
+    case RayHit::Kind::kTopMesh:
+      return MeshSurface<false>(top_meshes_[hit.geometry], nullptr, hit, ray, surface);
+    case RayHit::Kind::kInstancedMesh: {
+      const Instance& instance = instances_[hit.geometry];
+      return MeshSurface<true>(instanced_meshes_[instance.mesh], &instance, hit, ray, surface);
+    }
   }
+}
 
-  const Instance* instance =
-      hit.kind == RayHit::Kind::kInstancedMesh ? &instances_[hit.geometry] : nullptr;
-  const Mesh& mesh = instance ? instanced_meshes_[instance->mesh] : top_meshes_[hit.geometry];
+// One copy per kind of mesh: a placed-once mesh's hit (the common one) then carries no transform
+// code, and the register pressure of the instanced path stays out of it.
+template <bool kInstanced>
+void RenderScene::MeshSurface(const Mesh& mesh, const Instance* instance, const RayHit& hit,
+                              const Ray& ray, SurfacePoint* surface) const {
   const auto& tri = mesh.triangles[hit.primitive];
   const glm::vec3 p0 = mesh.positions[tri[0]];
   const glm::vec3 p1 = mesh.positions[tri[1]];
@@ -544,7 +565,7 @@ void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surfa
   if (!mesh.normals.empty()) {
     shading = b0 * mesh.normals[tri[0]] + b1 * mesh.normals[tri[1]] + b2 * mesh.normals[tri[2]];
   }
-  if (instance) {
+  if constexpr (kInstanced) {
     const PointWithError transformed = TransformPoint(instance->object_to_render, position, error);
     position = transformed.point;
     error = transformed.error;
@@ -555,34 +576,43 @@ void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surfa
   sp.position = position;
   sp.position_error = error;
   // Degenerate (zero-area) triangles have no normal; face the ray so shading stays finite.
-  const std::optional<glm::vec3> geometric_normal = TryNormalize(geometric);
-  sp.geometric_normal =
-      geometric_normal ? *geometric_normal : SafeNormalize(-ray.dir, glm::vec3(0.0f, 0.0f, 1.0f));
-  const std::optional<glm::vec3> shading_normal =
-      mesh.normals.empty() ? std::nullopt : TryNormalize(shading);
-  if (!shading_normal) {
-    sp.shading_normal = sp.geometric_normal;
-  } else if (glm::dot(*shading_normal, sp.geometric_normal) < 0.0f) {
-    sp.shading_normal = -*shading_normal;
-  } else {
-    sp.shading_normal = *shading_normal;
+  glm::vec3 geometric_normal;
+  if (!TryNormalize(geometric, &geometric_normal)) {
+    geometric_normal = SafeNormalize(-ray.dir, glm::vec3(0.0f, 0.0f, 1.0f));
   }
-  sp.material =
-      instance && instance->material ? *instance->material : mesh.triangle_materials[hit.primitive];
+  sp.geometric_normal = geometric_normal;
+  glm::vec3 shading_normal;
+  if (mesh.normals.empty() || !TryNormalize(shading, &shading_normal)) {
+    sp.shading_normal = geometric_normal;
+  } else if (glm::dot(shading_normal, geometric_normal) < 0.0f) {
+    sp.shading_normal = -shading_normal;
+  } else {
+    sp.shading_normal = shading_normal;
+  }
+  sp.material = kInstanced && instance->material ? *instance->material
+                                                 : mesh.triangle_materials[hit.primitive];
   sp.sphere = SurfacePoint::kNoSphere;
-  sp.texture = TextureSite{};
-  if (features_.textures) {
-    const MaterialDesc& material = materials_[sp.material];
-    if (const auto& image = material.diffuse_image) {
-      sp.texture =
-          MeshTextureSite(TextureMapping::kUv, image->scale, mesh, instance, hit.primitive, b1, b2);
-      sp.texture.image = &*image;
-      sp.texture.cells.y = 1.0 - sp.texture.cells.y;  // v up; the image's rows run down.
-    } else if (const auto& texture = material.diffuse_texture) {
-      sp.texture =
-          MeshTextureSite(texture->mapping, texture->scale, mesh, instance, hit.primitive, b1, b2);
-      sp.texture.checker = &*texture;
-    }
+  // No texture unless the material has one: the two pointers say so (TextureSite), and the rest
+  // of the site is read only through them.
+  sp.texture.checker = nullptr;
+  sp.texture.image = nullptr;
+  if (features_.textures) [[unlikely]] {
+    MeshTexture(mesh, instance, hit.primitive, b1, b2, &sp);
+  }
+}
+
+void RenderScene::MeshTexture(const Mesh& mesh, const Instance* instance, uint32_t triangle,
+                              float b1, float b2, SurfacePoint* surface) const {
+  const MaterialDesc& material = materials_[surface->material];
+  if (const auto& image = material.diffuse_image) {
+    surface->texture =
+        MeshTextureSite(TextureMapping::kUv, image->scale, mesh, instance, triangle, b1, b2);
+    surface->texture.image = &*image;
+    surface->texture.cells.y = 1.0 - surface->texture.cells.y;  // v up; the image's rows run down.
+  } else if (const auto& texture = material.diffuse_texture) {
+    surface->texture =
+        MeshTextureSite(texture->mapping, texture->scale, mesh, instance, triangle, b1, b2);
+    surface->texture.checker = &*texture;
   }
 }
 

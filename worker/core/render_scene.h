@@ -128,6 +128,13 @@ class RenderScene {
   TextureSite MeshTextureSite(TextureMapping mapping, double scale, const Mesh& mesh,
                               const Instance* instance, uint32_t triangle, float b1,
                               float b2) const;
+  // Surface of a triangle hit; `instance` is null for a placed-once mesh (kInstanced false).
+  template <bool kInstanced>
+  void MeshSurface(const Mesh& mesh, const Instance* instance, const RayHit& hit, const Ray& ray,
+                   SurfacePoint* surface) const;
+  // surface->texture of a textured material's mesh hit (out of line: most scenes have none).
+  [[gnu::noinline]] void MeshTexture(const Mesh& mesh, const Instance* instance, uint32_t triangle,
+                                     float b1, float b2, SurfacePoint* surface) const;
   void SphereSurface(uint32_t sphere, float t, const Ray& ray, const SphereOrigin* origin,
                      SurfacePoint* surface) const;
 
