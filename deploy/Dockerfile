@@ -24,7 +24,8 @@ RUN if [ -d /ccache ]; then export CCACHE_DIR=/ccache CCACHE_BASEDIR=/src CCACHE
       -DTILECAST_BUILD_TESTS=OFF -DTILECAST_BUILD_BENCH=OFF ${launcher:-} \
  && cmake --build /src/build \
  && cmake --install /src/build --prefix /opt/tilecast --strip \
- && bash /src/deploy/runtime-libraries.sh /opt/tilecast/lib /opt/tilecast/bin/*
+ && bash /src/deploy/runtime-libraries.sh /opt/tilecast/lib /opt/tilecast/bin/* \
+      /opt/tilecast/lib/tilecast/*.so
 
 FROM docker.io/library/debian:bookworm-slim
 COPY --from=build /opt/tilecast /opt/tilecast

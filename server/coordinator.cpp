@@ -1007,6 +1007,10 @@ absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Start(CoordinatorOptio
   if (options.retain_age < absl::ZeroDuration()) {
     return absl::InvalidArgumentError("--retain-hours: must be >= 0");
   }
+  // Every job ends in an image file: OpenImageIO (a module opened on first use, image_io.h)
+  // is loaded now, so that no job's completion waits for it, and a coordinator that could not
+  // write images refuses to start, saying why.
+  if (absl::Status images = LoadImageSupport(); !images.ok()) return images;
   auto impl = std::make_unique<Impl>(std::move(options));
   if (absl::Status s = impl->Start(); !s.ok()) return s;
   return std::unique_ptr<Coordinator>(new Coordinator(std::move(impl)));

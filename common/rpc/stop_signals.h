@@ -1,11 +1,11 @@
 // SIGTERM and SIGINT for a program's stop sequence (drain, then exit), taken by one waiting
 // thread whichever thread the kernel hands them to. Blocking them in main() before starting
-// threads is not enough: libraries start threads while they load, before main() runs
-// (OpenImageIO's plug-ins pull in OpenBLAS and log4cplus, which do), and such a thread does not
-// block them, so the signal's default action would kill the process there. A handler is
-// installed that, on such a thread, forwards the signal to the waiting thread, which takes it
-// with sigwait (as ThreadSanitizer needs: a handler that only wakes a reader of a pipe would be
-// deferred by it until that read returned).
+// threads is not enough: libraries start threads while they load, before main() runs or when
+// they are opened later (OpenImageIO's plug-ins pull in OpenBLAS and log4cplus, which do), and
+// such a thread does not block them, so the signal's default action would kill the process
+// there. A handler is installed that, on such a thread, forwards the signal to the waiting
+// thread, which takes it with sigwait (as ThreadSanitizer needs: a handler that only wakes a
+// reader of a pipe would be deferred by it until that read returned).
 #pragma once
 
 namespace tilecast::rpc {

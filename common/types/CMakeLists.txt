@@ -12,6 +12,8 @@ add_library(tilecast_types STATIC
   tile_codec.cpp)
 add_library(tilecast::types ALIAS tilecast_types)
 target_include_directories(tilecast_types PUBLIC ${PROJECT_SOURCE_DIR})
+# Also linked into the OpenImageIO module (worker/image), a shared object.
+set_target_properties(tilecast_types PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(tilecast_types
   PUBLIC absl::status absl::statusor absl::strings
   PRIVATE Imath::Imath tilecast::warnings tilecast::opt)

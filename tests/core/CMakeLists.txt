@@ -15,5 +15,12 @@ add_executable(core_tests
 target_link_libraries(core_tests PRIVATE tilecast::core tilecast::image_io tilecast::texture_images
   OpenImageIO::OpenImageIO GTest::gtest_main
   tilecast::warnings tilecast::opt)
-# Discovery runs the binary (OpenImageIO plug-ins load at start): give it time on a busy machine.
+# Discovery runs the binary: give it time on a busy machine (and under the sanitizers).
 gtest_discover_tests(core_tests PROPERTIES LABELS core DISCOVERY_TIMEOUT 60)
+
+# OpenImageIO loaded on first use: this binary must not link it (worker/image/image_module.h).
+add_executable(tilecast_image_module_tests image_module_test.cpp)
+target_link_libraries(tilecast_image_module_tests PRIVATE tilecast::core tilecast::image_io
+  tilecast::texture_images GTest::gtest_main tilecast::warnings tilecast::opt)
+target_include_directories(tilecast_image_module_tests PRIVATE ${PROJECT_SOURCE_DIR})
+gtest_discover_tests(tilecast_image_module_tests PROPERTIES LABELS core)

@@ -1,30 +1,12 @@
+// The front of image_io.h: every call goes to the OpenImageIO module (image_module.h), opened on
+// the first one.
 #include "worker/image/image_io.h"
 
-#include <OpenImageIO/imageio.h>
-
-#include <algorithm>
-#include <cmath>
-#include <cstdint>
-#include <vector>
-
-#include "absl/strings/str_cat.h"
+#include "worker/image/image_module.h"
 
 namespace tilecast {
-namespace {
 
-uint8_t EncodeSrgb8(float linear) {
-  if (!(linear > 0.0f)) return 0;  // Also maps NaN to black.
-  if (linear >= 1.0f) return 255;
-  const float encoded =
-      linear <= 0.0031308f ? 12.92f * linear : 1.055f * std::pow(linear, 1.0f / 2.4f) - 0.055f;
-  return uint8_t(std::lround(encoded * 255.0f));
-}
-
-}  // namespace
-
-float DecodeSrgb(float encoded) {
-  return encoded <= 0.04045f ? encoded / 12.92f : std::pow((encoded + 0.055f) / 1.055f, 2.4f);
-}
+absl::Status LoadImageSupport() { return image_module::Load().status(); }
 
 absl::Status WriteImage(const Image& image, const std::filesystem::path& path) {
   auto format = ImageFormatFromPath(path);
@@ -32,151 +14,23 @@ absl::Status WriteImage(const Image& image, const std::filesystem::path& path) {
   return WriteImage(image, path, *format);
 }
 
-namespace {
-
-class OiioBandWriter final : public ImageBandWriter {
- public:
-  OiioBandWriter(std::unique_ptr<OIIO::ImageOutput> out, std::filesystem::path path,
-                 ImageFormat format, int width, int height)
-      : out_(std::move(out)),
-        path_(std::move(path)),
-        format_(format),
-        width_(width),
-        height_(height) {}
-  ~OiioBandWriter() override {
-    if (out_ != nullptr) out_->close();
-  }
-
-  absl::Status WriteRows(int y, int rows, std::span<const float> rgba) override {
-    if (y != next_row_ || rows < 1 || y + rows > height_ ||
-        rgba.size() != size_t(width_) * size_t(rows) * 4) {
-      return absl::InvalidArgumentError(absl::StrCat("writing ", path_.string(), ": rows [", y,
-                                                     ", ", y + rows, ") out of order or size"));
-    }
-    bool ok = false;
-    if (format_ == ImageFormat::kExr) {
-      ok = out_->write_scanlines(y, y + rows, 0, OIIO::TypeDesc::FLOAT, rgba.data());
-    } else {
-      // JPEG has no alpha channel; the renderer's alpha is always 1 anyway.
-      const int channels = format_ == ImageFormat::kJpeg ? 3 : 4;
-      const size_t pixels = size_t(width_) * size_t(rows);
-      encoded_.resize(pixels * size_t(channels));
-      for (size_t i = 0; i < pixels; ++i) {
-        for (int c = 0; c < channels; ++c) {
-          const float value = rgba[i * 4 + size_t(c)];
-          encoded_[i * size_t(channels) + size_t(c)] =
-              c == 3 ? uint8_t(std::lround(std::clamp(value, 0.0f, 1.0f) * 255.0f))
-                     : EncodeSrgb8(value);
-        }
-      }
-      ok = out_->write_scanlines(y, y + rows, 0, OIIO::TypeDesc::UINT8, encoded_.data());
-    }
-    if (!ok) {
-      return absl::InternalError(
-          absl::StrCat("writing ", path_.string(), " failed: ", out_->geterror()));
-    }
-    next_row_ = y + rows;
-    return absl::OkStatus();
-  }
-
-  absl::Status Close() override {
-    const bool closed = out_->close();
-    const std::string error = out_->geterror();
-    out_.reset();
-    if (next_row_ != height_) {
-      return absl::InternalError(absl::StrCat("writing ", path_.string(), ": only ", next_row_,
-                                              " of ", height_, " rows were written"));
-    }
-    if (!closed) {
-      return absl::InternalError(absl::StrCat("writing ", path_.string(), " failed: ", error));
-    }
-    return absl::OkStatus();
-  }
-
- private:
-  std::unique_ptr<OIIO::ImageOutput> out_;
-  const std::filesystem::path path_;
-  const ImageFormat format_;
-  const int width_, height_;
-  int next_row_ = 0;
-  std::vector<uint8_t> encoded_;
-};
-
-}  // namespace
-
 absl::StatusOr<std::unique_ptr<ImageBandWriter>> ImageBandWriter::Open(
     const std::filesystem::path& path, ImageFormat format, int width, int height) {
-  if (width <= 0 || height <= 0) {
-    return absl::InvalidArgumentError("image: empty or inconsistent size");
-  }
-  // OIIO picks the writer from the file name, so a temporary name keeps the extension's format.
-  std::unique_ptr<OIIO::ImageOutput> out =
-      OIIO::ImageOutput::create(std::string("x") + ImageFormatExtension(format));
-  if (!out) {
-    return absl::InternalError(
-        absl::StrCat("no OpenImageIO writer for ", path.string(), ": ", OIIO::geterror()));
-  }
-  bool opened = false;
-  if (format == ImageFormat::kExr) {
-    OIIO::ImageSpec spec(width, height, 4, OIIO::TypeDesc::FLOAT);
-    spec.attribute("oiio:ColorSpace", "Linear");
-    spec.attribute("compression", "zip");
-    opened = out->open(path.string(), spec);
-  } else {
-    const int channels = format == ImageFormat::kJpeg ? 3 : 4;
-    OIIO::ImageSpec spec(width, height, channels, OIIO::TypeDesc::UINT8);
-    spec.attribute("oiio:ColorSpace", "sRGB");
-    if (format == ImageFormat::kJpeg) spec.attribute("CompressionQuality", 95);
-    opened = out->open(path.string(), spec);
-  }
-  if (!opened) {
-    return absl::InternalError(
-        absl::StrCat("writing ", path.string(), " failed: ", out->geterror()));
-  }
-  return std::unique_ptr<ImageBandWriter>(
-      new OiioBandWriter(std::move(out), path, format, width, height));
+  absl::StatusOr<const image_module::Api*> api = image_module::Load();
+  if (!api.ok()) return api.status();
+  return (*api)->open_band_writer(path, format, width, height);
 }
 
 absl::Status WriteImage(const Image& image, const std::filesystem::path& path, ImageFormat format) {
-  if (image.width <= 0 || image.height <= 0 ||
-      image.rgba.size() != size_t(image.width) * size_t(image.height) * 4) {
-    return absl::InvalidArgumentError("image: empty or inconsistent size");
-  }
-  absl::StatusOr<std::unique_ptr<ImageBandWriter>> writer =
-      ImageBandWriter::Open(path, format, image.width, image.height);
-  if (!writer.ok()) return writer.status();
-  if (absl::Status rows = (*writer)->WriteRows(0, image.height, image.rgba); !rows.ok()) {
-    return rows;
-  }
-  return (*writer)->Close();
+  absl::StatusOr<const image_module::Api*> api = image_module::Load();
+  if (!api.ok()) return api.status();
+  return (*api)->write_image(image, path, format);
 }
 
 absl::StatusOr<Image> ReadImage(const std::filesystem::path& path) {
-  std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::open(path.string());
-  if (!in) {
-    return absl::NotFoundError(
-        absl::StrCat("cannot read image ", path.string(), ": ", OIIO::geterror()));
-  }
-  const OIIO::ImageSpec& spec = in->spec();
-  const int channels = spec.nchannels;
-  std::vector<float> data(size_t(spec.width) * size_t(spec.height) * size_t(channels));
-  if (!in->read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, data.data())) {
-    return absl::InternalError(absl::StrCat("reading ", path.string(), ": ", in->geterror()));
-  }
-  const bool srgb = spec.format != OIIO::TypeDesc::FLOAT && spec.format != OIIO::TypeDesc::HALF;
-  Image image(spec.width, spec.height);
-  // Grey files (1 channel, or grey + alpha) replicate their one colour channel.
-  const int alpha_channel = channels == 2 ? 1 : (channels >= 4 ? 3 : -1);
-  for (size_t i = 0; i < size_t(spec.width) * size_t(spec.height); ++i) {
-    const float* pixel_in = &data[i * size_t(channels)];
-    float* out = &image.rgba[i * 4];
-    for (int c = 0; c < 3; ++c) {
-      const float value = pixel_in[channels < 3 ? 0 : c];
-      out[c] = srgb ? DecodeSrgb(value) : value;
-    }
-    out[3] = alpha_channel >= 0 ? pixel_in[alpha_channel] : 1.0f;
-  }
-  return image;
+  absl::StatusOr<const image_module::Api*> api = image_module::Load();
+  if (!api.ok()) return api.status();
+  return (*api)->read_image(path);
 }
 
 }  // namespace tilecast

@@ -1,5 +1,7 @@
 // Image files through OpenImageIO, chosen by file extension: EXR keeps linear float; PNG, TIFF
-// and JPEG get 8-bit sRGB, clamped to [0, 1].
+// and JPEG get 8-bit sRGB, clamped to [0, 1]. OpenImageIO is loaded on the first call
+// (image_module.h); until then a process carries none of its 261 libraries. An error of that
+// load (the module not installed) is the calling function's INTERNAL status.
 #pragma once
 
 #include <filesystem>
@@ -28,6 +30,10 @@ class ImageBandWriter {
   // Finishes the file; INTERNAL naming the path if not every row was written or it failed.
   virtual absl::Status Close() = 0;
 };
+
+// Loads OpenImageIO now rather than at the first image (the coordinator, so that no job's
+// completion waits for it). INTERNAL naming the module and why when it cannot be loaded.
+absl::Status LoadImageSupport();
 
 absl::Status WriteImage(const Image& image, const std::filesystem::path& path);
 absl::Status WriteImage(const Image& image, const std::filesystem::path& path, ImageFormat format);
