@@ -45,10 +45,11 @@ test_packages=(
   chromium chromium-driver python3-selenium
 )
 build_packages=("${program_packages[@]}" "${test_packages[@]}")
-# Tools for the benchmarks and development: Embree's own viewer (side-by-side benchmark),
-# GNU time (peak memory), clang-format. Building, rendering and the tests need none of them, so
-# they are installed only with TILECAST_WITH_TOOLS=1 (see bench/README.md).
-tool_packages=(embree-tools time clang-format)
+# Tools for the benchmarks and development: Embree's own viewer and viewer_stream and POV-Ray
+# (side-by-side benchmarks), GNU time (peak memory), clang-format. Building, rendering and the
+# tests need none of them, so they are installed only with TILECAST_WITH_TOOLS=1 (see
+# bench/README.md).
+tool_packages=(embree-tools povray time clang-format)
 
 if [[ "${TILECAST_DEPS:-all}" == programs ]]; then
   wanted=("${program_packages[@]}")

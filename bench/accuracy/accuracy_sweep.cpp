@@ -67,6 +67,12 @@ Errors Measure(const Image& test, const Image& reference) {
   return e;
 }
 
+// A ray-weight cut-off as the CSV names it: 0, or 1/N for the reciprocals the sweep uses.
+std::string WeightName(float w) {
+  if (w == 0.0f) return "0";
+  return "1/" + std::to_string(int(std::lround(1.0 / double(w))));
+}
+
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const size_t n = v.size();
@@ -251,6 +257,16 @@ int main(int argc, char** argv) {
   for (int v : {1, 4, 9, 16, 36}) {
     add("light_samples", std::to_string(v), [v](Setting& s) { s.render.light_samples = v; });
   }
+  // Adaptive tree depth: the ray-weight cut-off at the base depth and at depth 8 (where glass
+  // spawns the most rays the cut can save), 1/255 being POV-Ray's adc_bailout default.
+  for (int depth : {base_depth, 8}) {
+    for (float w : {0.0f, 1.0f / 1024, 1.0f / 255, 1.0f / 64, 1.0f / 16}) {
+      add("min_ray_weight", WeightName(w) + "/d" + std::to_string(depth), [=](Setting& s) {
+        s.render.max_depth = depth;
+        s.render.min_ray_weight = w;
+      });
+    }
+  }
   for (BuildQuality q : {BuildQuality::kLow, BuildQuality::kMedium, BuildQuality::kHigh}) {
     add("build_quality", QualityName(q), [q](Setting& s) { s.accel.build_quality = q; });
   }
@@ -263,6 +279,16 @@ int main(int argc, char** argv) {
   for (const QualityPreset& preset : QualityPresets()) {
     add("preset", std::string(preset.name),
         [&preset](Setting& s) { (void)ApplyQualityPreset(preset.name, &s.render); });
+  }
+  // Each preset with other cut-offs: where the presets' own value comes from.
+  for (const QualityPreset& preset : QualityPresets()) {
+    for (float w : {0.0f, 1.0f / 1024, 1.0f / 255, 1.0f / 64}) {
+      add("preset_weight", std::string(preset.name) + "/" + WeightName(w),
+          [&preset, w](Setting& s) {
+            (void)ApplyQualityPreset(preset.name, &s.render);
+            s.render.min_ray_weight = w;
+          });
+    }
   }
   // Pixel filters: each against a reference made with the same filter (a filter changes the
   // converged image, not only its noise), at the base spp and at 4x that.
@@ -335,8 +361,9 @@ int main(int argc, char** argv) {
       << " robust high; psnr peak=1 on [0,1]-clamped linear; relmse eps=" << kRelMseEpsilon
       << "; reference noise floor rmse=" << floor.rmse << " relmse=" << floor.relmse << "; "
       << codec_line << "\n";
-  csv << "scene,knob,value,spp,max_depth,light_samples,build_quality,robust,compact,width,height,"
-         "runs,build_s,render_s,total_s,mrays_per_s,rmse,psnr_db,relmse,codec_s\n";
+  csv << "scene,knob,value,spp,max_depth,light_samples,min_ray_weight,build_quality,robust,"
+         "compact,width,height,runs,build_s,render_s,total_s,mrays_per_s,rays,rmse,psnr_db,relmse,"
+         "codec_s\n";
   std::map<std::string, Image> filter_references;  // By filter name; the box's is `ref`.
   for (const Setting& s : settings) {
     if (!only_knobs.empty() &&
@@ -358,13 +385,15 @@ int main(int argc, char** argv) {
     const Measured m = Run(desc, s, runs, threads);
     const Errors e = Measure(m.image, *reference_image);
     char line[512];
-    std::snprintf(line, sizeof(line),
-                  "%s,%s,%s,%d,%d,%d,%s,%d,%d,%d,%d,%d,%.6f,%.6f,%.6f,%.3f,%.6g,%.3f,%.6g,%.6f\n",
-                  name.c_str(), s.knob.c_str(), s.value.c_str(), s.render.spp, s.render.max_depth,
-                  s.render.light_samples, QualityName(s.accel.build_quality), s.accel.robust,
-                  s.accel.compact, width, height, runs, m.build_s, m.render_s,
-                  m.build_s + m.render_s, double(m.rays) / m.render_s * 1e-6, e.rmse, e.psnr_db,
-                  e.relmse, m.codec_s);
+    std::snprintf(
+        line, sizeof(line),
+        "%s,%s,%s,%d,%d,%d,%.6g,%s,%d,%d,%d,%d,%d,%.6f,%.6f,%.6f,%.3f,%llu,%.6g,%.3f,%.6g,"
+        "%.6f\n",
+        name.c_str(), s.knob.c_str(), s.value.c_str(), s.render.spp, s.render.max_depth,
+        s.render.light_samples, s.render.min_ray_weight, QualityName(s.accel.build_quality),
+        s.accel.robust, s.accel.compact, width, height, runs, m.build_s, m.render_s,
+        m.build_s + m.render_s, double(m.rays) / m.render_s * 1e-6, (unsigned long long)m.rays,
+        e.rmse, e.psnr_db, e.relmse, m.codec_s);
     csv << line << std::flush;
     std::cerr << line;
   }

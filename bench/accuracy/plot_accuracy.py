@@ -45,7 +45,7 @@ def main():
     args = parser.parse_args()
     colours = {"spp": "C0", "max_depth": "C1", "light_samples": "C2", "grid": "0.7",
                "build_quality": "C4", "robust": "C5", "compact": "C6", "tile_precision": "C8",
-               "preset": "C3", "filter": "C9"}
+               "preset": "C3", "filter": "C9", "min_ray_weight": "C7", "preset_weight": "0.45"}
     for path in args.csvs:
         header, rows = read(path)
         scene = rows[0]["scene"]
@@ -68,7 +68,7 @@ def main():
                 continue
             ax.scatter([r["total_s"] for r in pts], [r["relmse"] for r in pts], s=60 if knob == "preset" else 18,
                        color=colour, label=knob, marker="*" if knob == "preset" else "o", zorder=3)
-            if knob in ("preset", "filter"):
+            if knob in ("preset", "filter", "preset_weight", "min_ray_weight"):
                 for r in pts:
                     ax.annotate(r["value"], (r["total_s"], r["relmse"]), textcoords="offset points",
                                 xytext=(5, 5), fontsize=9)
@@ -86,8 +86,11 @@ def main():
         # A filter-only sweep (--only filter) gets its own file next to the full sweep's.
         only_filters = all(r["knob"] == "filter" for r in rows)
         only_lod = all(r["knob"] == "texture_filtering" for r in rows)
+        only_adaptive = all(r["knob"] in ("min_ray_weight", "preset", "preset_weight") for r in rows)
         name = (f"accuracy_filters_{scene}.png" if only_filters
-                else f"accuracy_texture_lod_{scene}.png" if only_lod else f"accuracy_{scene}.png")
+                else f"accuracy_texture_lod_{scene}.png" if only_lod
+                else f"accuracy_adaptive_depth_{scene}.png" if only_adaptive
+                else f"accuracy_{scene}.png")
         out = os.path.join(args.out_dir, name)
         fig.savefig(out, dpi=110)
         print(f"\n### {scene} — Pareto front ({header.lstrip('# ')})\n")

@@ -4,14 +4,17 @@
 # POV-Ray 3.7 (Debian's `povray`) tracing whitted_spheres.pov, the same scene in its conventions,
 # with anti-aliasing off (-A) and hard shadows, at 1 and 2 threads, alternating REPS times.
 # Compares tilecast's job render time with POV-Ray's "Trace Time" (neither counts its parsing or
-# process start), and writes both images side by side to OUT_PNG when given.
+# process start), and writes both images side by side to OUT_PNG when given. Both stop a ray
+# whose weight in its pixel is below 1/255: POV-Ray's default adc_bailout, tilecast's
+# --min-ray-weight (MIN_RAY_WEIGHT=0 traces every ray to the depth limit).
 #   bench/whitted/run_whitted_bench.sh [BUILD_DIR] [REPS] [OUT_PNG]
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=${1:-$here/../../build}
 reps=${2:-3}
 picture=${3:-}
-command -v povray >/dev/null || { echo "povray not found: apt-get install povray" >&2; exit 1; }
+min_ray_weight=${MIN_RAY_WEIGHT:-0.00392156863}
+command -v povray >/dev/null || { echo "povray not found: TILECAST_WITH_TOOLS=1 bash deploy/install-deps.sh" >&2; exit 1; }
 tmp=$(mktemp -d /tmp/tilecast-whitted-XXXXXX)
 trap 'rm -rf "$tmp"' EXIT
 median() { sort -g | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
@@ -21,7 +24,7 @@ for threads in 1 2; do
   : >"$tmp/ours"; : >"$tmp/theirs"
   for ((r = 0; r < reps; ++r)); do
     line=$("$build/client/tilecast" render "$here/whitted_spheres.json" -o "$tmp/tilecast.png" \
-      --threads "$threads" 2>&1 | tail -1)
+      --threads "$threads" --min-ray-weight "$min_ray_weight" 2>&1 | tail -1)
     s=$(echo "$line" | sed -n 's/.*(render \([0-9.]*\) s).*/\1/p')
     rays=$(echo "$line" | sed -n 's/.* \([0-9.]*\) Mrays,.*/\1/p')
     echo "$s" >>"$tmp/ours"; echo "$threads,$r,tilecast,$s,${rays}e6"
