@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <span>
 #include <string>
 #include <string_view>
@@ -140,6 +141,37 @@ RawFile ReadRaw(const std::filesystem::path& path) {
   raw.codes.resize(size_t(spec.width) * spec.height * spec.nchannels);
   EXPECT_TRUE(in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, raw.codes.data()));
   return raw;
+}
+
+// EncodeSrgb8 is a table of the curve's 255 boundaries, not the curve: every float within 300
+// steps of each boundary gets the double-precision curve's code, as does a sweep of [0, 1].
+TEST(ImageIoTest, SrgbCodesAreTheDoublePrecisionCurvesAtEveryBoundary) {
+  int checked = 0, wrong = 0;
+  std::string first_wrong;
+  auto check = [&](float value) {
+    ++checked;
+    const int expected = ExpectedSrgbCode(value);
+    if (EncodeSrgb8(value) != expected && wrong++ == 0) {
+      first_wrong = std::to_string(value) + " -> " + std::to_string(EncodeSrgb8(value)) +
+                    ", expected " + std::to_string(expected);
+    }
+  };
+  for (int code = 1; code < 256; ++code) {
+    float value =
+        float(DecodedSrgbCode(code) - (DecodedSrgbCode(code) - DecodedSrgbCode(code - 1)) / 2);
+    for (int step = 0; step < 300; ++step) value = std::nextafter(value, 0.0f);
+    for (int step = 0; step < 600; ++step, value = std::nextafter(value, 1.0f)) check(value);
+  }
+  for (int i = 0; i <= 1'000'000; ++i) check(float(i) / 1'000'000.0f);
+  EXPECT_EQ(wrong, 0) << "of " << checked << "; first: " << first_wrong;
+  EXPECT_EQ(EncodeSrgb8(0.0f), 0);
+  EXPECT_EQ(EncodeSrgb8(-0.5f), 0);
+  EXPECT_EQ(EncodeSrgb8(std::nanf("")), 0);
+  EXPECT_EQ(EncodeSrgb8(std::numeric_limits<float>::denorm_min()), 0);
+  EXPECT_EQ(EncodeSrgb8(1.0f), 255);
+  EXPECT_EQ(EncodeSrgb8(std::nextafter(1.0f, 0.0f)), 255);
+  EXPECT_EQ(EncodeSrgb8(std::numeric_limits<float>::infinity()), 255);
+  EXPECT_EQ(EncodeSrgb8(0.5f), 188);
 }
 
 // TIFF: 8-bit sRGB RGBA, every code exactly the sRGB encoding of the clamped value; reading it

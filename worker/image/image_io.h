@@ -4,6 +4,7 @@
 // load (the module not installed) is the calling function's INTERNAL status.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <span>
@@ -42,5 +43,9 @@ absl::StatusOr<Image> ReadImage(const std::filesystem::path& path);  // As linea
 // The sRGB transfer curve, decoded: an 8-bit-style value in [0, 1] to linear. Used when reading
 // sRGB images and image textures.
 float DecodeSrgb(float encoded);
+
+// A linear value's 8-bit sRGB code: round(255 * encoded), the curve computed in double precision
+// (so exactly IEC 61966-2-1's code); 0 for values <= 0 and NaN, 255 for values >= 1.
+uint8_t EncodeSrgb8(float linear);
 
 }  // namespace tilecast

@@ -5,6 +5,7 @@
 #include <dlfcn.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -20,6 +21,16 @@ namespace tilecast::image_module {
 namespace {
 
 constexpr const char* kModuleName = "libtilecast_oiio.so";
+
+// OpenImageIO's dependencies bring a threaded OpenBLAS (through OpenCV and armadillo), which
+// starts a thread per core as the module loads, and each spins on sched_yield for ~0.1 s before
+// it sleeps: CPU taken from the render threads (5 % of a 2-thread `tilecast render`'s samples,
+// bench/results/speed.md) for a library tilecast never calls. With one thread OpenBLAS starts
+// none. Set before main(), while the process has one thread (setenv races with getenv on
+// others); a value the user set is kept.
+[[gnu::constructor]] void KeepOpenBlasToTheCallingThread() {
+  setenv("OPENBLAS_NUM_THREADS", "1", /*overwrite=*/0);
+}
 
 std::vector<std::filesystem::path> Candidates() {
   std::vector<std::filesystem::path> candidates;

@@ -12,14 +12,6 @@
 namespace tilecast::image_module {
 namespace {
 
-uint8_t EncodeSrgb8(float linear) {
-  if (!(linear > 0.0f)) return 0;  // Also maps NaN to black.
-  if (linear >= 1.0f) return 255;
-  const float encoded =
-      linear <= 0.0031308f ? 12.92f * linear : 1.055f * std::pow(linear, 1.0f / 2.4f) - 0.055f;
-  return uint8_t(std::lround(encoded * 255.0f));
-}
-
 class OiioBandWriter final : public ImageBandWriter {
  public:
   OiioBandWriter(std::unique_ptr<OIIO::ImageOutput> out, std::filesystem::path path,
@@ -114,6 +106,10 @@ absl::StatusOr<std::unique_ptr<ImageBandWriter>> OpenBandWriter(const std::files
     OIIO::ImageSpec spec(width, height, channels, OIIO::TypeDesc::UINT8);
     spec.attribute("oiio:ColorSpace", "sRGB");
     if (format == ImageFormat::kJpeg) spec.attribute("CompressionQuality", 95);
+    // PNG rows filtered by "sub" (each byte less the one to its left; libpng's PNG_FILTER_SUB,
+    // 0x10) rather than libpng's adaptive choice among all five filters per row: on rendered
+    // images, 30-35 % less deflate time and 5-6 % smaller files (bench/results/speed.md).
+    if (format == ImageFormat::kPng) spec.attribute("png:filter", 0x10);
     opened = out->open(path.string(), spec);
   }
   if (!opened) {
