@@ -135,8 +135,9 @@ void SphereIntersect(const RTCIntersectFunctionNArguments* args) {
     RTCHitN_Ng_x(hit, args->N, i) = 0.0f;  // The ray caster recomputes the normal in double.
     RTCHitN_Ng_y(hit, args->N, i) = 0.0f;
     RTCHitN_Ng_z(hit, args->N, i) = 0.0f;
-    RTCHitN_u(hit, args->N, i) = 0.0f;
-    RTCHitN_v(hit, args->N, i) = 0.0f;
+    const std::array<float, 2> exact_t = SplitSphereHitT(t);  // For SphereSurface.
+    RTCHitN_u(hit, args->N, i) = exact_t[0];
+    RTCHitN_v(hit, args->N, i) = exact_t[1];
     RTCHitN_primID(hit, args->N, i) = args->primID;
     RTCHitN_geomID(hit, args->N, i) = data->geometry_id;
     RTCHitN_instID(hit, args->N, i, 0) = args->context->instID[0];

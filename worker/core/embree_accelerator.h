@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <glm/glm.hpp>
 #include <limits>
@@ -29,9 +30,19 @@ struct RayHit {
   uint32_t geometry = 0;   // Sphere: 0; top mesh: its index; instanced mesh: the instance index.
   uint32_t primitive = 0;  // Sphere index or triangle index.
   float t = 0.0f;
-  float u = 0.0f;  // Barycentrics of vertices 1 and 2 (triangles only).
+  // Triangles: the barycentrics of vertices 1 and 2. Spheres: the bits of t in double as the
+  // intersection callback solved it (SphereHitExactT), so that shading need not solve again.
+  float u = 0.0f;
   float v = 0.0f;
 };
+
+// The halves of a double, as a sphere's hit carries it in u and v (Embree copies them as bits).
+inline std::array<float, 2> SplitSphereHitT(double t) {
+  return std::bit_cast<std::array<float, 2>>(t);
+}
+inline double SphereHitExactT(const RayHit& hit) {
+  return std::bit_cast<double>(std::array<float, 2>{hit.u, hit.v});
+}
 
 // Geometry handed to the accelerator. The arrays must outlive it: Embree reads them in place
 // (shared buffers), so the BVH costs no second copy of the vertices.

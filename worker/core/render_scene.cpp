@@ -443,18 +443,23 @@ TextureSite SphereUvSite(const glm::dvec3& normal, double radius, double scale) 
 
 }  // namespace
 
-void RenderScene::SphereSurface(uint32_t sphere, float t, const Ray& ray,
-                                const SphereOrigin* origin, SurfacePoint* surface) const {
+void RenderScene::SphereSurface(const RayHit& hit, const Ray& ray, const SphereOrigin* origin,
+                                SurfacePoint* surface) const {
+  const uint32_t sphere = hit.primitive;
   const SphereView& s = spheres_[sphere];
-  // The hit in double relative to the centre, from t solved again in double exactly as the
-  // intersection callback solved it (same origin, same equation; the smallest root past
-  // t_near is the one it kept). Embree's float t is too coarse far away: ulp(1e8) = 8, so
-  // origin + float(t) * dir can miss a unit sphere at 1e8 by several radii.
+  // The hit in double relative to the centre, from t in double as the intersection callback
+  // solved it: Embree's float t is too coarse far away (ulp(1e8) = 8, so origin + float(t) * dir
+  // can miss a unit sphere at 1e8 by several radii). The callback hands it over in the hit's u
+  // and v; should they not hold it (float(t) must be Embree's t), it is solved again, exactly as
+  // the callback solved it (same origin, same equation, the smallest root past t_near).
   const glm::dvec3 dir(ray.dir);
   const glm::dvec3 from_center = RayOriginFromCenter(ray.origin, origin, spheres_, sphere);
-  double t_exact = IntersectSphereFrom(from_center, dir, s.radius, double(ray.t_near),
-                                       std::numeric_limits<double>::infinity());
-  if (!(t_exact >= 0.0)) t_exact = double(t);  // Unreachable; keeps a hit a hit regardless.
+  double t_exact = SphereHitExactT(hit);
+  if (!(float(t_exact) == hit.t)) [[unlikely]] {
+    t_exact = IntersectSphereFrom(from_center, dir, s.radius, double(ray.t_near),
+                                  std::numeric_limits<double>::infinity());
+    if (!(t_exact >= 0.0)) t_exact = double(hit.t);  // Unreachable; keeps a hit a hit.
+  }
   const glm::dvec3 along = from_center + t_exact * dir;
   const double length = glm::length(along);
   const glm::dvec3 normal = length > 0.0 ? along / length : -glm::normalize(dir);
@@ -534,7 +539,7 @@ void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surfa
                           const SphereOrigin* origin) const {
   switch (hit.kind) {
     case RayHit::Kind::kSphere:
-      return SphereSurface(hit.primitive, hit.t, ray, origin, surface);
+      return SphereSurface(hit, ray, origin, surface);
     case RayHit::Kind::kTopMesh:
       return MeshSurface<false>(top_meshes_[hit.geometry], nullptr, hit, ray, surface);
     case RayHit::Kind::kInstancedMesh: {

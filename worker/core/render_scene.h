@@ -135,7 +135,7 @@ class RenderScene {
   // surface->texture of a textured material's mesh hit (out of line: most scenes have none).
   [[gnu::noinline]] void MeshTexture(const Mesh& mesh, const Instance* instance, uint32_t triangle,
                                      float b1, float b2, SurfacePoint* surface) const;
-  void SphereSurface(uint32_t sphere, float t, const Ray& ray, const SphereOrigin* origin,
+  void SphereSurface(const RayHit& hit, const Ray& ray, const SphereOrigin* origin,
                      SurfacePoint* surface) const;
 
   CameraDesc camera_;

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <glm/glm.hpp>
+#include <limits>
 
 namespace tilecast {
 
@@ -22,8 +23,17 @@ inline double IntersectSphereFrom(const glm::dvec3& f, const glm::dvec3& dir, do
   // Discriminant from the foot of the perpendicular from the centre onto the ray: the vector
   // f - (b/a) dir has error ~u*|f| rather than the ~u*|f|^2 of b*b - a*c.
   const glm::dvec3 perpendicular = f - (b / a) * dir;
-  const double discriminant =
-      a * (radius - glm::length(perpendicular)) * (radius + glm::length(perpendicular));
+  const double distance2 = glm::dot(perpendicular, perpendicular);
+  // A clear miss needs no square root: with distance2 above radius^2 by far more than their
+  // rounding, the discriminant below is negative anyway. (Embree calls a sphere's callback for
+  // every ray that enters its bounding box, a fifth or more of which miss the sphere.) Not for
+  // a radius whose square is subnormal or zero, where that margin does not hold.
+  const double radius2 = radius * radius;
+  if (radius2 >= std::numeric_limits<double>::min() && distance2 > radius2 * (1.0 + 1e-9)) {
+    return -1.0;
+  }
+  const double distance = std::sqrt(distance2);  // glm::length, as before this early exit.
+  const double discriminant = a * (radius - distance) * (radius + distance);
   if (discriminant < 0.0) return -1.0;
   const double c = glm::dot(f, f) - radius * radius;
   // Numerically stable roots: never subtract nearly equal numbers.
