@@ -87,8 +87,7 @@ RayCaster::RayCaster(const RenderScene& scene, const RenderSettings& settings, R
                                 (settings.height * std::sqrt(double(settings.spp))))
                         : 0.0f),
       max_depth_(scene.features().reflection || scene.features().refraction ? settings.max_depth
-                                                                            : 0),
-      min_ray_weight_(settings.min_ray_weight) {}
+                                                                            : 0) {}
 
 void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane_begin,
                                   int lane_end, PacketSamples& out) const {
@@ -222,7 +221,7 @@ Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth, con
   // depend on tiles or threads.
   const Rgb reflect_path_weight = weight * reflect_weight;
   const Rgb refract_path_weight = weight * refract_weight;
-  if (!IsBlack(reflect_weight) && !BelowWeight(reflect_path_weight, min_ray_weight_)) {
+  if (!IsBlack(reflect_weight) && !BelowWeight(reflect_path_weight, settings_.min_ray_weight)) {
     glm::vec3 reflected = glm::reflect(ray.dir, normal);
     // An interpolated normal can send the mirror ray below the surface; use the true one then.
     if (glm::dot(reflected, facing_geometric) <= 0.0f)
@@ -233,7 +232,7 @@ Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth, con
     color += reflect_weight * TraceSecondary(surface, facing_geometric, reflected, depth,
                                              reflect_path_weight, random, reflected_cone);
   }
-  if (!IsBlack(refract_weight) && !BelowWeight(refract_path_weight, min_ray_weight_) &&
+  if (!IsBlack(refract_weight) && !BelowWeight(refract_path_weight, settings_.min_ray_weight) &&
       glm::dot(refracted, facing_geometric) < 0.0f) {
     color += refract_weight * TraceSecondary(surface, facing_geometric, refracted, depth,
                                              refract_path_weight, random, refracted_cone);

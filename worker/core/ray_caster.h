@@ -85,7 +85,6 @@ class RayCaster {
   int splat_border_;               // Pixels traced around the image: TracedBorder.
   float pixel_spread_;             // 0 unless the scene has textures and filters them by cones.
   int max_depth_;
-  float min_ray_weight_;  // RenderSettings::min_ray_weight: 0 traces every ray to max_depth_.
 };
 
 }  // namespace tilecast

@@ -108,7 +108,8 @@ absl::StatusOr<std::unique_ptr<ImageBandWriter>> OpenBandWriter(const std::files
     if (format == ImageFormat::kJpeg) spec.attribute("CompressionQuality", 95);
     // PNG rows filtered by "sub" (each byte less the one to its left; libpng's PNG_FILTER_SUB,
     // 0x10) rather than libpng's adaptive choice among all five filters per row: on rendered
-    // images, 30-35 % less deflate time and 5-6 % smaller files (bench/results/speed.md).
+    // images (the Whitted scene at 1024^2, business_card at 640x480) 24-34 % less time writing
+    // the PNG and 5-6 % smaller files; the job's image_written A/B is in bench/results/speed.md.
     if (format == ImageFormat::kPng) spec.attribute("png:filter", 0x10);
     opened = out->open(path.string(), spec);
   }
