@@ -2,7 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <random>
 
 namespace tilecast {
 namespace {
@@ -43,6 +47,41 @@ TEST(CameraTest, BasisFollowsEyeLookAtAndUp) {
   // Right = forward x up = (-1,0,0) x (0,0,1) = (0,1,0). Top-left corner of a square image:
   const double t = std::tan(glm::radians(30.0));
   ExpectDirection(camera.ConstructRayThroughPixel(0.0f, 0.0f), {-1, -t, t});
+}
+
+// The packet path (SIMD across lanes) must give each lane exactly the single ray, or an image
+// would change with which path traced it.
+TEST(CameraTest, PacketRaysAreTheSingleRaysBitForBit) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> coordinate(-1e3, 1e3);
+  std::uniform_real_distribution<double> fov(1.0, 179.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    CameraDesc desc;
+    desc.eye = {coordinate(rng), coordinate(rng), coordinate(rng)};
+    desc.look_at = desc.eye + glm::dvec3(coordinate(rng), coordinate(rng), coordinate(rng) + 1e-3);
+    desc.up = {0, 1, 0};
+    desc.vfov_deg = fov(rng);
+    const int width = 1 + trial * 37 % 4000, height = 1 + trial * 53 % 3000;
+    const Camera camera(desc, width, height);
+    std::uniform_real_distribution<float> px(-8.0f, float(width) + 8.0f), py(0.0f, float(height));
+    float xs[RayPacket::kSize], ys[RayPacket::kSize];
+    for (int i = 0; i < RayPacket::kSize; ++i) {
+      xs[i] = px(rng);
+      ys[i] = py(rng);
+    }
+    RayPacket packet;
+    camera.ConstructRaysThroughPixels(xs, ys, &packet);
+    for (int i = 0; i < RayPacket::kSize; ++i) {
+      const Ray single = camera.ConstructRayThroughPixel(xs[i], ys[i]);
+      const Ray lane = packet.ray(i);
+      using Bits = std::array<uint32_t, 3>;
+      ASSERT_EQ(std::bit_cast<Bits>(lane.dir), std::bit_cast<Bits>(single.dir))
+          << "trial " << trial << " lane " << i;
+      EXPECT_EQ(lane.origin, single.origin);
+      EXPECT_EQ(lane.t_near, single.t_near);
+      EXPECT_EQ(lane.t_far, single.t_far);
+    }
+  }
 }
 
 }  // namespace

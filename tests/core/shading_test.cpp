@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <glm/gtc/matrix_transform.hpp>
+#include <limits>
 #include <numbers>
 #include <optional>
 #include <vector>
@@ -578,6 +580,96 @@ TEST(ShadingTest, SeedMovesTheAntiAliasingJitter) {
   EXPECT_EQ(b.pixel(24, 24)[0], 1.0f);
   EXPECT_EQ(a.pixel(0, 0)[0], 0.0f);
   EXPECT_EQ(b.pixel(0, 0)[0], 0.0f);
+}
+
+}  // namespace
+}  // namespace tilecast
+
+namespace tilecast {
+namespace {
+
+// Without lights, bounces or textures a hit's colour is its material's emission plus the ambient
+// term, and the ray caster reads nothing else of the hit (no hit point, no normals). Each kind of
+// hit must still find its own material: a sphere, a mesh placed once, and a mesh placed twice
+// (instanced), once with its own material and once with an override.
+TEST(ShadingTest, UnlitSceneShowsEachHitsEmissionPlusAmbient) {
+  SceneDesc desc;
+  desc.camera = LookDownMinusZ(60);
+  desc.background = Rgb(0.25f, 0.0f, 0.5f);
+  desc.ambient = Rgb(0.5f, 1.0f, 0.25f);
+  const auto material = [&](Rgb ambient, Rgb emission) {
+    MaterialDesc m = Diffuse(Rgb(0.8f));
+    m.ambient = ambient;
+    m.emission = emission;
+    return AddMaterial(desc, m);
+  };
+  const uint32_t sphere = material(Rgb(0.5f), Rgb(0.0f));
+  const uint32_t quad = material(Rgb(0.25f, 0.5f, 1.0f), Rgb(0.125f, 0.0f, 0.0f));
+  const uint32_t shared_own = material(Rgb(1.0f), Rgb(0.0f, 0.0625f, 0.0f));
+  const uint32_t shared_override = material(Rgb(0.0f), Rgb(0.75f, 0.75f, 0.0f));
+  desc.spheres.push_back({{-1.5, 1.5, -5}, 0.9, sphere});         // Top left.
+  AddQuad(desc, {0.5, 0.5, -5}, {1.5, 0, 0}, {0, 1.5, 0}, quad);  // Top right.
+  // One mesh, two placements (bottom left, bottom right): instanced.
+  auto shared = std::make_shared<MeshData>();
+  shared->positions = {{0, 0, 0}, {1.5, 0, 0}, {1.5, 1.5, 0}, {0, 1.5, 0}};
+  shared->triangles = {{0, 1, 2}, {0, 2, 3}};
+  shared->triangle_materials.assign(2, shared_own);
+  desc.meshes.push_back(shared);
+  MeshInstanceDesc left;
+  left.mesh = uint32_t(desc.meshes.size() - 1);
+  left.object_to_world = glm::translate(glm::dmat4(1.0), glm::dvec3(-2.0, -2.0, -5.0));
+  MeshInstanceDesc right = left;
+  right.object_to_world = glm::translate(glm::dmat4(1.0), glm::dvec3(0.5, -2.0, -5.0));
+  right.material = shared_override;
+  desc.mesh_instances.push_back(left);
+  desc.mesh_instances.push_back(right);
+  auto scene = Build(desc);
+  ASSERT_EQ(scene->instance_count(), 2u);
+  ASSERT_EQ(scene->top_mesh_count(), 1u);
+  ASSERT_TRUE(scene->lights().empty());
+
+  const auto expected = [&](uint32_t m) {
+    return desc.materials[m].emission + desc.ambient * desc.materials[m].ambient;
+  };
+  const auto rgb = [](const float* p) { return Rgb(p[0], p[1], p[2]); };
+  // 5 world units across 64 pixels at z = -5 (vfov 60: half-height 5 tan 30 = 2.89).
+  const RenderSettings settings = Settings(64, 64, 1, 0);
+  const auto pixel_at = [&](double wx, double wy) {
+    const double half = 5.0 * std::tan(glm::radians(30.0));
+    return glm::ivec2(int((wx / half + 1.0) * 32.0), int((1.0 - wy / half) * 32.0));
+  };
+  for (const int spp : {1, 4}) {
+    RenderSettings s = settings;
+    s.spp = spp;
+    const Image image = RenderWhole(*scene, s);
+    const auto at = [&](double wx, double wy) {
+      const glm::ivec2 p = pixel_at(wx, wy);
+      return rgb(image.pixel(p.x, p.y));
+    };
+    EXPECT_EQ(at(-1.5, 1.5), expected(sphere)) << "spp " << spp;
+    EXPECT_EQ(at(1.25, 1.25), expected(quad)) << "spp " << spp;
+    EXPECT_EQ(at(-1.25, -1.25), expected(shared_own)) << "spp " << spp;
+    EXPECT_EQ(at(1.25, -1.25), expected(shared_override)) << "spp " << spp;
+    EXPECT_EQ(at(0.0, 0.0), desc.background) << "spp " << spp;
+    EXPECT_EQ(at(-2.7, -2.7), desc.background) << "spp " << spp;
+  }
+}
+
+// The unlit path caps colours as the lit one does.
+TEST(ShadingTest, OverflowingEmissionWithoutLightsIsCappedToo) {
+  SceneDesc desc;
+  desc.camera = LookDownMinusZ(60);
+  desc.ambient = Rgb(1.0f);
+  MaterialDesc hot = Emissive(Rgb(3e38f, 1.0f, std::numeric_limits<float>::max()));
+  hot.ambient = Rgb(0.0f, 0.0f, std::numeric_limits<float>::max());  // b: max + max = inf.
+  desc.spheres.push_back({{0, 0, -5}, 1.0, AddMaterial(desc, hot)});
+  auto scene = Build(desc);
+  RenderStats stats;
+  const Image image = RenderWhole(*scene, Settings(8, 8, 1, 0), &stats);
+  EXPECT_EQ(image.pixel(4, 4)[0], 1e30f);
+  EXPECT_EQ(image.pixel(4, 4)[1], 1.0f);
+  EXPECT_EQ(image.pixel(4, 4)[2], 1e30f);
+  EXPECT_GT(stats.clamped_samples, 0u);
 }
 
 }  // namespace

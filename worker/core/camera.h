@@ -1,7 +1,9 @@
 // Pinhole camera in render space: the eye sits at the origin (the world is rebased around it).
 #pragma once
 
+#include <cmath>
 #include <glm/glm.hpp>
+#include <limits>
 
 #include "worker/core/embree_accelerator.h"
 #include "worker/core/scene_desc.h"
@@ -22,6 +24,32 @@ class Camera {
     ray.origin = glm::vec3(0.0f);
     ray.dir = glm::normalize(top_left_ + px * right_ + py * down_);
     return ray;
+  }
+  // The rays through (px[i], py[i]) for the lanes of a packet: each lane bit for bit the ray
+  // ConstructRayThroughPixel gives (the same operations in the same order; lanes side by side
+  // so the compiler can do them in SIMD: square roots and divisions are most of the work).
+  void ConstructRaysThroughPixels(const float (&px)[RayPacket::kSize],
+                                  const float (&py)[RayPacket::kSize], RayPacket* rays) const {
+    constexpr int n = RayPacket::kSize;
+    float x[n], y[n], z[n], scale[n];
+    for (int i = 0; i < n; ++i) {
+      x[i] = top_left_.x + px[i] * right_.x + py[i] * down_.x;
+      y[i] = top_left_.y + px[i] * right_.y + py[i] * down_.y;
+      z[i] = top_left_.z + px[i] * right_.z + py[i] * down_.z;
+    }
+    // glm::normalize: v * (1 / sqrt(dot(v, v))), the dot summed x, y, then z.
+    for (int i = 0; i < n; ++i)
+      scale[i] = 1.0f / std::sqrt(x[i] * x[i] + y[i] * y[i] + z[i] * z[i]);
+    for (int i = 0; i < n; ++i) {
+      rays->org_x[i] = 0.0f;
+      rays->org_y[i] = 0.0f;
+      rays->org_z[i] = 0.0f;
+      rays->dir_x[i] = x[i] * scale[i];
+      rays->dir_y[i] = y[i] * scale[i];
+      rays->dir_z[i] = z[i] * scale[i];
+      rays->t_near[i] = 0.0f;
+      rays->t_far[i] = std::numeric_limits<float>::infinity();
+    }
   }
 
  private:

@@ -3,6 +3,7 @@
 #include <embree3/rtcore.h>
 #include <xmmintrin.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstddef>
@@ -341,40 +342,38 @@ bool EmbreeAccelerator::Intersect(const Ray& ray, bool coherent, RayHit* hit,
   return true;
 }
 
-void EmbreeAccelerator::Intersect8(const Ray (&rays)[kPacketSize],
-                                   const bool (&active)[kPacketSize], RayHit (&hits)[kPacketSize],
-                                   bool (&found)[kPacketSize]) const {
+void EmbreeAccelerator::Intersect8(const RayPacket& rays, const bool (&active)[kPacketSize],
+                                   PacketHits* hits) const {
   static_assert(kPacketSize == 8);
   SphereRayContext context = MakeContext(/*coherent=*/true);
   alignas(32) RTCRayHit8 packet;
   alignas(32) int valid[8];
-  for (int i = 0; i < 8; ++i) {
-    valid[i] = active[i] ? -1 : 0;
-    packet.ray.org_x[i] = rays[i].origin.x;
-    packet.ray.org_y[i] = rays[i].origin.y;
-    packet.ray.org_z[i] = rays[i].origin.z;
-    packet.ray.tnear[i] = rays[i].t_near;
-    packet.ray.dir_x[i] = rays[i].dir.x;
-    packet.ray.dir_y[i] = rays[i].dir.y;
-    packet.ray.dir_z[i] = rays[i].dir.z;
-    packet.ray.time[i] = 0.0f;
-    packet.ray.tfar[i] = rays[i].t_far;
-    packet.ray.mask[i] = 0xFFFFFFFFu;
-    packet.ray.id[i] = unsigned(i);
-    packet.ray.flags[i] = 0;
-    packet.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-    packet.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
-  }
+  // Lane arrays to lane arrays: whole-array copies the compiler turns into vector moves.
+  std::memcpy(packet.ray.org_x, rays.org_x, sizeof(rays.org_x));
+  std::memcpy(packet.ray.org_y, rays.org_y, sizeof(rays.org_y));
+  std::memcpy(packet.ray.org_z, rays.org_z, sizeof(rays.org_z));
+  std::memcpy(packet.ray.tnear, rays.t_near, sizeof(rays.t_near));
+  std::memcpy(packet.ray.dir_x, rays.dir_x, sizeof(rays.dir_x));
+  std::memcpy(packet.ray.dir_y, rays.dir_y, sizeof(rays.dir_y));
+  std::memcpy(packet.ray.dir_z, rays.dir_z, sizeof(rays.dir_z));
+  std::memcpy(packet.ray.tfar, rays.t_far, sizeof(rays.t_far));
+  // One loop per field, so that each becomes a couple of vector stores.
+  for (int i = 0; i < 8; ++i) valid[i] = active[i] ? -1 : 0;
+  std::fill_n(packet.ray.time, 8, 0.0f);
+  std::fill_n(packet.ray.mask, 8, 0xFFFFFFFFu);
+  for (int i = 0; i < 8; ++i) packet.ray.id[i] = unsigned(i);
+  std::fill_n(packet.ray.flags, 8, 0u);
+  std::fill_n(packet.hit.geomID, 8, unsigned(RTC_INVALID_GEOMETRY_ID));
+  std::fill_n(packet.hit.instID[0], 8, unsigned(RTC_INVALID_GEOMETRY_ID));
   rtcIntersect8(valid, impl_->top, &context.context, &packet);
   for (int i = 0; i < 8; ++i) {
-    found[i] = active[i] && packet.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
-    if (!found[i]) continue;
-    RayHit& hit = hits[i];
-    hit.t = packet.ray.tfar[i];
-    hit.u = packet.hit.u[i];
-    hit.v = packet.hit.v[i];
-    hit.primitive = packet.hit.primID[i];
-    hit.kind = Decode(packet.hit.geomID[i], packet.hit.instID[0][i], &hit.geometry);
+    hits->found[i] = active[i] && packet.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+    if (!hits->found[i]) continue;
+    hits->t[i] = packet.ray.tfar[i];
+    hits->u[i] = packet.hit.u[i];
+    hits->v[i] = packet.hit.v[i];
+    hits->primitive[i] = packet.hit.primID[i];
+    hits->kind[i] = Decode(packet.hit.geomID[i], packet.hit.instID[0][i], &hits->geometry[i]);
   }
 }
 

@@ -23,6 +23,23 @@ struct Ray {
   float t_far = std::numeric_limits<float>::infinity();
 };
 
+// kPacketSize rays lane by lane (structure of arrays, as Embree's packets and SIMD code want
+// them). Trivially constructible: whoever fills one writes every lane it traces.
+struct RayPacket {
+  static constexpr int kSize = 8;
+  float org_x[kSize], org_y[kSize], org_z[kSize];
+  float dir_x[kSize], dir_y[kSize], dir_z[kSize];
+  float t_near[kSize], t_far[kSize];
+  Ray ray(int i) const {
+    Ray r;
+    r.origin = glm::vec3(org_x[i], org_y[i], org_z[i]);
+    r.t_near = t_near[i];
+    r.dir = glm::vec3(dir_x[i], dir_y[i], dir_z[i]);
+    r.t_far = t_far[i];
+    return r;
+  }
+};
+
 // What a closest-hit query found, decoded from Embree's geometry/instance ids.
 struct RayHit {
   enum class Kind : uint8_t { kSphere, kTopMesh, kInstancedMesh };
@@ -105,9 +122,31 @@ class EmbreeAccelerator {
   // Closest hits of kPacketSize coherent rays traced as one Embree packet (camera rays).
   // Inactive lanes are not traced and report no hit. A lane's result depends only on the
   // packet's rays, so callers that always group the same rays get bit-identical hits.
-  static constexpr int kPacketSize = 8;
-  void Intersect8(const Ray (&rays)[kPacketSize], const bool (&active)[kPacketSize],
-                  RayHit (&hits)[kPacketSize], bool (&found)[kPacketSize]) const;
+  static constexpr int kPacketSize = RayPacket::kSize;
+  // A packet's hits as Embree returns them, lane by lane. Trivially constructible on purpose:
+  // Intersect8 writes every `found` and the other fields of every found lane, and a hot loop
+  // that declares one pays no clearing.
+  struct PacketHits {
+    bool found[kPacketSize];
+    RayHit::Kind kind[kPacketSize];
+    uint32_t geometry[kPacketSize];
+    uint32_t primitive[kPacketSize];
+    float t[kPacketSize];
+    float u[kPacketSize];
+    float v[kPacketSize];
+    // Lane i's hit (found lanes only).
+    RayHit hit(int i) const {
+      RayHit h;
+      h.kind = kind[i];
+      h.geometry = geometry[i];
+      h.primitive = primitive[i];
+      h.t = t[i];
+      h.u = u[i];
+      h.v = v[i];
+      return h;
+    }
+  };
+  void Intersect8(const RayPacket& rays, const bool (&active)[kPacketSize], PacketHits* hits) const;
   // Any hit in (ray.t_near, ray.t_far), for shadow rays; `origin` as for Intersect.
   bool Occluded(const Ray& ray, bool coherent, const SphereOrigin* origin = nullptr) const;
 

@@ -19,7 +19,9 @@ constexpr float kInvEightPi = kInvPi / 8.0f;
 // huge (finite) light intensity overflows float: NaN becomes 0, anything above kMaxSampleValue
 // becomes kMaxSampleValue (low enough that 65536 samples still sum to a finite float).
 constexpr float kMaxSampleValue = 1e30f;
-Rgb KeepFinite(Rgb c, RenderStats* stats) {
+// Out of line: almost every sample is finite and below the cap, and KeepFinite's check of that
+// stays small enough to inline.
+[[gnu::noinline]] Rgb ClampToFinite(Rgb c, RenderStats* stats) {
   bool clamped = false;
   for (int i = 0; i < 3; ++i) {
     if (std::isnan(c[i])) {
@@ -32,6 +34,13 @@ Rgb KeepFinite(Rgb c, RenderStats* stats) {
   }
   stats->clamped_samples += clamped;
   return c;
+}
+inline Rgb KeepFinite(const Rgb& c, RenderStats* stats) {
+  // False for NaN as for values above the cap.
+  if (c.r <= kMaxSampleValue && c.g <= kMaxSampleValue && c.b <= kMaxSampleValue) [[likely]] {
+    return c;
+  }
+  return ClampToFinite(c, stats);
 }
 
 // Where a ray from a sphere's surface point towards w starts, exactly (SphereOrigin): moved
@@ -87,55 +96,68 @@ RayCaster::RayCaster(const RenderScene& scene, const RenderSettings& settings, R
                                 (settings.height * std::sqrt(double(settings.spp))))
                         : 0.0f),
       max_depth_(scene.features().reflection || scene.features().refraction ? settings.max_depth
-                                                                            : 0) {}
+                                                                            : 0),
+      shading_reads_surface_(!scene.lights().empty() || max_depth_ > 0 ||
+                             scene.features().textures) {}
 
 void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane_begin,
                                   int lane_end, PacketSamples& out) const {
-  Ray rays[kPacketSize];
   bool active[kPacketSize];
   for (int i = 0; i < kPacketSize; ++i) {
     const int x = block_x + i;
     out.weights[i] = 1.0f;
+    out.x[i] = float(x) + 0.5f;
+    out.y[i] = float(y) + 0.5f;
     // Lanes outside the image and its splatting border stay empty; which lanes those are
     // depends only on the image.
     active[i] = x >= -splat_border_ && x < settings_.width + splat_border_;
-    if (!active[i]) continue;
+    if (!active[i] || settings_.spp == 1) continue;
     float jitter_x = 0.5f;
     float jitter_y = 0.5f;
-    if (settings_.spp > 1) {
-      const uint32_t pattern = HashUint32(
-          settings_.seed ^ HashUint32(uint32_t(x) * 0x9e3779b1u ^ HashUint32(uint32_t(y))));
-      CorrelatedMultiJitter(uint32_t(sample_index), uint32_t(settings_.spp), pattern, &jitter_x,
-                            &jitter_y);
-      if (importance_sample_filter_) {
-        // The stratified jitter, warped into offsets distributed as the filter.
-        float offset_x = 0.0f;
-        float offset_y = 0.0f;
-        out.weights[i] = filter_.Sample(jitter_x, &offset_x) * filter_.Sample(jitter_y, &offset_y);
-        jitter_x = 0.5f + offset_x;
-        jitter_y = 0.5f + offset_y;
-      }
+    const uint32_t pattern = HashUint32(
+        settings_.seed ^ HashUint32(uint32_t(x) * 0x9e3779b1u ^ HashUint32(uint32_t(y))));
+    CorrelatedMultiJitter(uint32_t(sample_index), uint32_t(settings_.spp), pattern, &jitter_x,
+                          &jitter_y);
+    if (importance_sample_filter_) {
+      // The stratified jitter, warped into offsets distributed as the filter.
+      float offset_x = 0.0f;
+      float offset_y = 0.0f;
+      out.weights[i] = filter_.Sample(jitter_x, &offset_x) * filter_.Sample(jitter_y, &offset_y);
+      jitter_x = 0.5f + offset_x;
+      jitter_y = 0.5f + offset_y;
     }
     out.x[i] = float(x) + jitter_x;
     out.y[i] = float(y) + jitter_y;
-    rays[i] = camera_.ConstructRayThroughPixel(out.x[i], out.y[i]);
   }
-  RayHit hits[kPacketSize];
-  bool found[kPacketSize];
-  scene_.accelerator().Intersect8(rays, active, hits, found);
+  RayPacket rays;
+  camera_.ConstructRaysThroughPixels(out.x, out.y, &rays);
+  EmbreeAccelerator::PacketHits hits;
+  scene_.accelerator().Intersect8(rays, active, &hits);
   stats_->primary_rays += uint64_t(lane_end - lane_begin);
+  if (!shading_reads_surface_) {
+    // What Shade would return, without the surface it would not read.
+    for (int i = lane_begin; i < lane_end; ++i) {
+      out.colors[i] =
+          hits.found[i]
+              ? KeepFinite(EmittedAndAmbient(scene_.materials()[scene_.HitMaterial(hits.hit(i))]),
+                           stats_)
+              : scene_.background();
+    }
+    return;
+  }
   // One for the packet: Surface overwrites every field a hit's shading reads, so the lanes need
   // not clear their own (a SurfacePoint is ~170 bytes).
   SurfacePoint surface;
   for (int i = lane_begin; i < lane_end; ++i) {
-    if (!found[i]) {
+    if (!hits.found[i]) {
       out.colors[i] = scene_.background();
       continue;
     }
-    scene_.Surface(hits[i], rays[i], &surface);
+    const Ray ray = rays.ray(i);
+    scene_.Surface(hits.hit(i), ray, &surface);
     SampleStream random(settings_.seed, uint32_t(block_x + i), uint32_t(y), uint32_t(sample_index));
-    out.colors[i] = KeepFinite(
-        Shade(rays[i], surface, 0, Rgb(1.0f), random, RayCone{0.0f, pixel_spread_}), stats_);
+    out.colors[i] =
+        KeepFinite(Shade(ray, surface, 0, Rgb(1.0f), random, RayCone{0.0f, pixel_spread_}), stats_);
   }
 }
 
@@ -165,7 +187,7 @@ Rgb RayCaster::Shade(const Ray& ray, const SurfacePoint& surface, int depth, con
   const glm::vec3 normal = front_face ? surface.shading_normal : -surface.shading_normal;
   const glm::vec3 to_eye = -ray.dir;
 
-  Rgb color = material.emission + scene_.ambient() * material.ambient;
+  Rgb color = EmittedAndAmbient(material);
   // The cone's width where it meets the surface. A converging cone (after a lens-like
   // refraction) passes through a point and widens again, hence the absolute value.
   // Cones exist only in scenes with cone-filtered textures; others skip the distance here.

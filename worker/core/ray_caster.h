@@ -58,6 +58,10 @@ class RayCaster {
                         const SphereOrigin* origin = nullptr) const;
 
  private:
+  // What a surface gives off before any light reaches it: its emission and the ambient term.
+  Rgb EmittedAndAmbient(const MaterialDesc& material) const {
+    return material.emission + scene_.ambient() * material.ambient;
+  }
   // Colour leaving `surface` back along `ray`.
   Rgb Shade(const Ray& ray, const SurfacePoint& surface, int depth, const Rgb& weight,
             SampleStream& random, RayCone cone) const;
@@ -85,6 +89,10 @@ class RayCaster {
   int splat_border_;               // Pixels traced around the image: TracedBorder.
   float pixel_spread_;             // 0 unless the scene has textures and filters them by cones.
   int max_depth_;
+  // False when nothing in shading reads where or how a ray hit: no lights, no bounces, no
+  // textures. A camera ray's colour is then its material's EmittedAndAmbient, and its hit point
+  // and normals are never reconstructed.
+  bool shading_reads_surface_;
 };
 
 }  // namespace tilecast

@@ -101,6 +101,21 @@ class RenderScene {
     Surface(hit, ray, &surface, origin);
     return surface;
   }
+  // The material of a hit, without its surface: all that shading reads in a scene whose
+  // colours are emission and ambient only (RayCaster: no lights, bounces or textures).
+  uint32_t HitMaterial(const RayHit& hit) const {
+    switch (hit.kind) {
+      case RayHit::Kind::kSphere:
+        return sphere_materials_[hit.primitive];
+      case RayHit::Kind::kTopMesh:
+        return top_meshes_[hit.geometry].triangle_materials[hit.primitive];
+      case RayHit::Kind::kInstancedMesh:
+        break;
+    }
+    const Instance& instance = instances_[hit.geometry];
+    return instance.material ? *instance.material
+                             : instanced_meshes_[instance.mesh].triangle_materials[hit.primitive];
+  }
   // Sphere `index` in render space (centre in double).
   const SphereView& sphere(uint32_t index) const { return spheres_[index]; }
 
