@@ -4,7 +4,9 @@
 #include <xmmintrin.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <functional>
@@ -214,6 +216,55 @@ TEST(RenderTileTest, RejectsBadRectsAndBuffers) {
   auto status = RenderTile(*scene, bad, {0, 0, 16, 8}, nullptr, buffer, nullptr);
   EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(status.message().find("spp"), std::string_view::npos);
+}
+
+// A tile rendered in place into a whole image (what RenderFrame does) holds the bits RenderTile
+// gives in a buffer of its own, and no pixel outside the rect is touched: with the box filter at
+// 1 and 4 samples, and with a splatting filter (whose tiles trace a border around themselves).
+TEST(RenderTileTest, InPlaceWritesTheTilesBitsAndNothingElse) {
+  auto scene = Build(RichScene());
+  const TileRect rect{5, 3, 19, 11};  // 14 x 8, away from every edge.
+  for (const int spp : {1, 4}) {
+    for (const bool splat : {false, true}) {
+      RenderSettings settings = Settings(23, 17, spp, 3);
+      if (splat) {
+        settings.filter.type = PixelFilterType::kMitchell;
+        settings.filter.radius = 2.0;
+        settings.filter_estimator = FilterEstimator::kSplat;
+      }
+      std::vector<float> buffer(size_t(rect.pixel_count()) * 4);
+      ASSERT_TRUE(RenderTile(*scene, settings, rect, nullptr, buffer, nullptr).ok());
+      Image image(settings.width, settings.height);
+      std::fill(image.rgba.begin(), image.rgba.end(), -7.0f);  // Nothing renders -7.
+      RenderStats stats;
+      ASSERT_TRUE(RenderTileInPlace(*scene, settings, rect, nullptr, &image, &stats).ok());
+      EXPECT_GT(stats.primary_rays, 0u);
+      for (int y = 0; y < settings.height; ++y) {
+        for (int x = 0; x < settings.width; ++x) {
+          const float* pixel = image.pixel(x, y);
+          const bool inside = x >= rect.x0 && x < rect.x1 && y >= rect.y0 && y < rect.y1;
+          for (int c = 0; c < 4; ++c) {
+            const float expected =
+                inside ? buffer[(size_t(y - rect.y0) * size_t(rect.width()) + size_t(x - rect.x0)) *
+                                    4 +
+                                size_t(c)]
+                       : -7.0f;
+            ASSERT_EQ(std::bit_cast<uint32_t>(pixel[c]), std::bit_cast<uint32_t>(expected))
+                << "spp " << spp << " splat " << splat << " pixel " << x << "," << y << " c " << c;
+          }
+        }
+      }
+    }
+  }
+  // The image must be the settings' size.
+  const RenderSettings settings = Settings(23, 17);
+  Image small(22, 17);
+  const absl::Status status = RenderTileInPlace(*scene, settings, rect, nullptr, &small, nullptr);
+  EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("22x17"), std::string_view::npos) << status.message();
+  Image right(23, 17);
+  EXPECT_EQ(RenderTileInPlace(*scene, settings, {0, 0, 24, 17}, nullptr, &right, nullptr).code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(RenderTileTest, CancelStopsTheTile) {

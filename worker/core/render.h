@@ -30,6 +30,12 @@ absl::Status RenderTile(const RenderScene& scene, const RenderSettings& settings
                         const TileRect& rect, const CancelToken* cancel, std::span<float> rgba_out,
                         RenderStats* stats);
 
+// The same, written in place into `image` (settings.width x settings.height): rect's pixels and
+// no others. Threads may render disjoint rects of one image at once.
+absl::Status RenderTileInPlace(const RenderScene& scene, const RenderSettings& settings,
+                               const TileRect& rect, const CancelToken* cancel, Image* image,
+                               RenderStats* stats);
+
 // Local multi-threaded frame render: tiles of tile_size x tile_size handed out dynamically to
 // `threads` threads (0: hardware concurrency). `on_tile_done(done, total)` is called from the
 // render threads after each tile.

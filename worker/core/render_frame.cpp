@@ -33,14 +33,13 @@ absl::StatusOr<FrameResult> RenderFrame(const RenderScene& scene, const RenderSe
 
   const auto worker = [&] {
     RenderStats stats;
-    std::vector<float> buffer;
     while (true) {
       const size_t index = next_tile.fetch_add(1);
       if (index >= tiles.size() || stop_on_error.cancelled()) break;
       const TileRect& rect = tiles[index];
-      buffer.resize(size_t(rect.pixel_count()) * 4);
       const CancelToken* cancel = options.cancel ? options.cancel : &stop_on_error;
-      absl::Status status = RenderTile(scene, settings, rect, cancel, buffer, &stats);
+      // Tiles are disjoint, so threads write into the image without a lock.
+      absl::Status status = RenderTileInPlace(scene, settings, rect, cancel, &result.image, &stats);
       if (status.ok() && stop_on_error.cancelled()) break;
       if (!status.ok()) {
         std::lock_guard lock(mutex);
@@ -48,8 +47,6 @@ absl::StatusOr<FrameResult> RenderFrame(const RenderScene& scene, const RenderSe
         stop_on_error.Cancel();
         break;
       }
-      // Tiles are disjoint, so threads paste without a lock.
-      result.image.PasteTile(rect, buffer.data());
       const int64_t done = tiles_done.fetch_add(1) + 1;
       if (options.on_tile_done) options.on_tile_done(done, int64_t(tiles.size()));
     }

@@ -23,6 +23,16 @@ int PacketStart(int x) {
 
 bool Cancelled(const CancelToken* cancel) { return cancel != nullptr && cancel->cancelled(); }
 
+// Where a tile's pixels go: rows of RGBA floats `row_stride` floats apart (a tile buffer's own
+// width, or a whole image's).
+struct TileOut {
+  float* first;
+  size_t row_stride;
+  float* pixel(int tile_x, int tile_y) const {
+    return first + size_t(tile_y) * row_stride + size_t(tile_x) * 4;
+  }
+};
+
 void WritePixel(const Rgb& color, float* pixel) {
   pixel[0] = color.r;
   pixel[1] = color.g;
@@ -33,7 +43,7 @@ void WritePixel(const Rgb& color, float* pixel) {
 // Each pixel is the weighted mean of its own samples: the box filter, and filter importance
 // sampling. Returns false if cancelled.
 bool AverageOwnSamples(const RayCaster& caster, const RenderSettings& settings,
-                       const TileRect& rect, const CancelToken* cancel, float* out) {
+                       const TileRect& rect, const CancelToken* cancel, const TileOut& out) {
   const float inverse_spp = 1.0f / float(settings.spp);
   const float signed_weight_scale = caster.filter().abs_integral();
   RayCaster::PacketSamples samples;
@@ -42,6 +52,16 @@ bool AverageOwnSamples(const RayCaster& caster, const RenderSettings& settings,
     for (int block_x = PacketStart(rect.x0); block_x < rect.x1; block_x += kPacket) {
       const int lane_begin = std::max(rect.x0, block_x) - block_x;
       const int lane_end = std::min(rect.x1, block_x + kPacket) - block_x;
+      if (settings.spp == 1) {
+        // One sample per pixel, of weight 1 (SamplePixelPacket weighs only jittered samples):
+        // the mean below is then 0 + 1 * c times 1 / 1, which is c with -0 made +0. The same
+        // bits without the bookkeeping.
+        caster.SamplePixelPacket(block_x, y, 0, lane_begin, lane_end, samples);
+        for (int i = lane_begin; i < lane_end; ++i) {
+          WritePixel(samples.colors[i] + 0.0f, out.pixel(block_x + i - rect.x0, y - rect.y0));
+        }
+        continue;
+      }
       Rgb sums[kPacket] = {};
       float weight_sums[kPacket] = {};
       for (int s = 0; s < settings.spp; ++s) {
@@ -55,11 +75,11 @@ bool AverageOwnSamples(const RayCaster& caster, const RenderSettings& settings,
         // Filters with negative lobes normalise by the weights they drew (pbrt-v4's film), so a
         // flat region stays exactly flat; in the rare case those cancel out, by the unbiased
         // factor instead. Box, tent and Gaussian weights are all 1: the plain mean.
-        const float normaliser =
-            weight_sums[i] > 0.0f ? 1.0f / weight_sums[i] : inverse_spp * signed_weight_scale;
-        WritePixel(
-            sums[i] * normaliser,
-            out + (size_t(y - rect.y0) * size_t(rect.width()) + size_t(block_x + i - rect.x0)) * 4);
+        // (A weight sum of exactly 1, one sample of weight 1, needs no division: 1 / 1 is 1.)
+        const float normaliser = weight_sums[i] == 1.0f  ? 1.0f
+                                 : weight_sums[i] > 0.0f ? 1.0f / weight_sums[i]
+                                                         : inverse_spp * signed_weight_scale;
+        WritePixel(sums[i] * normaliser, out.pixel(block_x + i - rect.x0, y - rect.y0));
       }
     }
   }
@@ -74,7 +94,7 @@ bool AverageOwnSamples(const RayCaster& caster, const RenderSettings& settings,
 // bits. The border (RayCaster::splat_border: b pixels) costs (T + 2b)^2 / T^2 the samples of a T x
 // T tile. Returns false if cancelled.
 bool SplatTile(const RayCaster& caster, const RenderSettings& settings, const TileRect& rect,
-               const CancelToken* cancel, float* out) {
+               const CancelToken* cancel, const TileOut& out) {
   const std::shared_ptr<const FilterProfile> profile = SharedFilterProfile(settings.filter);
   const float radius = float(profile->radius());
   const int border = caster.splat_border();
@@ -139,7 +159,7 @@ bool SplatTile(const RayCaster& caster, const RenderSettings& settings, const Ti
     const double normaliser = divisor > 0.0 ? 1.0 / divisor : 0.0;
     WritePixel(Rgb(float(sums[p * 3] * normaliser), float(sums[p * 3 + 1] * normaliser),
                    float(sums[p * 3 + 2] * normaliser)),
-               out + p * 4);
+               out.pixel(int(p % width), int(p / width)));
   }
   return true;
 }
@@ -150,9 +170,9 @@ absl::StatusOr<std::shared_ptr<const RenderScene>> BuildRenderScene(const SceneD
   return RenderScene::Build(desc);
 }
 
-absl::Status RenderTile(const RenderScene& scene, const RenderSettings& settings,
-                        const TileRect& rect, const CancelToken* cancel, std::span<float> rgba_out,
-                        RenderStats* stats) {
+namespace {
+
+absl::Status CheckTile(const RenderSettings& settings, const TileRect& rect) {
   if (absl::Status status = ValidateRenderSettings(settings); !status.ok()) return status;
   if (rect.empty() || rect.x0 < 0 || rect.y0 < 0 || rect.x1 > settings.width ||
       rect.y1 > settings.height) {
@@ -160,10 +180,12 @@ absl::Status RenderTile(const RenderScene& scene, const RenderSettings& settings
                                                    ",", rect.y1, ") is empty or outside the ",
                                                    settings.width, "x", settings.height, " image"));
   }
-  if (rgba_out.size() != size_t(rect.pixel_count()) * 4) {
-    return absl::InvalidArgumentError(absl::StrCat("tile buffer holds ", rgba_out.size(),
-                                                   " floats, needs ", rect.pixel_count() * 4));
-  }
+  return absl::OkStatus();
+}
+
+absl::Status RenderCheckedTile(const RenderScene& scene, const RenderSettings& settings,
+                               const TileRect& rect, const CancelToken* cancel, const TileOut& out,
+                               RenderStats* stats) {
   // Denormals are flushed on every thread that traces: Embree recommends it, and it removes
   // slow paths without changing any normal-range result.
   _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
@@ -172,11 +194,39 @@ absl::Status RenderTile(const RenderScene& scene, const RenderSettings& settings
   RenderStats tile_stats;
   const RayCaster caster(scene, settings, &tile_stats);
   const bool splat = SplatsFilter(settings);
-  const bool finished = splat ? SplatTile(caster, settings, rect, cancel, rgba_out.data())
-                              : AverageOwnSamples(caster, settings, rect, cancel, rgba_out.data());
+  const bool finished = splat ? SplatTile(caster, settings, rect, cancel, out)
+                              : AverageOwnSamples(caster, settings, rect, cancel, out);
   if (stats != nullptr) *stats += tile_stats;
   if (!finished) return absl::CancelledError("render cancelled");
   return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status RenderTile(const RenderScene& scene, const RenderSettings& settings,
+                        const TileRect& rect, const CancelToken* cancel, std::span<float> rgba_out,
+                        RenderStats* stats) {
+  if (absl::Status status = CheckTile(settings, rect); !status.ok()) return status;
+  if (rgba_out.size() != size_t(rect.pixel_count()) * 4) {
+    return absl::InvalidArgumentError(absl::StrCat("tile buffer holds ", rgba_out.size(),
+                                                   " floats, needs ", rect.pixel_count() * 4));
+  }
+  return RenderCheckedTile(scene, settings, rect, cancel,
+                           TileOut{rgba_out.data(), size_t(rect.width()) * 4}, stats);
+}
+
+absl::Status RenderTileInPlace(const RenderScene& scene, const RenderSettings& settings,
+                               const TileRect& rect, const CancelToken* cancel, Image* image,
+                               RenderStats* stats) {
+  if (absl::Status status = CheckTile(settings, rect); !status.ok()) return status;
+  if (image->width != settings.width || image->height != settings.height) {
+    return absl::InvalidArgumentError(absl::StrCat("image is ", image->width, "x", image->height,
+                                                   ", the settings say ", settings.width, "x",
+                                                   settings.height));
+  }
+  return RenderCheckedTile(scene, settings, rect, cancel,
+                           TileOut{image->pixel(rect.x0, rect.y0), size_t(image->width) * 4},
+                           stats);
 }
 
 }  // namespace tilecast
