@@ -39,9 +39,9 @@ int64_t PeakRssBytes() {
 
 // Every camera ray as an occlusion query, on `threads` threads over interleaved rows. Counts
 // the queries as primary rays.
-absl::StatusOr<tilecast::FrameResult> TraceOcclusion(const tilecast::RenderScene& scene,
-                                                     const tilecast::RenderSettings& settings,
-                                                     int threads) {
+absl::StatusOr<tilecast::FrameStats> TraceOcclusion(const tilecast::RenderScene& scene,
+                                                    const tilecast::RenderSettings& settings,
+                                                    int threads) {
   const tilecast::Camera camera(scene.camera(), settings.width, settings.height);
   const auto start = std::chrono::steady_clock::now();
   std::atomic<int64_t> occluded{0};
@@ -61,7 +61,7 @@ absl::StatusOr<tilecast::FrameResult> TraceOcclusion(const tilecast::RenderScene
   for (int t = 1; t < threads; ++t) pool.emplace_back(rows, t);
   rows(0);
   for (std::thread& t : pool) t.join();
-  tilecast::FrameResult result;
+  tilecast::FrameStats result;
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   result.stats.primary_rays = uint64_t(settings.width) * uint64_t(settings.height);
   if (occluded.load() == 0) return absl::InternalError("no camera ray hit the model");
@@ -141,9 +141,12 @@ int main(int argc, char** argv) {
   std::printf("label,run,threads,seconds,primary_mrays_per_s,total_mrays_per_s\n");
   std::vector<double> primary_rates, total_rates, seconds;
   uint64_t shadow_rays = 0;
+  // One frame buffer for every run, as viewer_stream keeps one (a new 16 B/pixel image per
+  // frame would add its zeroing, a serial 2-3 ms at 1024x1024, to each).
+  tilecast::Image image(width, height);
   for (int run = -warmup; run < runs; ++run) {
     auto frame = occlusion ? TraceOcclusion(**render_scene, settings, threads)
-                           : tilecast::RenderFrame(**render_scene, settings, options);
+                           : tilecast::RenderFrameInto(**render_scene, settings, options, &image);
     if (!frame.ok()) {
       std::cerr << "error: " << frame.status() << "\n";
       return 1;

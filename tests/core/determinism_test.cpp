@@ -267,6 +267,31 @@ TEST(RenderTileTest, InPlaceWritesTheTilesBitsAndNothingElse) {
             absl::StatusCode::kInvalidArgument);
 }
 
+// A frame buffer kept across frames: every pixel is overwritten with RenderFrame's bits, and a
+// buffer of another size is refused.
+TEST(RenderFrameTest, IntoAKeptImageGivesRenderFramesBits) {
+  auto scene = Build(RichScene());
+  const RenderSettings settings = Settings(37, 29, /*spp=*/2, /*max_depth=*/3);
+  FrameOptions options;
+  options.tile_size = 8;
+  options.threads = 2;
+  auto fresh = RenderFrame(*scene, settings, options);
+  ASSERT_TRUE(fresh.ok()) << fresh.status();
+  Image kept(settings.width, settings.height);
+  std::fill(kept.rgba.begin(), kept.rgba.end(), -7.0f);  // Stale contents of an earlier frame.
+  for (int frame = 0; frame < 2; ++frame) {
+    auto into = RenderFrameInto(*scene, settings, options, &kept);
+    ASSERT_TRUE(into.ok()) << into.status();
+    EXPECT_TRUE(Bytes(kept) == Bytes(fresh->image)) << "frame " << frame;
+    EXPECT_EQ(into->stats.total_rays(), fresh->stats.total_rays());
+  }
+  Image other(37, 28);
+  auto refused = RenderFrameInto(*scene, settings, options, &other);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(refused.status().message().find("37x28"), std::string_view::npos)
+      << refused.status().message();
+}
+
 TEST(RenderTileTest, CancelStopsTheTile) {
   auto scene = Build(RichScene());
   const RenderSettings settings = Settings(16, 8);

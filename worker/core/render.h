@@ -45,12 +45,18 @@ struct FrameOptions {
   std::function<void(int64_t done, int64_t total)> on_tile_done;
   const CancelToken* cancel = nullptr;
 };
-struct FrameResult {
-  Image image;
+struct FrameStats {
   RenderStats stats;
-  double seconds = 0.0;
+  double seconds = 0.0;  // Wall time of the call.
+};
+struct FrameResult : FrameStats {
+  Image image;
 };
 absl::StatusOr<FrameResult> RenderFrame(const RenderScene& scene, const RenderSettings& settings,
                                         const FrameOptions& options);
+// The same into `image` (settings.width x settings.height), every pixel overwritten: a frame
+// buffer kept across frames, as an interactive viewer keeps one, pays for its memory once.
+absl::StatusOr<FrameStats> RenderFrameInto(const RenderScene& scene, const RenderSettings& settings,
+                                           const FrameOptions& options, Image* image);
 
 }  // namespace tilecast

@@ -4,6 +4,7 @@
 #include <mutex>
 #include <thread>
 
+#include "absl/strings/str_cat.h"
 #include "worker/core/render.h"
 
 namespace tilecast {
@@ -11,10 +12,29 @@ namespace tilecast {
 absl::StatusOr<FrameResult> RenderFrame(const RenderScene& scene, const RenderSettings& settings,
                                         const FrameOptions& options) {
   if (absl::Status status = ValidateRenderSettings(settings); !status.ok()) return status;
+  const auto start = std::chrono::steady_clock::now();
+  FrameResult result;
+  result.image = Image(settings.width, settings.height);
+  absl::StatusOr<FrameStats> rendered = RenderFrameInto(scene, settings, options, &result.image);
+  if (!rendered.ok()) return rendered.status();
+  result.stats = rendered->stats;
+  // The image's allocation counts: it is part of this call.
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+absl::StatusOr<FrameStats> RenderFrameInto(const RenderScene& scene, const RenderSettings& settings,
+                                           const FrameOptions& options, Image* image) {
+  if (absl::Status status = ValidateRenderSettings(settings); !status.ok()) return status;
   if (options.tile_size < 1) {
     return absl::InvalidArgumentError("tile_size: must be >= 1");
   }
   if (options.threads < 0) return absl::InvalidArgumentError("threads: must be >= 0");
+  if (image->width != settings.width || image->height != settings.height) {
+    return absl::InvalidArgumentError(absl::StrCat("image is ", image->width, "x", image->height,
+                                                   ", the settings say ", settings.width, "x",
+                                                   settings.height));
+  }
   const auto start = std::chrono::steady_clock::now();
   const std::vector<TileRect> tiles =
       SplitIntoTiles(settings.width, settings.height, options.tile_size, options.tile_size);
@@ -23,8 +43,7 @@ absl::StatusOr<FrameResult> RenderFrame(const RenderScene& scene, const RenderSe
                                                     : int(std::thread::hardware_concurrency()),
                                 int(tiles.size())));
 
-  FrameResult result;
-  result.image = Image(settings.width, settings.height);
+  FrameStats result;
   std::atomic<size_t> next_tile{0};
   std::atomic<int64_t> tiles_done{0};
   std::mutex mutex;  // Guards result.stats and first_error.
@@ -39,7 +58,7 @@ absl::StatusOr<FrameResult> RenderFrame(const RenderScene& scene, const RenderSe
       const TileRect& rect = tiles[index];
       const CancelToken* cancel = options.cancel ? options.cancel : &stop_on_error;
       // Tiles are disjoint, so threads write into the image without a lock.
-      absl::Status status = RenderTileInPlace(scene, settings, rect, cancel, &result.image, &stats);
+      absl::Status status = RenderTileInPlace(scene, settings, rect, cancel, image, &stats);
       if (status.ok() && stop_on_error.cancelled()) break;
       if (!status.ok()) {
         std::lock_guard lock(mutex);
