@@ -1,6 +1,8 @@
 // Pinhole camera in render space: the eye sits at the origin (the world is rebased around it).
 #pragma once
 
+#include <xmmintrin.h>
+
 #include <cmath>
 #include <glm/glm.hpp>
 #include <limits>
@@ -41,14 +43,21 @@ class Camera {
     for (int i = 0; i < n; ++i)
       scale[i] = 1.0f / std::sqrt(x[i] * x[i] + y[i] * y[i] + z[i] * z[i]);
     for (int i = 0; i < n; ++i) {
-      rays->org_x[i] = 0.0f;
-      rays->org_y[i] = 0.0f;
-      rays->org_z[i] = 0.0f;
       rays->dir_x[i] = x[i] * scale[i];
       rays->dir_y[i] = y[i] * scale[i];
       rays->dir_z[i] = z[i] * scale[i];
-      rays->t_near[i] = 0.0f;
-      rays->t_far[i] = std::numeric_limits<float>::infinity();
+    }
+    // Stored as vectors: as a loop, GCC makes the zeros a `rep stos`, whose start-up costs more
+    // than the stores.
+    static_assert(n % 4 == 0);
+    const __m128 zero = _mm_setzero_ps();
+    const __m128 infinity = _mm_set1_ps(std::numeric_limits<float>::infinity());
+    for (int i = 0; i < n; i += 4) {
+      _mm_storeu_ps(rays->org_x + i, zero);
+      _mm_storeu_ps(rays->org_y + i, zero);
+      _mm_storeu_ps(rays->org_z + i, zero);
+      _mm_storeu_ps(rays->t_near + i, zero);
+      _mm_storeu_ps(rays->t_far + i, infinity);
     }
   }
 

@@ -342,30 +342,32 @@ bool EmbreeAccelerator::Intersect(const Ray& ray, bool coherent, RayHit* hit,
   return true;
 }
 
-void EmbreeAccelerator::Intersect8(const RayPacket& rays, const bool (&active)[kPacketSize],
-                                   PacketHits* hits) const {
-  static_assert(kPacketSize == 8);
-  SphereRayContext context = MakeContext(/*coherent=*/true);
-  alignas(32) RTCRayHit8 packet;
-  alignas(32) int valid[8];
+namespace {
+
+// A packet's rays in Embree's layout, with its defaults for what tilecast does not use.
+void FillPacket(const RayPacket& rays, RTCRayHit8* packet) {
   // Lane arrays to lane arrays: whole-array copies the compiler turns into vector moves.
-  std::memcpy(packet.ray.org_x, rays.org_x, sizeof(rays.org_x));
-  std::memcpy(packet.ray.org_y, rays.org_y, sizeof(rays.org_y));
-  std::memcpy(packet.ray.org_z, rays.org_z, sizeof(rays.org_z));
-  std::memcpy(packet.ray.tnear, rays.t_near, sizeof(rays.t_near));
-  std::memcpy(packet.ray.dir_x, rays.dir_x, sizeof(rays.dir_x));
-  std::memcpy(packet.ray.dir_y, rays.dir_y, sizeof(rays.dir_y));
-  std::memcpy(packet.ray.dir_z, rays.dir_z, sizeof(rays.dir_z));
-  std::memcpy(packet.ray.tfar, rays.t_far, sizeof(rays.t_far));
+  std::memcpy(packet->ray.org_x, rays.org_x, sizeof(rays.org_x));
+  std::memcpy(packet->ray.org_y, rays.org_y, sizeof(rays.org_y));
+  std::memcpy(packet->ray.org_z, rays.org_z, sizeof(rays.org_z));
+  std::memcpy(packet->ray.tnear, rays.t_near, sizeof(rays.t_near));
+  std::memcpy(packet->ray.dir_x, rays.dir_x, sizeof(rays.dir_x));
+  std::memcpy(packet->ray.dir_y, rays.dir_y, sizeof(rays.dir_y));
+  std::memcpy(packet->ray.dir_z, rays.dir_z, sizeof(rays.dir_z));
+  std::memcpy(packet->ray.tfar, rays.t_far, sizeof(rays.t_far));
   // One loop per field, so that each becomes a couple of vector stores.
-  for (int i = 0; i < 8; ++i) valid[i] = active[i] ? -1 : 0;
-  std::fill_n(packet.ray.time, 8, 0.0f);
-  std::fill_n(packet.ray.mask, 8, 0xFFFFFFFFu);
-  for (int i = 0; i < 8; ++i) packet.ray.id[i] = unsigned(i);
-  std::fill_n(packet.ray.flags, 8, 0u);
-  std::fill_n(packet.hit.geomID, 8, unsigned(RTC_INVALID_GEOMETRY_ID));
-  std::fill_n(packet.hit.instID[0], 8, unsigned(RTC_INVALID_GEOMETRY_ID));
-  rtcIntersect8(valid, impl_->top, &context.context, &packet);
+  std::fill_n(packet->ray.time, 8, 0.0f);
+  std::fill_n(packet->ray.mask, 8, 0xFFFFFFFFu);
+  for (int i = 0; i < 8; ++i) packet->ray.id[i] = unsigned(i);
+  std::fill_n(packet->ray.flags, 8, 0u);
+  std::fill_n(packet->hit.geomID, 8, unsigned(RTC_INVALID_GEOMETRY_ID));
+  std::fill_n(packet->hit.instID[0], 8, unsigned(RTC_INVALID_GEOMETRY_ID));
+}
+
+}  // namespace
+
+void EmbreeAccelerator::ReadHits(const RTCRayHit8& packet, const bool (&active)[kPacketSize],
+                                 PacketHits* hits) const {
   for (int i = 0; i < 8; ++i) {
     hits->found[i] = active[i] && packet.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
     if (!hits->found[i]) continue;
@@ -375,6 +377,38 @@ void EmbreeAccelerator::Intersect8(const RayPacket& rays, const bool (&active)[k
     hits->primitive[i] = packet.hit.primID[i];
     hits->kind[i] = Decode(packet.hit.geomID[i], packet.hit.instID[0][i], &hits->geometry[i]);
   }
+}
+
+void EmbreeAccelerator::Intersect8(const RayPacket& rays, const bool (&active)[kPacketSize],
+                                   PacketHits* hits) const {
+  static_assert(kPacketSize == 8);
+  SphereRayContext context = MakeContext(/*coherent=*/true);
+  alignas(32) RTCRayHit8 packet;
+  alignas(32) int valid[8];
+  FillPacket(rays, &packet);
+  for (int i = 0; i < 8; ++i) valid[i] = active[i] ? -1 : 0;
+  rtcIntersect8(valid, impl_->top, &context.context, &packet);
+  ReadHits(packet, active, hits);
+}
+
+void EmbreeAccelerator::IntersectStream(const RayPacket (&rays)[kPacketSize],
+                                        const bool (&active)[kPacketSize][kPacketSize],
+                                        PacketHits (&hits)[kPacketSize]) const {
+  // 64 rays: the most Embree traces as one stream (MAX_INTERNAL_STREAM_SIZE).
+  SphereRayContext context = MakeContext(/*coherent=*/true);
+  alignas(32) RTCRayHit8 packets[kPacketSize];
+  for (int p = 0; p < kPacketSize; ++p) {
+    FillPacket(rays[p], &packets[p]);
+    // A stream has no valid mask: Embree skips the rays whose t_near exceeds t_far.
+    for (int i = 0; i < 8; ++i) {
+      if (active[p][i]) continue;
+      packets[p].ray.tnear[i] = std::numeric_limits<float>::infinity();
+      packets[p].ray.tfar[i] = -std::numeric_limits<float>::infinity();
+    }
+  }
+  rtcIntersectNM(impl_->top, &context.context, reinterpret_cast<RTCRayHitN*>(packets), 8,
+                 kPacketSize, sizeof(RTCRayHit8));
+  for (int p = 0; p < kPacketSize; ++p) ReadHits(packets[p], active[p], &hits[p]);
 }
 
 bool EmbreeAccelerator::Occluded(const Ray& ray, bool coherent, const SphereOrigin* origin) const {

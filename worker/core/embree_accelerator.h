@@ -14,6 +14,9 @@
 #include "absl/status/statusor.h"
 #include "worker/core/scene_desc.h"
 
+// Embree's packet type, named (not defined) so that only embree_accelerator.cpp sees Embree.
+struct RTCRayHit8;
+
 namespace tilecast {
 
 struct Ray {
@@ -147,6 +150,13 @@ class EmbreeAccelerator {
     }
   };
   void Intersect8(const RayPacket& rays, const bool (&active)[kPacketSize], PacketHits* hits) const;
+  // The closest hits of kPacketSize packets traced as one coherent stream (rtcIntersectNM), for
+  // the packets of a block of camera rays; a packet with no active lane costs nothing. As for
+  // Intersect8, a lane's result may depend on the stream's other rays (Embree's stream traversal
+  // visits nodes for the whole stream), so callers must always trace the same rays together.
+  void IntersectStream(const RayPacket (&rays)[kPacketSize],
+                       const bool (&active)[kPacketSize][kPacketSize],
+                       PacketHits (&hits)[kPacketSize]) const;
   // Any hit in (ray.t_near, ray.t_far), for shadow rays; `origin` as for Intersect.
   bool Occluded(const Ray& ray, bool coherent, const SphereOrigin* origin = nullptr) const;
 
@@ -156,6 +166,8 @@ class EmbreeAccelerator {
  private:
   struct Impl;
   RayHit::Kind Decode(unsigned geometry_id, unsigned instance_id, uint32_t* geometry) const;
+  void ReadHits(const RTCRayHit8& packet, const bool (&active)[kPacketSize],
+                PacketHits* hits) const;
   explicit EmbreeAccelerator(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
   int64_t bvh_bytes_ = 0;

@@ -100,18 +100,23 @@ RayCaster::RayCaster(const RenderScene& scene, const RenderSettings& settings, R
       shading_reads_surface_(!scene.lights().empty() || max_depth_ > 0 ||
                              scene.features().textures) {}
 
-void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane_begin,
-                                  int lane_end, PacketSamples& out) const {
-  bool active[kPacketSize];
+void RayCaster::PrepareCameraPacket(int block_x, int y, int sample_index, PacketSamples& out,
+                                    RayPacket* rays, bool (&active)[kPacketSize]) const {
+  // Rows outside the image and its splatting border stay empty, as lanes do; which those are
+  // depends only on the image.
+  const bool row_active = y >= -splat_border_ && y < settings_.height + splat_border_;
+  // Pixel centres first, one loop per array so that each becomes vector stores: the camera
+  // reads them as vectors, and loads over lane-by-lane stores would stall.
+  for (int i = 0; i < kPacketSize; ++i) out.weights[i] = 1.0f;
+  for (int i = 0; i < kPacketSize; ++i) out.x[i] = float(block_x + i) + 0.5f;
+  for (int i = 0; i < kPacketSize; ++i) out.y[i] = float(y) + 0.5f;
   for (int i = 0; i < kPacketSize; ++i) {
     const int x = block_x + i;
-    out.weights[i] = 1.0f;
-    out.x[i] = float(x) + 0.5f;
-    out.y[i] = float(y) + 0.5f;
-    // Lanes outside the image and its splatting border stay empty; which lanes those are
-    // depends only on the image.
-    active[i] = x >= -splat_border_ && x < settings_.width + splat_border_;
-    if (!active[i] || settings_.spp == 1) continue;
+    active[i] = row_active && x >= -splat_border_ && x < settings_.width + splat_border_;
+  }
+  for (int i = 0; i < kPacketSize && settings_.spp > 1; ++i) {
+    if (!active[i]) continue;
+    const int x = block_x + i;
     float jitter_x = 0.5f;
     float jitter_y = 0.5f;
     const uint32_t pattern = HashUint32(
@@ -129,10 +134,13 @@ void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane
     out.x[i] = float(x) + jitter_x;
     out.y[i] = float(y) + jitter_y;
   }
-  RayPacket rays;
-  camera_.ConstructRaysThroughPixels(out.x, out.y, &rays);
-  EmbreeAccelerator::PacketHits hits;
-  scene_.accelerator().Intersect8(rays, active, &hits);
+  camera_.ConstructRaysThroughPixels(out.x, out.y, rays);
+}
+
+void RayCaster::ShadeCameraPacket(int block_x, int y, int sample_index, int lane_begin,
+                                  int lane_end, const RayPacket& rays,
+                                  const EmbreeAccelerator::PacketHits& hits,
+                                  PacketSamples& out) const {
   stats_->primary_rays += uint64_t(lane_end - lane_begin);
   if (!shading_reads_surface_) {
     // What Shade would return, without the surface it would not read.
@@ -158,6 +166,32 @@ void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane
     SampleStream random(settings_.seed, uint32_t(block_x + i), uint32_t(y), uint32_t(sample_index));
     out.colors[i] =
         KeepFinite(Shade(ray, surface, 0, Rgb(1.0f), random, RayCone{0.0f, pixel_spread_}), stats_);
+  }
+}
+
+void RayCaster::SamplePixelPacket(int block_x, int y, int sample_index, int lane_begin,
+                                  int lane_end, PacketSamples& out) const {
+  RayPacket rays;
+  bool active[kPacketSize];
+  PrepareCameraPacket(block_x, y, sample_index, out, &rays, active);
+  EmbreeAccelerator::PacketHits hits;
+  scene_.accelerator().Intersect8(rays, active, &hits);
+  ShadeCameraPacket(block_x, y, sample_index, lane_begin, lane_end, rays, hits, out);
+}
+
+void RayCaster::SamplePixelBlock(int block_x, int block_y, int sample_index, int row_begin,
+                                 int row_end, int lane_begin, int lane_end,
+                                 PacketSamples (&out)[kPacketSize]) const {
+  RayPacket rays[kPacketSize];
+  bool active[kPacketSize][kPacketSize];
+  for (int row = 0; row < kPacketSize; ++row) {
+    PrepareCameraPacket(block_x, block_y + row, sample_index, out[row], &rays[row], active[row]);
+  }
+  EmbreeAccelerator::PacketHits hits[kPacketSize];
+  scene_.accelerator().IntersectStream(rays, active, hits);
+  for (int row = row_begin; row < row_end; ++row) {
+    ShadeCameraPacket(block_x, block_y + row, sample_index, lane_begin, lane_end, rays[row],
+                      hits[row], out[row]);
   }
 }
 

@@ -42,6 +42,14 @@ class RayCaster {
   // settings, pixel, sample), whatever the tile size.
   void SamplePixelPacket(int block_x, int y, int sample_index, int lane_begin, int lane_end,
                          PacketSamples& out) const;
+  // The same for a block of kPacketSize x kPacketSize pixels, rows block_y + r, aligned to the
+  // image as packets are (block_y a multiple of kPacketSize too): its 64 camera rays go to Embree
+  // as one coherent stream, whose traversal shares nodes across the block's rows (about a
+  // quarter less time per ray than 8 separate packets). Rows [row_begin, row_end) and lanes
+  // [lane_begin, lane_end) are shaded into out[row]; the block always traces all its rays in the
+  // image, so a pixel's companions, and its colour, still depend only on the image.
+  void SamplePixelBlock(int block_x, int block_y, int sample_index, int row_begin, int row_end,
+                        int lane_begin, int lane_end, PacketSamples (&out)[kPacketSize]) const;
 
   const FilterSampler& filter() const { return filter_; }
   // Pixels traced around each tile and the image when splatting (TracedBorder), else 0.
@@ -62,6 +70,13 @@ class RayCaster {
   Rgb EmittedAndAmbient(const MaterialDesc& material) const {
     return material.emission + scene_.ambient() * material.ambient;
   }
+  // A packet's camera rays (row y) and which lanes trace; out's weights and positions.
+  void PrepareCameraPacket(int block_x, int y, int sample_index, PacketSamples& out,
+                           RayPacket* rays, bool (&active)[kPacketSize]) const;
+  // out.colors of lanes [lane_begin, lane_end) from the packet's hits.
+  void ShadeCameraPacket(int block_x, int y, int sample_index, int lane_begin, int lane_end,
+                         const RayPacket& rays, const EmbreeAccelerator::PacketHits& hits,
+                         PacketSamples& out) const;
   // Colour leaving `surface` back along `ray`.
   Rgb Shade(const Ray& ray, const SurfacePoint& surface, int depth, const Rgb& weight,
             SampleStream& random, RayCone cone) const;

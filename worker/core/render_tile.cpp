@@ -41,45 +41,62 @@ void WritePixel(const Rgb& color, float* pixel) {
 }
 
 // Each pixel is the weighted mean of its own samples: the box filter, and filter importance
-// sampling. Returns false if cancelled.
+// sampling. Camera rays are traced by blocks of kPacket x kPacket pixels aligned to the image
+// (RayCaster::SamplePixelBlock); a tile traces every block it touches whole and keeps its own
+// pixels, so tiles whose edges are multiples of kPacket trace nothing twice. Returns false if
+// cancelled.
 bool AverageOwnSamples(const RayCaster& caster, const RenderSettings& settings,
                        const TileRect& rect, const CancelToken* cancel, const TileOut& out) {
   const float inverse_spp = 1.0f / float(settings.spp);
   const float signed_weight_scale = caster.filter().abs_integral();
-  RayCaster::PacketSamples samples;
-  for (int y = rect.y0; y < rect.y1; ++y) {
+  RayCaster::PacketSamples samples[kPacket];
+  for (int block_y = PacketStart(rect.y0); block_y < rect.y1; block_y += kPacket) {
     if (Cancelled(cancel)) return false;
+    const int row_begin = std::max(rect.y0, block_y) - block_y;
+    const int row_end = std::min(rect.y1, block_y + kPacket) - block_y;
     for (int block_x = PacketStart(rect.x0); block_x < rect.x1; block_x += kPacket) {
       const int lane_begin = std::max(rect.x0, block_x) - block_x;
       const int lane_end = std::min(rect.x1, block_x + kPacket) - block_x;
+      const auto pixel = [&](int row, int lane) {
+        return out.pixel(block_x + lane - rect.x0, block_y + row - rect.y0);
+      };
       if (settings.spp == 1) {
         // One sample per pixel, of weight 1 (SamplePixelPacket weighs only jittered samples):
         // the mean below is then 0 + 1 * c times 1 / 1, which is c with -0 made +0. The same
         // bits without the bookkeeping.
-        caster.SamplePixelPacket(block_x, y, 0, lane_begin, lane_end, samples);
-        for (int i = lane_begin; i < lane_end; ++i) {
-          WritePixel(samples.colors[i] + 0.0f, out.pixel(block_x + i - rect.x0, y - rect.y0));
+        caster.SamplePixelBlock(block_x, block_y, 0, row_begin, row_end, lane_begin, lane_end,
+                                samples);
+        for (int row = row_begin; row < row_end; ++row) {
+          for (int i = lane_begin; i < lane_end; ++i) {
+            WritePixel(samples[row].colors[i] + 0.0f, pixel(row, i));
+          }
         }
         continue;
       }
-      Rgb sums[kPacket] = {};
-      float weight_sums[kPacket] = {};
+      Rgb sums[kPacket][kPacket] = {};
+      float weight_sums[kPacket][kPacket] = {};
       for (int s = 0; s < settings.spp; ++s) {
-        caster.SamplePixelPacket(block_x, y, s, lane_begin, lane_end, samples);
-        for (int i = lane_begin; i < lane_end; ++i) {
-          sums[i] += samples.weights[i] * samples.colors[i];
-          weight_sums[i] += samples.weights[i];
+        caster.SamplePixelBlock(block_x, block_y, s, row_begin, row_end, lane_begin, lane_end,
+                                samples);
+        for (int row = row_begin; row < row_end; ++row) {
+          for (int i = lane_begin; i < lane_end; ++i) {
+            sums[row][i] += samples[row].weights[i] * samples[row].colors[i];
+            weight_sums[row][i] += samples[row].weights[i];
+          }
         }
       }
-      for (int i = lane_begin; i < lane_end; ++i) {
-        // Filters with negative lobes normalise by the weights they drew (pbrt-v4's film), so a
-        // flat region stays exactly flat; in the rare case those cancel out, by the unbiased
-        // factor instead. Box, tent and Gaussian weights are all 1: the plain mean.
-        // (A weight sum of exactly 1, one sample of weight 1, needs no division: 1 / 1 is 1.)
-        const float normaliser = weight_sums[i] == 1.0f  ? 1.0f
-                                 : weight_sums[i] > 0.0f ? 1.0f / weight_sums[i]
-                                                         : inverse_spp * signed_weight_scale;
-        WritePixel(sums[i] * normaliser, out.pixel(block_x + i - rect.x0, y - rect.y0));
+      for (int row = row_begin; row < row_end; ++row) {
+        for (int i = lane_begin; i < lane_end; ++i) {
+          // Filters with negative lobes normalise by the weights they drew (pbrt-v4's film), so
+          // a flat region stays exactly flat; in the rare case those cancel out, by the unbiased
+          // factor instead. Box, tent and Gaussian weights are all 1: the plain mean.
+          // (A weight sum of exactly 1, one sample of weight 1, needs no division: 1 / 1 is 1.)
+          const float weight_sum = weight_sums[row][i];
+          const float normaliser = weight_sum == 1.0f  ? 1.0f
+                                   : weight_sum > 0.0f ? 1.0f / weight_sum
+                                                       : inverse_spp * signed_weight_scale;
+          WritePixel(sums[row][i] * normaliser, pixel(row, i));
+        }
       }
     }
   }
