@@ -12,7 +12,9 @@
 #include <functional>
 #include <string_view>
 #include <thread>
+#include <utility>
 
+#include "absl/strings/str_cat.h"
 #include "tests/core/test_scenes.h"
 
 namespace tilecast {
@@ -285,11 +287,14 @@ TEST(RenderFrameTest, IntoAKeptImageGivesRenderFramesBits) {
     EXPECT_TRUE(Bytes(kept) == Bytes(fresh->image)) << "frame " << frame;
     EXPECT_EQ(into->stats.total_rays(), fresh->stats.total_rays());
   }
-  Image other(37, 28);
-  auto refused = RenderFrameInto(*scene, settings, options, &other);
-  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(refused.status().message().find("37x28"), std::string_view::npos)
-      << refused.status().message();
+  for (const auto [width, height] : {std::pair{37, 28}, std::pair{38, 29}, std::pair{29, 37}}) {
+    Image other(width, height);
+    auto refused = RenderFrameInto(*scene, settings, options, &other);
+    EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(refused.status().message().find(absl::StrCat(width, "x", height)),
+              std::string_view::npos)
+        << refused.status().message();
+  }
 }
 
 TEST(RenderTileTest, CancelStopsTheTile) {

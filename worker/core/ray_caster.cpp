@@ -97,8 +97,8 @@ RayCaster::RayCaster(const RenderScene& scene, const RenderSettings& settings, R
                         : 0.0f),
       max_depth_(scene.features().reflection || scene.features().refraction ? settings.max_depth
                                                                             : 0),
-      shading_reads_surface_(!scene.lights().empty() || max_depth_ > 0 ||
-                             scene.features().textures) {}
+      // Textures only change the diffuse reflectance, which only lights read.
+      shading_reads_surface_(!scene.lights().empty() || max_depth_ > 0) {}
 
 void RayCaster::PrepareCameraPacket(int block_x, int y, int sample_index, PacketSamples& out,
                                     RayPacket* rays, bool (&active)[kPacketSize]) const {

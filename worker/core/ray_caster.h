@@ -104,9 +104,10 @@ class RayCaster {
   int splat_border_;               // Pixels traced around the image: TracedBorder.
   float pixel_spread_;             // 0 unless the scene has textures and filters them by cones.
   int max_depth_;
-  // False when nothing in shading reads where or how a ray hit: no lights, no bounces, no
-  // textures. A camera ray's colour is then its material's EmittedAndAmbient, and its hit point
-  // and normals are never reconstructed.
+  // False when nothing in shading reads where or how a ray hit: no lights and no bounces (a
+  // texture changes only the diffuse reflectance, which only lights read). A camera ray's colour
+  // is then its material's EmittedAndAmbient, and its hit point and normals are never
+  // reconstructed.
   bool shading_reads_surface_;
 };
 
