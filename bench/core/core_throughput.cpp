@@ -77,6 +77,7 @@ int main(int argc, char** argv) {
   double fov = 37;
   int width = 1024, height = 1024, threads = 1, runs = 5, warmup = 1, tile = 16;
   bool shadows = false;
+  bool lit = false;
   bool occlusion = false;
   std::string label;
   app.add_option("--mesh", mesh, "Mesh file (OBJ, PLY, glTF)")
@@ -94,6 +95,10 @@ int main(int argc, char** argv) {
   app.add_option("--tile", tile, "Tile size in pixels")->check(CLI::Range(1, 65536));
   app.add_flag("--shadows", shadows,
                "Add a shadow-casting directional light: one shadow ray per lit primary hit");
+  app.add_flag("--lit", lit,
+               "Add a directional light that casts no shadows: every hit reconstructs its normal "
+               "and is shaded by it, about what viewer_stream's eyelight shading does per hit")
+      ->excludes("--shadows");
   app.add_flag("--occlusion", occlusion,
                "Trace every camera ray as an occlusion (shadow) query instead of rendering, like "
                "Embree viewer's occlusion shader: raw shadow-ray throughput");
@@ -112,9 +117,11 @@ int main(int argc, char** argv) {
        {{{"type", "mesh"},
          {"file", std::filesystem::path(mesh).filename().string()},
          {"material", "grey"}}}}};
-  if (shadows) {
-    scene["lights"].push_back(
-        {{"type", "directional"}, {"direction", {-1, -1, -1}}, {"intensity", 1.0}});
+  if (shadows || lit) {
+    scene["lights"].push_back({{"type", "directional"},
+                               {"direction", {-1, -1, -1}},
+                               {"intensity", 1.0},
+                               {"casts_shadows", shadows}});
   }
   // Scenes read files inside their folder only: the mesh's folder is this scene's.
   auto desc = tilecast::ParseScene(

@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Issue 8's first rows, side by side: primary-ray throughput of the core benchmark against
 # Embree's `viewer_stream` tutorial (Debian embree-tools) on the Cornell box and the Stanford
-# bunny, 1024x1024, 1 and 2 threads, the two programs alternating REPS times. Prints the runs
-# and a Markdown table of medians (recorded in bench/results/speed.md).
+# bunny, 1024x1024, 1 and 2 threads, the programs alternating REPS times. Prints the runs and a
+# Markdown table of medians (recorded in bench/results/speed.md). The core benchmark's scene is
+# lit by ambient light only, so its hits need no normal; "lit" adds a directional light without
+# shadows, which makes every hit rebuild its normal and shade with it, about the per-hit work of
+# viewer_stream's eyelight shading.
 #   bench/core/run_stream_bench.sh [BUILD_DIR] [REPS]
 # Models come from ../shared/scenes (Stanford bunny: test data only, never shipped).
 set -euo pipefail
@@ -29,24 +32,28 @@ for model_name in cornell bunny; do
   view_var=${model_name}_view
   view=${!view_var}
   for threads in 1 2; do
-    : >"$tmp/ours"; : >"$tmp/theirs"
+    : >"$tmp/ours"; : >"$tmp/lit"; : >"$tmp/theirs"
     for ((r = 0; r < reps; ++r)); do
-      # shellcheck disable=SC2086
-      o=$("$bench" --mesh "$model" $view --width $size --height $size --threads "$threads" \
-        --runs $frames --warmup 1 | awk '/^summary/' | tr ' ' '\n' |
-        awk -F= '$1 == "median_primary_mrays_per_s" {print $2}')
-      echo "$o" >>"$tmp/ours"; echo "$model_name,$threads,$r,tilecast,$o"
+      for variant in ours lit; do
+        flag=""
+        [ "$variant" = lit ] && flag="--lit"
+        # shellcheck disable=SC2086
+        o=$("$bench" --mesh "$model" $view --width $size --height $size --threads "$threads" \
+          --runs $frames --warmup 1 $flag | awk '/^summary/' | tr ' ' '\n' |
+          awk -F= '$1 == "median_primary_mrays_per_s" {print $2}')
+        echo "$o" >>"$tmp/$variant"; echo "$model_name,$threads,$r,tilecast_$variant,$o"
+      done
       # shellcheck disable=SC2086
       t=$(viewer_stream -i "$model" $view --size $size $size --threads "$threads" \
         --benchmark 1 $frames 2>&1 | awk '/BENCHMARK_RENDER_MRAYPS_AVG / {print $2}')
       echo "$t" >>"$tmp/theirs"; echo "$model_name,$threads,$r,viewer_stream,$t"
     done
-    o=$(median <"$tmp/ours"); t=$(median <"$tmp/theirs")
-    rows+=("$(awk -v m="$model_name" -v n="$threads" -v o="$o" -v t="$t" \
-      'BEGIN {printf "| %s | %d | %.2f | %.2f | %.2f | **%.2f** |", m, n, o, o / n, t, o / t}')")
+    o=$(median <"$tmp/ours"); l=$(median <"$tmp/lit"); t=$(median <"$tmp/theirs")
+    rows+=("$(awk -v m="$model_name" -v n="$threads" -v o="$o" -v l="$l" -v t="$t" \
+      'BEGIN {printf "| %s | %d | %.2f | %.2f | %.2f | %.2f | **%.2f** | %.2f |", m, n, o, o / n, l, t, o / t, l / t}')")
   done
 done
 echo
-echo "| model | threads | tilecast primary Mrays/s | per thread | viewer_stream Mrays/s | ratio |"
-echo "|---|---|---|---|---|---|"
+echo "| model | threads | tilecast primary Mrays/s | per thread | tilecast lit | viewer_stream Mrays/s | ratio | ratio, lit |"
+echo "|---|---|---|---|---|---|---|---|"
 printf '%s\n' "${rows[@]}"

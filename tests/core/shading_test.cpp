@@ -655,21 +655,27 @@ TEST(ShadingTest, UnlitSceneShowsEachHitsEmissionPlusAmbient) {
   }
 }
 
-// The unlit path caps colours as the lit one does.
+// The unlit path caps colours as the lit one does, whichever channel overflows.
 TEST(ShadingTest, OverflowingEmissionWithoutLightsIsCappedToo) {
-  SceneDesc desc;
-  desc.camera = LookDownMinusZ(60);
-  desc.ambient = Rgb(1.0f);
-  MaterialDesc hot = Emissive(Rgb(3e38f, 1.0f, std::numeric_limits<float>::max()));
-  hot.ambient = Rgb(0.0f, 0.0f, std::numeric_limits<float>::max());  // b: max + max = inf.
-  desc.spheres.push_back({{0, 0, -5}, 1.0, AddMaterial(desc, hot)});
-  auto scene = Build(desc);
-  RenderStats stats;
-  const Image image = RenderWhole(*scene, Settings(8, 8, 1, 0), &stats);
-  EXPECT_EQ(image.pixel(4, 4)[0], 1e30f);
-  EXPECT_EQ(image.pixel(4, 4)[1], 1.0f);
-  EXPECT_EQ(image.pixel(4, 4)[2], 1e30f);
-  EXPECT_GT(stats.clamped_samples, 0u);
+  for (int channel = 0; channel < 3; ++channel) {
+    SceneDesc desc;
+    desc.camera = LookDownMinusZ(60);
+    desc.ambient = Rgb(1.0f);
+    MaterialDesc hot = Emissive(Rgb(1.0f));
+    hot.ambient = Rgb(0.0f);
+    // max + max overflows to inf in this channel only.
+    hot.emission[channel] = std::numeric_limits<float>::max();
+    hot.ambient[channel] = std::numeric_limits<float>::max();
+    desc.spheres.push_back({{0, 0, -5}, 1.0, AddMaterial(desc, hot)});
+    auto scene = Build(desc);
+    RenderStats stats;
+    const Image image = RenderWhole(*scene, Settings(8, 8, 1, 0), &stats);
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_EQ(image.pixel(4, 4)[c], c == channel ? 1e30f : 1.0f)
+          << "overflowing channel " << channel << ", channel " << c;
+    }
+    EXPECT_GT(stats.clamped_samples, 0u) << "channel " << channel;
+  }
 }
 
 }  // namespace

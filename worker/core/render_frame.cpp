@@ -4,7 +4,6 @@
 #include <mutex>
 #include <thread>
 
-#include "absl/strings/str_cat.h"
 #include "worker/core/render.h"
 
 namespace tilecast {
@@ -30,11 +29,7 @@ absl::StatusOr<FrameStats> RenderFrameInto(const RenderScene& scene, const Rende
     return absl::InvalidArgumentError("tile_size: must be >= 1");
   }
   if (options.threads < 0) return absl::InvalidArgumentError("threads: must be >= 0");
-  if (image->width != settings.width || image->height != settings.height) {
-    return absl::InvalidArgumentError(absl::StrCat("image is ", image->width, "x", image->height,
-                                                   ", the settings say ", settings.width, "x",
-                                                   settings.height));
-  }
+  // An image of another size is refused by RenderTileInPlace, tile by tile.
   const auto start = std::chrono::steady_clock::now();
   const std::vector<TileRect> tiles =
       SplitIntoTiles(settings.width, settings.height, options.tile_size, options.tile_size);
