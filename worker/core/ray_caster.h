@@ -44,10 +44,10 @@ class RayCaster {
                          PacketSamples& out) const;
   // The same for a block of kPacketSize x kPacketSize pixels, rows block_y + r, aligned to the
   // image as packets are (block_y a multiple of kPacketSize too): its 64 camera rays go to Embree
-  // as one coherent stream, whose traversal shares nodes across the block's rows (about a
-  // quarter less time per ray than 8 separate packets). Rows [row_begin, row_end) and lanes
-  // [lane_begin, lane_end) are shaded into out[row]; the block always traces all its rays in the
-  // image, so a pixel's companions, and its colour, still depend only on the image.
+  // as one coherent stream, whose traversal shares nodes across the block's rows (a fifth less
+  // time in Embree per ray than 8 separate packets, on the bunny). Rows [row_begin, row_end) and
+  // lanes [lane_begin, lane_end) are shaded into out[row]; the block always traces all its rays in
+  // the image, so a pixel's companions, and its colour, still depend only on the image.
   void SamplePixelBlock(int block_x, int block_y, int sample_index, int row_begin, int row_end,
                         int lane_begin, int lane_end, PacketSamples (&out)[kPacketSize]) const;
 

@@ -102,7 +102,7 @@ class RenderScene {
     return surface;
   }
   // The material of a hit, without its surface: all that shading reads in a scene whose
-  // colours are emission and ambient only (RayCaster: no lights, bounces or textures).
+  // colours are emission and ambient only (RayCaster: no lights and no bounces).
   uint32_t HitMaterial(const RayHit& hit) const {
     switch (hit.kind) {
       case RayHit::Kind::kSphere:
