@@ -153,6 +153,23 @@ void RayCaster::ShadeCameraPacket(int block_x, int y, int sample_index, int lane
     }
     return;
   }
+  // Mesh hits in two steps (RenderScene::StartSurface): first every lane's hit point and
+  // unnormalised normals, then the normals' square roots and divisions for all lanes at once, in
+  // SIMD (the same bits as one by one), then the rest lane by lane.
+  RenderScene::MeshHitParts parts[kPacketSize];
+  bool mesh_hit[kPacketSize];
+  float geometric_length2[kPacketSize];
+  float shading_length2[kPacketSize];
+  for (int i = 0; i < kPacketSize; ++i) {
+    mesh_hit[i] = i >= lane_begin && i < lane_end && hits.found[i] &&
+                  scene_.StartSurface(hits.hit(i), &parts[i]);
+    geometric_length2[i] = mesh_hit[i] ? glm::dot(parts[i].geometric, parts[i].geometric) : 1.0f;
+    shading_length2[i] = mesh_hit[i] ? glm::dot(parts[i].shading, parts[i].shading) : 1.0f;
+  }
+  float geometric_scale[kPacketSize];
+  float shading_scale[kPacketSize];
+  for (int i = 0; i < kPacketSize; ++i) geometric_scale[i] = 1.0f / std::sqrt(geometric_length2[i]);
+  for (int i = 0; i < kPacketSize; ++i) shading_scale[i] = 1.0f / std::sqrt(shading_length2[i]);
   // One for the packet: Surface overwrites every field a hit's shading reads, so the lanes need
   // not clear their own (a SurfacePoint is ~170 bytes).
   SurfacePoint surface;
@@ -162,7 +179,11 @@ void RayCaster::ShadeCameraPacket(int block_x, int y, int sample_index, int lane
       continue;
     }
     const Ray ray = rays.ray(i);
-    scene_.Surface(hits.hit(i), ray, &surface);
+    if (mesh_hit[i]) {
+      scene_.FinishSurface(parts[i], geometric_scale[i], shading_scale[i], ray, &surface);
+    } else {
+      scene_.Surface(hits.hit(i), ray, &surface);
+    }
     SampleStream random(settings_.seed, uint32_t(block_x + i), uint32_t(y), uint32_t(sample_index));
     out.colors[i] =
         KeepFinite(Shade(ray, surface, 0, Rgb(1.0f), random, RayCone{0.0f, pixel_spread_}), stats_);

@@ -39,6 +39,17 @@ inline bool TryNormalize(const glm::vec3& v, glm::vec3* unit) {
   return TryNormalizeRescaled(v, unit);
 }
 
+// TryNormalize with 1 / |v| already computed (NormalizingScale, maybe for several vectors at
+// once): the same bits.
+inline bool TryNormalizeScaled(const glm::vec3& v, float scale, glm::vec3* unit) {
+  const float length2 = glm::dot(v, v);
+  if (length2 > 1e-30f && length2 < 1e30f) {
+    *unit = v * scale;
+    return true;
+  }
+  return TryNormalizeRescaled(v, unit);
+}
+
 glm::vec3 SafeNormalize(const glm::vec3& v, const glm::vec3& fallback) {
   glm::vec3 unit;
   return TryNormalize(v, &unit) ? unit : fallback;
@@ -541,10 +552,12 @@ void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surfa
     case RayHit::Kind::kSphere:
       return SphereSurface(hit, ray, origin, surface);
     case RayHit::Kind::kTopMesh:
-      return MeshSurface<false>(top_meshes_[hit.geometry], nullptr, hit, ray, surface);
     case RayHit::Kind::kInstancedMesh: {
-      const Instance& instance = instances_[hit.geometry];
-      return MeshSurface<true>(instanced_meshes_[instance.mesh], &instance, hit, ray, surface);
+      MeshHitParts parts;
+      StartSurface(hit, &parts);
+      FinishMeshSurface(parts, NormalizingScale(parts.geometric), NormalizingScale(parts.shading),
+                        ray, surface);
+      return;
     }
   }
 }
@@ -552,8 +565,8 @@ void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surfa
 // One copy per kind of mesh: a placed-once mesh's hit (the common one) then carries no transform
 // code, and the register pressure of the instanced path stays out of it.
 template <bool kInstanced>
-void RenderScene::MeshSurface(const Mesh& mesh, const Instance* instance, const RayHit& hit,
-                              const Ray& ray, SurfacePoint* surface) const {
+void RenderScene::StartMeshSurface(const Mesh& mesh, const Instance* instance, const RayHit& hit,
+                                   MeshHitParts* parts) const {
   const auto& tri = mesh.triangles[hit.primitive];
   const glm::vec3 p0 = mesh.positions[tri[0]];
   const glm::vec3 p1 = mesh.positions[tri[1]];
@@ -562,9 +575,14 @@ void RenderScene::MeshSurface(const Mesh& mesh, const Instance* instance, const 
   const float b2 = hit.v;
   const float b0 = 1.0f - b1 - b2;
 
-  // Hit point from the triangle's vertices and barycentrics, with pbrt's bound.
+  // Hit point from the triangle's vertices and barycentrics, with pbrt's bound. The bound takes
+  // magnitudes with fabs (one `andps`): glm::abs is `x >= 0 ? x : -x`, a compare and blend per
+  // component, and differs only in keeping -0 negative, which no user of the bound can see.
+  const auto magnitude = [](const glm::vec3& v) {
+    return glm::vec3(std::fabs(v.x), std::fabs(v.y), std::fabs(v.z));
+  };
   glm::vec3 position = b0 * p0 + b1 * p1 + b2 * p2;
-  glm::vec3 error = Gamma(7) * (glm::abs(b0 * p0) + glm::abs(b1 * p1) + glm::abs(b2 * p2));
+  glm::vec3 error = Gamma(7) * (magnitude(b0 * p0) + magnitude(b1 * p1) + magnitude(b2 * p2));
   glm::vec3 geometric = glm::cross(p1 - p0, p2 - p0);
   glm::vec3 shading(0.0f);
   if (!mesh.normals.empty()) {
@@ -577,33 +595,65 @@ void RenderScene::MeshSurface(const Mesh& mesh, const Instance* instance, const 
     geometric = instance->normal_to_render * geometric;
     if (!mesh.normals.empty()) shading = instance->normal_to_render * shading;
   }
+  parts->position = position;
+  parts->error = error;
+  parts->geometric = geometric;
+  parts->shading = shading;
+  parts->mesh = &mesh;
+  parts->instance = instance;
+  parts->triangle = hit.primitive;
+  parts->b1 = b1;
+  parts->b2 = b2;
+}
+
+void RenderScene::FinishMeshSurface(const MeshHitParts& parts, float geometric_scale,
+                                    float shading_scale, const Ray& ray,
+                                    SurfacePoint* surface) const {
+  const Mesh& mesh = *parts.mesh;
   SurfacePoint& sp = *surface;
-  sp.position = position;
-  sp.position_error = error;
+  sp.position = parts.position;
+  sp.position_error = parts.error;
   // Degenerate (zero-area) triangles have no normal; face the ray so shading stays finite.
   glm::vec3 geometric_normal;
-  if (!TryNormalize(geometric, &geometric_normal)) {
+  if (!TryNormalizeScaled(parts.geometric, geometric_scale, &geometric_normal)) {
     geometric_normal = SafeNormalize(-ray.dir, glm::vec3(0.0f, 0.0f, 1.0f));
   }
   sp.geometric_normal = geometric_normal;
   glm::vec3 shading_normal;
-  if (mesh.normals.empty() || !TryNormalize(shading, &shading_normal)) {
+  if (mesh.normals.empty() || !TryNormalizeScaled(parts.shading, shading_scale, &shading_normal)) {
     sp.shading_normal = geometric_normal;
   } else if (glm::dot(shading_normal, geometric_normal) < 0.0f) {
     sp.shading_normal = -shading_normal;
   } else {
     sp.shading_normal = shading_normal;
   }
-  sp.material = kInstanced && instance->material ? *instance->material
-                                                 : mesh.triangle_materials[hit.primitive];
+  sp.material = parts.instance != nullptr && parts.instance->material
+                    ? *parts.instance->material
+                    : mesh.triangle_materials[parts.triangle];
   sp.sphere = SurfacePoint::kNoSphere;
   // No texture unless the material has one: the two pointers say so (TextureSite), and the rest
   // of the site is read only through them.
   sp.texture.checker = nullptr;
   sp.texture.image = nullptr;
   if (features_.textures) [[unlikely]] {
-    MeshTexture(mesh, instance, hit.primitive, b1, b2, &sp);
+    MeshTexture(mesh, parts.instance, parts.triangle, parts.b1, parts.b2, &sp);
   }
+}
+
+bool RenderScene::StartSurface(const RayHit& hit, MeshHitParts* parts) const {
+  switch (hit.kind) {
+    case RayHit::Kind::kSphere:
+      return false;
+    case RayHit::Kind::kTopMesh:
+      StartMeshSurface<false>(top_meshes_[hit.geometry], nullptr, hit, parts);
+      return true;
+    case RayHit::Kind::kInstancedMesh: {
+      const Instance& instance = instances_[hit.geometry];
+      StartMeshSurface<true>(instanced_meshes_[instance.mesh], &instance, hit, parts);
+      return true;
+    }
+  }
+  return false;
 }
 
 void RenderScene::MeshTexture(const Mesh& mesh, const Instance* instance, uint32_t triangle,

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <glm/glm.hpp>
 #include <memory>
 #include <optional>
@@ -66,6 +67,9 @@ struct SceneFeatures {
 };
 
 class RenderScene {
+  struct Mesh;  // Private; named here for MeshHitParts.
+  struct Instance;
+
  public:
   // Use BuildRenderScene (render.h).
   static absl::StatusOr<std::shared_ptr<const RenderScene>> Build(const SceneDesc& desc);
@@ -116,6 +120,26 @@ class RenderScene {
     return instance.material ? *instance.material
                              : instanced_meshes_[instance.mesh].triangle_materials[hit.primitive];
   }
+  // A mesh hit's surface in two steps, so that a packet of hits can take the square roots and
+  // divisions of its normals lane by lane in SIMD between them (Surface does both at once):
+  // StartSurface rebuilds the hit point and the unnormalised normals (false for a sphere hit,
+  // which it leaves alone); FinishSurface normalises them with NormalizingScale of each vector,
+  // computed by the caller, and fills `surface` exactly as Surface does.
+  struct MeshHitParts {
+    glm::vec3 position, error;
+    glm::vec3 geometric, shading;  // Not unit length; shading is zero without vertex normals.
+    float b1, b2;
+    uint32_t triangle;
+    const Mesh* mesh;
+    const Instance* instance;
+  };
+  bool StartSurface(const RayHit& hit, MeshHitParts* parts) const;
+  void FinishSurface(const MeshHitParts& parts, float geometric_scale, float shading_scale,
+                     const Ray& ray, SurfacePoint* surface) const {
+    FinishMeshSurface(parts, geometric_scale, shading_scale, ray, surface);
+  }
+  // 1 / |v|, as glm::normalize scales by it (dot summed x, y, then z).
+  static float NormalizingScale(const glm::vec3& v) { return 1.0f / std::sqrt(glm::dot(v, v)); }
   // Sphere `index` in render space (centre in double).
   const SphereView& sphere(uint32_t index) const { return spheres_[index]; }
 
@@ -143,10 +167,13 @@ class RenderScene {
   TextureSite MeshTextureSite(TextureMapping mapping, double scale, const Mesh& mesh,
                               const Instance* instance, uint32_t triangle, float b1,
                               float b2) const;
-  // Surface of a triangle hit; `instance` is null for a placed-once mesh (kInstanced false).
+  // The two steps of a triangle hit's surface; `instance` is null for a placed-once mesh
+  // (kInstanced false).
   template <bool kInstanced>
-  void MeshSurface(const Mesh& mesh, const Instance* instance, const RayHit& hit, const Ray& ray,
-                   SurfacePoint* surface) const;
+  void StartMeshSurface(const Mesh& mesh, const Instance* instance, const RayHit& hit,
+                        MeshHitParts* parts) const;
+  void FinishMeshSurface(const MeshHitParts& parts, float geometric_scale, float shading_scale,
+                         const Ray& ray, SurfacePoint* surface) const;
   // surface->texture of a textured material's mesh hit (out of line: most scenes have none).
   [[gnu::noinline]] void MeshTexture(const Mesh& mesh, const Instance* instance, uint32_t triangle,
                                      float b1, float b2, SurfacePoint* surface) const;
