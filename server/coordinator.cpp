@@ -94,9 +94,13 @@ absl::Status Coordinator::Impl::Start() {
     std::error_code remove_error;
     fs::remove(entry.path(), remove_error);
   }
+  // A temporary folder of our own is removed at exit and never found again by a restart, so
+  // its store need not survive the process (unless --store-sync full asks for it anyway).
+  const StoreSync sync = options_.store_sync_full ? StoreSync::kFull
+                         : own_data_dir_          ? StoreSync::kNone
+                                                  : StoreSync::kNormal;
   absl::StatusOr<std::unique_ptr<JobStore>> store =
-      OpenSqliteJobStore(options_.data_dir / "jobs.db",
-                         options_.store_sync_full ? StoreSync::kFull : StoreSync::kNormal);
+      OpenSqliteJobStore(options_.data_dir / "jobs.db", sync);
   if (!store.ok()) return store.status();
   store_ = *std::move(store);
   // Files uploaded before a restart stay usable, and jobs go on. (No other thread runs yet;

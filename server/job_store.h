@@ -90,10 +90,14 @@ class JobStore {
 
 // How far a committed write survives. kNormal: a killed coordinator loses nothing; a power loss
 // or kernel crash may lose the last transactions before a checkpoint (SQLite WAL with
-// synchronous=NORMAL). kFull: each commit waits for the disk (synchronous=FULL).
-enum class StoreSync { kNormal, kFull };
+// synchronous=NORMAL). kFull: each commit waits for the disk (synchronous=FULL). kNone: nothing
+// survives the process (rollback journal in memory, synchronous=OFF), for a store that nobody
+// opens again: a coordinator's own temporary folder, removed at exit, where a write-ahead log
+// only cost the render's cores a second copy of every tile (16 % of a 2-thread render's tile
+// phase on the Whitted scene, bench/results/speed.md).
+enum class StoreSync { kNone, kNormal, kFull };
 
-// The embedded store: one SQLite database file (WAL mode), created if missing.
+// The embedded store: one SQLite database file (WAL mode but for kNone), created if missing.
 // FAILED_PRECONDITION naming the file if it cannot be opened or is not a tilecast store.
 absl::StatusOr<std::unique_ptr<JobStore>> OpenSqliteJobStore(const std::filesystem::path& file,
                                                              StoreSync sync = StoreSync::kNormal);

@@ -536,10 +536,15 @@ absl::StatusOr<std::unique_ptr<JobStore>> OpenSqliteJobStore(const fs::path& fil
   }
   sqlite3_busy_timeout(db, 10000);
   // auto_vacuum only takes effect on a new database (before the first table is created).
-  const std::string pragmas = absl::StrCat(
-      "PRAGMA auto_vacuum = INCREMENTAL; PRAGMA journal_mode = WAL; "
-      "PRAGMA journal_size_limit = 67108864; PRAGMA synchronous = ",
-      sync == StoreSync::kFull ? "FULL" : "NORMAL", "; PRAGMA foreign_keys = OFF;");
+  // kNone keeps the rollback journal in memory (not OFF: transactions still roll back).
+  const char* journal_mode = sync == StoreSync::kNone ? "MEMORY" : "WAL";
+  const char* synchronous = sync == StoreSync::kFull   ? "FULL"
+                            : sync == StoreSync::kNone ? "OFF"
+                                                       : "NORMAL";
+  const std::string pragmas =
+      absl::StrCat("PRAGMA auto_vacuum = INCREMENTAL; PRAGMA journal_mode = ", journal_mode,
+                   "; PRAGMA journal_size_limit = 67108864; PRAGMA synchronous = ", synchronous,
+                   "; PRAGMA foreign_keys = OFF;");
   char* message = nullptr;
   if (sqlite3_exec(db, pragmas.c_str(), nullptr, nullptr, &message) != SQLITE_OK) {
     std::string text = message != nullptr ? message : sqlite3_errmsg(db);

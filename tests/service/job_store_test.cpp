@@ -208,6 +208,37 @@ TEST_F(JobStoreTest, WorkerNumbersAndUploadOwnersPersist) {
   EXPECT_EQ((*users)[0].second, "ann");
 }
 
+// kNone (a coordinator's own temporary folder): commits and reads work as in the other modes, a
+// write that fails leaves nothing of itself (the journal, in memory, still rolls it back), and no
+// write-ahead log is written beside the store; the default mode writes one.
+TEST_F(JobStoreTest, AStoreThatNeedNotSurviveTheProcessWritesNoLogAndStillRollsBack) {
+  const fs::path file = dir_ / "jobs.db";
+  {
+    absl::StatusOr<std::unique_ptr<JobStore>> store = OpenSqliteJobStore(file, StoreSync::kNone);
+    ASSERT_TRUE(store.ok()) << store.status();
+    const uint64_t number = *(*store)->InsertJob(Job("job-a"));
+    RenderStats rays;
+    rays.primary_rays = 3;
+    const std::vector<StoredTile> tiles = {{0, {0, 0, 16, 16}, "w-1", rays, "AAAA"}};
+    ASSERT_TRUE((*store)->PutTiles(number, tiles).ok());
+    EXPECT_FALSE(fs::exists(dir_ / "jobs.db-wal"));
+    // A second job with the same owner and request id is refused: nothing of it may remain.
+    ASSERT_TRUE((*store)->InsertJob(Job("job-b", "ann", "request-1")).ok());
+    EXPECT_FALSE((*store)->InsertJob(Job("job-c", "ann", "request-1")).ok());
+    absl::StatusOr<std::vector<RecoveredJob>> jobs = (*store)->LoadJobs();
+    ASSERT_TRUE(jobs.ok()) << jobs.status();
+    ASSERT_EQ(jobs->size(), 2u);
+    EXPECT_EQ((*jobs)[0].record.id, "job-a");
+    EXPECT_EQ((*jobs)[0].stored_tiles, (std::vector<int32_t>{0}));
+    EXPECT_EQ((*jobs)[1].record.id, "job-b");
+  }
+  fs::remove_all(dir_);
+  fs::create_directories(dir_);
+  auto store = Open();  // StoreSync::kNormal.
+  ASSERT_TRUE(store->InsertJob(Job("job-a")).ok());
+  EXPECT_TRUE(fs::exists(dir_ / "jobs.db-wal"));
+}
+
 TEST_F(JobStoreTest, AFileThatIsNotAStoreIsRefusedByName) {
   std::ofstream(dir_ / "jobs.db") << "this is not a database, it is a text file of some length";
   absl::StatusOr<std::unique_ptr<JobStore>> store = OpenSqliteJobStore(dir_ / "jobs.db");
