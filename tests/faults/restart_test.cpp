@@ -323,7 +323,11 @@ TEST(RestartFaultsTest, GivingUpNamesTheCoordinatorAndTheLastStatus) {
   std::string said;
   auto [code, took] = run("2", &said);
   EXPECT_EQ(code, 1) << said;
-  EXPECT_GE(took, absl::Seconds(1)) << said;
+  // The back-offs are 0.1, 0.2, 0.4, 0.8, 1.6 s nominal, each drawn from half to all of it, and
+  // the CLI stops once the next one would end past the 2 s budget: the first four always fit
+  // (at most 1.5 s), so it waits at least 0.05 + 0.1 + 0.2 + 0.4 = 0.75 s before giving up. (A
+  // bound of 1 s failed when the draws were short: 4 retries over 0.9 s, then a fifth past 2 s.)
+  EXPECT_GE(took, absl::Milliseconds(750)) << said;
   EXPECT_LT(took, absl::Seconds(15)) << said;
   EXPECT_TRUE(absl::StrContains(said, "retrying in")) << said;
   EXPECT_TRUE(absl::StrContains(said, "tilecast: coordinator " + address + " unreachable")) << said;
