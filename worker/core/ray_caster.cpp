@@ -163,13 +163,17 @@ void RayCaster::ShadeCameraPacket(int block_x, int y, int sample_index, int lane
   for (int i = 0; i < kPacketSize; ++i) {
     mesh_hit[i] = i >= lane_begin && i < lane_end && hits.found[i] &&
                   scene_.StartSurface(hits.hit(i), &parts[i]);
-    geometric_length2[i] = mesh_hit[i] ? glm::dot(parts[i].geometric, parts[i].geometric) : 1.0f;
-    shading_length2[i] = mesh_hit[i] ? glm::dot(parts[i].shading, parts[i].shading) : 1.0f;
+    geometric_length2[i] = mesh_hit[i] ? parts[i].geometric_length2 : 1.0f;
+    shading_length2[i] = mesh_hit[i] ? parts[i].shading_length2 : 1.0f;
   }
   float geometric_scale[kPacketSize];
   float shading_scale[kPacketSize];
-  for (int i = 0; i < kPacketSize; ++i) geometric_scale[i] = 1.0f / std::sqrt(geometric_length2[i]);
-  for (int i = 0; i < kPacketSize; ++i) shading_scale[i] = 1.0f / std::sqrt(shading_length2[i]);
+  for (int i = 0; i < kPacketSize; ++i) {
+    geometric_scale[i] = RenderScene::NormalizingScale(geometric_length2[i]);
+  }
+  for (int i = 0; i < kPacketSize; ++i) {
+    shading_scale[i] = RenderScene::NormalizingScale(shading_length2[i]);
+  }
   // One for the packet: Surface overwrites every field a hit's shading reads, so the lanes need
   // not clear their own (a SurfacePoint is ~170 bytes).
   SurfacePoint surface;

@@ -26,28 +26,23 @@ namespace {
   return true;
 }
 
+// TryNormalize with v's squared length and 1 / |v| (RenderScene::NormalizingScale) already
+// computed, maybe for several vectors at once.
+inline bool TryNormalizeScaled(const glm::vec3& v, float length2, float scale, glm::vec3* unit) {
+  if (length2 > 1e-30f && length2 < 1e30f) {  // The common case: one rsqrt-free division.
+    *unit = v * scale;
+    return true;
+  }
+  return TryNormalizeRescaled(v, unit);
+}
+
 // Writes v normalised to *unit and returns true; false (and *unit untouched) when v has no
 // usable direction (zero, NaN or Inf). Not a std::optional: on the hit-point path GCC moved
 // the optional through the stack, and the wide reload of its narrow stores stalled on store
 // forwarding (11 % of a primary-ray profile). `unit` may alias `v`.
 inline bool TryNormalize(const glm::vec3& v, glm::vec3* unit) {
   const float length2 = glm::dot(v, v);
-  if (length2 > 1e-30f && length2 < 1e30f) {  // The common case: one rsqrt-free division.
-    *unit = v * (1.0f / std::sqrt(length2));
-    return true;
-  }
-  return TryNormalizeRescaled(v, unit);
-}
-
-// TryNormalize with 1 / |v| already computed (NormalizingScale, maybe for several vectors at
-// once): the same bits.
-inline bool TryNormalizeScaled(const glm::vec3& v, float scale, glm::vec3* unit) {
-  const float length2 = glm::dot(v, v);
-  if (length2 > 1e-30f && length2 < 1e30f) {
-    *unit = v * scale;
-    return true;
-  }
-  return TryNormalizeRescaled(v, unit);
+  return TryNormalizeScaled(v, length2, RenderScene::NormalizingScale(length2), unit);
 }
 
 glm::vec3 SafeNormalize(const glm::vec3& v, const glm::vec3& fallback) {
@@ -481,7 +476,7 @@ void RenderScene::SphereSurface(const RayHit& hit, const Ray& ray, const SphereO
   sp.position_error = Gamma(5) * glm::abs(sp.position);
   sp.geometric_normal = glm::vec3(normal);
   sp.shading_normal = sp.geometric_normal;
-  sp.material = sphere_materials_[sphere];
+  sp.material = HitMaterial(hit);
   sp.sphere = sphere;
   sp.sphere_offset = offset;
   sp.texture.checker = nullptr;  // No texture unless the material has one (MeshSurface).
@@ -555,8 +550,8 @@ void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surfa
     case RayHit::Kind::kInstancedMesh: {
       MeshHitParts parts;
       StartSurface(hit, &parts);
-      FinishMeshSurface(parts, NormalizingScale(parts.geometric), NormalizingScale(parts.shading),
-                        ray, surface);
+      FinishSurface(parts, NormalizingScale(parts.geometric_length2),
+                    NormalizingScale(parts.shading_length2), ray, surface);
       return;
     }
   }
@@ -599,6 +594,9 @@ void RenderScene::StartMeshSurface(const Mesh& mesh, const Instance* instance, c
   parts->error = error;
   parts->geometric = geometric;
   parts->shading = shading;
+  parts->geometric_length2 = glm::dot(geometric, geometric);
+  parts->shading_length2 = glm::dot(shading, shading);
+  parts->material = HitMaterial(hit);
   parts->mesh = &mesh;
   parts->instance = instance;
   parts->triangle = hit.primitive;
@@ -606,30 +604,29 @@ void RenderScene::StartMeshSurface(const Mesh& mesh, const Instance* instance, c
   parts->b2 = b2;
 }
 
-void RenderScene::FinishMeshSurface(const MeshHitParts& parts, float geometric_scale,
-                                    float shading_scale, const Ray& ray,
-                                    SurfacePoint* surface) const {
+void RenderScene::FinishSurface(const MeshHitParts& parts, float geometric_scale,
+                                float shading_scale, const Ray& ray, SurfacePoint* surface) const {
   const Mesh& mesh = *parts.mesh;
   SurfacePoint& sp = *surface;
   sp.position = parts.position;
   sp.position_error = parts.error;
   // Degenerate (zero-area) triangles have no normal; face the ray so shading stays finite.
   glm::vec3 geometric_normal;
-  if (!TryNormalizeScaled(parts.geometric, geometric_scale, &geometric_normal)) {
+  if (!TryNormalizeScaled(parts.geometric, parts.geometric_length2, geometric_scale,
+                          &geometric_normal)) {
     geometric_normal = SafeNormalize(-ray.dir, glm::vec3(0.0f, 0.0f, 1.0f));
   }
   sp.geometric_normal = geometric_normal;
   glm::vec3 shading_normal;
-  if (mesh.normals.empty() || !TryNormalizeScaled(parts.shading, shading_scale, &shading_normal)) {
+  if (mesh.normals.empty() ||
+      !TryNormalizeScaled(parts.shading, parts.shading_length2, shading_scale, &shading_normal)) {
     sp.shading_normal = geometric_normal;
   } else if (glm::dot(shading_normal, geometric_normal) < 0.0f) {
     sp.shading_normal = -shading_normal;
   } else {
     sp.shading_normal = shading_normal;
   }
-  sp.material = parts.instance != nullptr && parts.instance->material
-                    ? *parts.instance->material
-                    : mesh.triangle_materials[parts.triangle];
+  sp.material = parts.material;
   sp.sphere = SurfacePoint::kNoSphere;
   // No texture unless the material has one: the two pointers say so (TextureSite), and the rest
   // of the site is read only through them.

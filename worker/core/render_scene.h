@@ -123,11 +123,13 @@ class RenderScene {
   // A mesh hit's surface in two steps, so that a packet of hits can take the square roots and
   // divisions of its normals lane by lane in SIMD between them (Surface does both at once):
   // StartSurface rebuilds the hit point and the unnormalised normals (false for a sphere hit,
-  // which it leaves alone); FinishSurface normalises them with NormalizingScale of each vector,
-  // computed by the caller, and fills `surface` exactly as Surface does.
+  // which it leaves alone); FinishSurface normalises them with NormalizingScale of each squared
+  // length, computed by the caller, and fills `surface` exactly as Surface does.
   struct MeshHitParts {
     glm::vec3 position, error;
     glm::vec3 geometric, shading;  // Not unit length; shading is zero without vertex normals.
+    float geometric_length2, shading_length2;  // glm::dot of each with itself.
+    uint32_t material;
     float b1, b2;
     uint32_t triangle;
     const Mesh* mesh;
@@ -135,11 +137,9 @@ class RenderScene {
   };
   bool StartSurface(const RayHit& hit, MeshHitParts* parts) const;
   void FinishSurface(const MeshHitParts& parts, float geometric_scale, float shading_scale,
-                     const Ray& ray, SurfacePoint* surface) const {
-    FinishMeshSurface(parts, geometric_scale, shading_scale, ray, surface);
-  }
-  // 1 / |v|, as glm::normalize scales by it (dot summed x, y, then z).
-  static float NormalizingScale(const glm::vec3& v) { return 1.0f / std::sqrt(glm::dot(v, v)); }
+                     const Ray& ray, SurfacePoint* surface) const;
+  // 1 / |v| from |v|^2, as glm::normalize scales by it.
+  static float NormalizingScale(float length2) { return 1.0f / std::sqrt(length2); }
   // Sphere `index` in render space (centre in double).
   const SphereView& sphere(uint32_t index) const { return spheres_[index]; }
 
@@ -167,13 +167,11 @@ class RenderScene {
   TextureSite MeshTextureSite(TextureMapping mapping, double scale, const Mesh& mesh,
                               const Instance* instance, uint32_t triangle, float b1,
                               float b2) const;
-  // The two steps of a triangle hit's surface; `instance` is null for a placed-once mesh
-  // (kInstanced false).
+  // StartSurface for a triangle hit; `instance` is null for a placed-once mesh (kInstanced
+  // false).
   template <bool kInstanced>
   void StartMeshSurface(const Mesh& mesh, const Instance* instance, const RayHit& hit,
                         MeshHitParts* parts) const;
-  void FinishMeshSurface(const MeshHitParts& parts, float geometric_scale, float shading_scale,
-                         const Ray& ray, SurfacePoint* surface) const;
   // surface->texture of a textured material's mesh hit (out of line: most scenes have none).
   [[gnu::noinline]] void MeshTexture(const Mesh& mesh, const Instance* instance, uint32_t triangle,
                                      float b1, float b2, SurfacePoint* surface) const;
