@@ -1,6 +1,7 @@
 // Embree-backed hits against a double-precision brute-force oracle on random rays.
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 #include <optional>
 #include <random>
@@ -202,6 +203,88 @@ TEST(IntersectionTest, StableSphereFormulaMatchesOracleFarAway) {
     const glm::dvec3 miss_dir = glm::normalize(center + glm::dvec3(1.01, 0, 0));
     EXPECT_LT(IntersectSphere(glm::dvec3(0), miss_dir, center, 1.0, 0.0, 1e300), 0.0);
   }
+}
+
+// The sphere solver without any of its early exits: a, b, the perpendicular's length, the
+// discriminant and the stable roots, every time.
+double FullSphereSolve(const glm::dvec3& f, const glm::dvec3& dir, double radius, double t_min,
+                       double t_max) {
+  const double a = glm::dot(dir, dir);
+  if (!(a > 0.0)) return -1.0;
+  const double b = glm::dot(f, dir);
+  const glm::dvec3 perpendicular = f - (b / a) * dir;
+  const double distance = std::sqrt(glm::dot(perpendicular, perpendicular));
+  const double discriminant = a * (radius - distance) * (radius + distance);
+  if (discriminant < 0.0) return -1.0;
+  const double c = glm::dot(f, f) - radius * radius;
+  const double q = -(b + std::copysign(std::sqrt(discriminant), b));
+  double t0 = q / a;
+  double t1 = q != 0.0 ? c / q : t0;
+  if (t0 > t1) std::swap(t0, t1);
+  if (t0 > t_min && t0 < t_max) return t0;
+  if (t1 > t_min && t1 < t_max) return t1;
+  return -1.0;
+}
+
+// The solver's early exits (a ray leaving outwards, a clear miss found without a division, a
+// blocked shadow ray found without a square root) exist only for speed: on rays leaving a
+// sphere's surface (as LeaveSphere places them), rays from near and from 1e7 radii away, rays
+// that graze the sphere within 1e-15 to 1e-3 of its radius, and segments that end just short of
+// or just past a root, IntersectSphereFrom must give the full solver's t bit for bit and
+// SphereBlocksRay its answer, every time.
+TEST(IntersectionTest, SphereEarlyExitsGiveTheFullSolversAnswersBitForBit) {
+  std::mt19937 rng(2026);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const auto log_uniform = [&](double lo, double hi) {
+    return std::pow(10.0, lo + (hi - lo) * unit(rng));
+  };
+  const auto sign = [&] { return unit(rng) < 0.5 ? -1.0 : 1.0; };
+  int hits = 0, blocked = 0, checked = 0;
+  for (int kind = 0; kind < 3; ++kind) {
+    for (int i = 0; i < 300000; ++i) {
+      const double radius = log_uniform(-3, 3);
+      glm::dvec3 f, dir;
+      if (kind == 0) {  // Leaving the surface, just outside or just inside, any direction.
+        f = radius * RandomUnit(rng) * (1.0 + sign() * 0x1p-44);
+        dir = RandomUnit(rng) * log_uniform(-2, 2);
+      } else {  // From near or far, passing `reach` radii from the centre.
+        const double reach = kind == 1 ? unit(rng) * 1.2 : 1.0 + sign() * log_uniform(-15, -3);
+        const glm::dvec3 along = RandomUnit(rng);
+        const glm::dvec3 any = RandomUnit(rng);
+        const glm::dvec3 across = glm::normalize(any - glm::dot(any, along) * along);
+        // The closest approach, reach * radius * across, comes after (or before) a run from
+        // the origin of up to 1e7 radii.
+        f = radius * (reach * across - sign() * log_uniform(-0.3, 7) * along);
+        dir = along * log_uniform(-2, 2);
+      }
+      const double full_t = FullSphereSolve(f, dir, radius, 0.0, HUGE_VAL);
+      // t_max: none, just before or after the nearest root, or anywhere.
+      const double t_max_choices[] = {
+          HUGE_VAL,
+          full_t > 0 ? full_t * (1.0 + sign() * log_uniform(-15, -5)) : log_uniform(-3, 3),
+          log_uniform(-3, 3)};
+      for (const double t_max : t_max_choices) {
+        // t_min: none, short of the nearest root, or past it (towards the far one).
+        for (const double t_min : {0.0, full_t > 0 ? full_t * unit(rng) : 0.0,
+                                   full_t > 0 ? full_t * (1.0 + log_uniform(-6, 0)) : 1.0}) {
+          const double expected = FullSphereSolve(f, dir, radius, t_min, t_max);
+          const double t = IntersectSphereFrom(f, dir, radius, t_min, t_max);
+          ASSERT_EQ(std::bit_cast<uint64_t>(t < 0.0 ? -1.0 : t),
+                    std::bit_cast<uint64_t>(expected < 0.0 ? -1.0 : expected))
+              << "kind " << kind << " case " << i << ": t " << t << " expected " << expected;
+          ASSERT_EQ(SphereBlocksRay(f, dir, radius, t_min, t_max), expected >= 0.0)
+              << "kind " << kind << " case " << i;
+          hits += expected >= 0.0;
+          blocked += SphereBlocksRay(f, dir, radius, t_min, t_max);
+          ++checked;
+        }
+      }
+    }
+  }
+  // Each kind of ray both hits and misses often enough to have exercised every exit.
+  EXPECT_GT(hits, checked / 5);
+  EXPECT_LT(hits, checked * 4 / 5);
+  EXPECT_EQ(blocked, hits);
 }
 
 }  // namespace

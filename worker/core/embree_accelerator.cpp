@@ -97,15 +97,27 @@ const SphereOrigin* QueryOrigin(const RTCIntersectContext* context) {
   return reinterpret_cast<const SphereRayContext*>(context)->origin;
 }
 
+// Lane i's ray relative to sphere `prim`, in double.
+struct SphereRay {
+  glm::dvec3 from_center;
+  glm::dvec3 dir;
+  double t_near;
+};
+[[gnu::always_inline]] inline SphereRay LaneRay(const SphereGeometryData& data, unsigned prim,
+                                                const SphereOrigin* exact, RTCRayN* ray, unsigned n,
+                                                unsigned i) {
+  const glm::vec3 origin(RTCRayN_org_x(ray, n, i), RTCRayN_org_y(ray, n, i),
+                         RTCRayN_org_z(ray, n, i));
+  return {RayOriginFromCenter(origin, exact, data.spheres, prim),
+          glm::dvec3(RTCRayN_dir_x(ray, n, i), RTCRayN_dir_y(ray, n, i), RTCRayN_dir_z(ray, n, i)),
+          RTCRayN_tnear(ray, n, i)};
+}
+
 // The smallest root t in (tnear, t_max) of lane i's ray with sphere `prim`, in double.
 double SphereHitT(const SphereGeometryData& data, unsigned prim, const SphereOrigin* exact,
                   RTCRayN* ray, unsigned n, unsigned i, double t_max) {
-  const glm::vec3 origin(RTCRayN_org_x(ray, n, i), RTCRayN_org_y(ray, n, i),
-                         RTCRayN_org_z(ray, n, i));
-  const glm::dvec3 dir(RTCRayN_dir_x(ray, n, i), RTCRayN_dir_y(ray, n, i),
-                       RTCRayN_dir_z(ray, n, i));
-  return IntersectSphereFrom(RayOriginFromCenter(origin, exact, data.spheres, prim), dir,
-                             data.spheres[prim].radius, RTCRayN_tnear(ray, n, i), t_max);
+  const SphereRay r = LaneRay(data, prim, exact, ray, n, i);
+  return IntersectSphereFrom(r.from_center, r.dir, data.spheres[prim].radius, r.t_near, t_max);
 }
 
 void SphereIntersect(const RTCIntersectFunctionNArguments* args) {
@@ -150,8 +162,9 @@ void SphereOccluded(const RTCOccludedFunctionNArguments* args) {
   const SphereOrigin* exact = QueryOrigin(args->context);
   for (unsigned i = 0; i < args->N; ++i) {
     if (args->valid[i] == 0) continue;
-    if (SphereHitT(*data, args->primID, exact, args->ray, args->N, i,
-                   RTCRayN_tfar(args->ray, args->N, i)) >= 0.0) {
+    const SphereRay r = LaneRay(*data, args->primID, exact, args->ray, args->N, i);
+    if (SphereBlocksRay(r.from_center, r.dir, data->spheres[args->primID].radius, r.t_near,
+                        RTCRayN_tfar(args->ray, args->N, i))) {
       RTCRayN_tfar(args->ray, args->N, i) = -std::numeric_limits<float>::infinity();
     }
   }
