@@ -270,6 +270,54 @@ TEST(ShadingTest, ShadowOfASphereCoversExactlyTheOccludedFloor) {
   EXPECT_GT(lit, 1000);
 }
 
+// The inside of a sphere is lit by a light inside it and by no light outside it: a shadow ray
+// into the sphere it leaves is blocked on its way out. The ray caster answers that without a
+// query when the light is more than a diameter from the centre (the stats count no shadow
+// ray); nearer, or inside, the query decides. Either way the pixels must be the truth.
+TEST(ShadingTest, TheInsideOfASphereSeesOnlyTheLightsInsideIt) {
+  constexpr double kRadius = 10.0;
+  constexpr float kIntensity = 50.0f;
+  const auto render = [&](const LightDesc& light, RenderStats* stats) {
+    SceneDesc desc;
+    desc.camera = LookDownMinusZ(10);  // From the centre towards (0, 0, -10).
+    desc.spheres.push_back({glm::dvec3(0.0), kRadius, AddMaterial(desc, Diffuse(Rgb(0.5f)))});
+    desc.lights.push_back(light);
+    auto scene = Build(desc);
+    const Image image = RenderWhole(*scene, Settings(21, 21, 1, 0), stats);
+    return image.pixel(10, 10)[0];  // The ray along -z, at normal incidence.
+  };
+  const auto point_light = [&](double z) {
+    LightDesc light;
+    light.position = {0.0, 0.0, z};
+    light.intensity = kIntensity;
+    return light;
+  };
+
+  for (const double z : {3.0, -6.0}) {  // Inside: lit at normal incidence, E = I / d^2.
+    RenderStats stats;
+    const double d = z + kRadius;
+    const double expected = 0.5 * kInvPi * kIntensity / (d * d);
+    EXPECT_NEAR(render(point_light(z), &stats), expected, 1e-5 * expected) << z;
+    EXPECT_GT(stats.shadow_rays, 0u) << z;
+  }
+  for (const double z : {15.0, 19.9, 20.1, 200.0}) {  // Outside: dark, near or far.
+    RenderStats stats;
+    EXPECT_EQ(render(point_light(z), &stats), 0.0f) << z;
+    if (z > 2 * kRadius) {
+      EXPECT_EQ(stats.shadow_rays, 0u) << z << ": answered without a query";
+    } else {
+      EXPECT_GT(stats.shadow_rays, 0u) << z << ": the query decides";
+    }
+  }
+  LightDesc sun;  // At infinity, shining down -z onto the far inner wall: dark too.
+  sun.type = LightType::kDirectional;
+  sun.direction = {0, 0, -1};
+  sun.intensity = kIntensity;
+  RenderStats stats;
+  EXPECT_EQ(render(sun, &stats), 0.0f);
+  EXPECT_EQ(stats.shadow_rays, 0u);
+}
+
 TEST(ShadingTest, AreaLightFarAwayIsLikeAPointLightOfTheSameIntensity) {
   SceneDesc desc;
   desc.camera = LookDownMinusZ(10);

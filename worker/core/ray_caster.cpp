@@ -342,10 +342,24 @@ bool RayCaster::Visible(const SurfacePoint& surface, const glm::vec3& facing_geo
                         const glm::vec3& to_light, const glm::vec3* light_position,
                         const glm::dvec3* exact_light_position) const {
   Ray shadow;
-  ++stats_->shadow_rays;
   if (surface.sphere != SurfacePoint::kNoSphere) {
+    const SphereView& sphere = scene_.sphere(surface.sphere);
+    const glm::dvec3& center = sphere.center;
+    // A shadow ray into the sphere it leaves (from a point seen from inside it, such as the
+    // inner surface of glass, which is opaque to shadow rays) is blocked by that sphere on its
+    // way out, unless the light is inside too. For a light more than a diameter from the
+    // centre the exit lies in the first two thirds of the ray, so the full query could only
+    // say "occluded": answered without it. (Every such point of the Whitted glass sphere asked
+    // Embree, a fifth of that scene's shadow rays.)
+    if (glm::dot(glm::dvec3(to_light), surface.sphere_offset) < 0.0) {
+      if (exact_light_position == nullptr) return false;
+      const glm::dvec3 light_from_center = *exact_light_position - center;
+      if (glm::dot(light_from_center, light_from_center) >= 4.0 * sphere.radius * sphere.radius) {
+        return false;
+      }
+    }
+    ++stats_->shadow_rays;
     const SphereOrigin origin = LeaveSphere(surface, to_light);
-    const glm::dvec3& center = scene_.sphere(origin.sphere).center;
     shadow.origin = glm::vec3(center + origin.offset);
     if (exact_light_position != nullptr) {
       // t in [0, 1 - epsilon] from the exact origin towards the light.
@@ -356,6 +370,7 @@ bool RayCaster::Visible(const SurfacePoint& surface, const glm::vec3& facing_geo
     }
     return !scene_.accelerator().Occluded(shadow, /*coherent=*/false, &origin);
   }
+  ++stats_->shadow_rays;
   shadow.origin =
       OffsetRayOrigin(surface.position, surface.position_error, facing_geometric, to_light);
   if (light_position != nullptr) {
