@@ -230,7 +230,7 @@ bool RayCaster::FindIntersection(const Ray& ray, bool coherent, SurfacePoint* su
 
 Rgb RayCaster::GetColor(const Ray& ray, int depth, bool coherent, SampleStream& random,
                         const SphereOrigin* origin, RayCone cone, const Rgb& weight) const {
-  SurfacePoint surface;
+  SurfacePoint surface(SurfacePoint::ForOverwrite{});
   if (!FindIntersection(ray, coherent, &surface, origin)) return scene_.background();
   return Shade(ray, surface, depth, weight, random, cone);
 }

@@ -40,18 +40,34 @@ struct RenderLight {
 
 // Everything the shading code needs to know about a ray's hit point.
 struct SurfacePoint {
-  glm::vec3 position{0.0f};
-  glm::vec3 position_error{0.0f};                // Conservative absolute error bound per component.
-  glm::vec3 geometric_normal{0.0f, 0.0f, 1.0f};  // Unit, outward (front side).
-  glm::vec3 shading_normal{0.0f, 0.0f, 1.0f};    // Unit, same hemisphere as geometric_normal.
-  uint32_t material = 0;
+  static constexpr uint32_t kNoSphere = ~0u;
+
+  SurfacePoint()
+      : position(0.0f),
+        position_error(0.0f),
+        geometric_normal(0.0f, 0.0f, 1.0f),
+        shading_normal(0.0f, 0.0f, 1.0f),
+        material(0),
+        sphere(kNoSphere),
+        sphere_offset(0.0) {}
+  // A point that RenderScene::Surface is about to write: nothing is initialised. Surface writes
+  // every field that shading reads for the hit's kind (sphere_offset only on spheres, the
+  // texture's lattice only with a texture), and the ray caster clears nothing per secondary
+  // ray (152 bytes of `rep stos`, 2 % of the Whitted render).
+  struct ForOverwrite {};
+  explicit SurfacePoint(ForOverwrite) : texture(TextureSite::ForOverwrite{}) {}
+
+  glm::vec3 position;
+  glm::vec3 position_error;    // Conservative absolute error bound per component.
+  glm::vec3 geometric_normal;  // Unit, outward (front side).
+  glm::vec3 shading_normal;    // Unit, same hemisphere as geometric_normal.
+  uint32_t material;
   // Sphere hits: the sphere, and the hit point relative to its centre in double (on the
   // sphere, radius * outward normal). Exact whatever the distance from the camera, where
   // `position` is only good to ulp(distance): light vectors and the origins of shadow and
   // secondary rays leaving a sphere are computed from it. kNoSphere for triangles.
-  static constexpr uint32_t kNoSphere = ~0u;
-  uint32_t sphere = kNoSphere;
-  glm::dvec3 sphere_offset{0.0};
+  uint32_t sphere;
+  glm::dvec3 sphere_offset;
   // Where the hit is in its material's texture (MaterialDesc::diffuse_texture or
   // diffuse_image); both pointers are null for untextured materials, whose hits pay nothing
   // more. The ray caster evaluates it over its ray cone's footprint.

@@ -12,15 +12,21 @@
 namespace tilecast {
 
 struct TextureSite {
+  TextureSite() : checker(nullptr), image(nullptr), axes(2), cells(0.0), cells_per_length(0.0) {}
+  // A site about to be written (RenderScene::Surface writes both pointers, and the rest when
+  // one is set): nothing is initialised (SurfacePoint::ForOverwrite says why).
+  struct ForOverwrite {};
+  explicit TextureSite(ForOverwrite) {}
+
   // At most one is set; both nullptr: the material has no texture.
-  const CheckerTexture* checker = nullptr;
-  const ImageTexture* image = nullptr;
-  int axes = 2;  // 2: (u, v); 3: object space.
+  const CheckerTexture* checker;
+  const ImageTexture* image;
+  int axes;  // 2: (u, v); 3: object space.
   // Position in units of cells (the lattice's own); images: (s, t) in image widths.
-  glm::dvec3 cells{0.0};
+  glm::dvec3 cells;
   // How many cells one unit of render-space length on the surface spans, per axis: turns a
   // footprint width into a width in cells. Zero where it is unknown (degenerate triangles).
-  glm::dvec3 cells_per_length{0.0};
+  glm::dvec3 cells_per_length;
 };
 
 // The checker's reflectance at `site`, box-filtered over a square footprint `footprint` units of
