@@ -152,6 +152,53 @@ TEST(IntersectionTest, TrianglesMatchDoubleOracleOnRandomRays) {
   EXPECT_GT(hits, 500);
 }
 
+// Each kind of geometry is its own Embree scene, and a ray whose origin lies beyond a face of a
+// scene's bounds, not moving back towards it, skips that scene. At those bounds' edges: a floor
+// (bounds of zero height) and a sphere above it, rays from one float above the floor, level with
+// it, from below it and from above everything, each must find exactly what is there.
+TEST(IntersectionTest, RaysSkipOnlyTheGeometryTheyCannotReach) {
+  SceneDesc desc;
+  const uint32_t m = AddMaterial(desc, Diffuse(Rgb(1)));
+  testing::AddQuad(desc, {-10, 0, 10}, {20, 0, 0}, {0, 0, -20}, m);  // y = 0, facing +y.
+  desc.spheres.push_back({glm::dvec3(0, 1, -5), 1.0, m});
+  desc.camera.eye = {0, 0, 0};  // Render space == world space.
+  desc.camera.look_at = {0, 0, -1};
+  auto scene = Build(desc);
+  const auto trace = [&](glm::vec3 origin, glm::vec3 dir, RayHit* hit) {
+    Ray ray;
+    ray.origin = origin;
+    ray.dir = dir;
+    const bool found = scene->accelerator().Intersect(ray, false, hit);
+    EXPECT_EQ(scene->accelerator().Occluded(ray, false), found) << origin.y << " " << dir.y;
+    return found;
+  };
+  const float just_above = std::nextafter(0.0f, 1.0f);
+  RayHit hit;
+  // Up from one float above the floor, into the sphere: the sphere, not the floor behind.
+  ASSERT_TRUE(trace({0.5f, just_above, -5}, {0, 1, 0}, &hit));
+  EXPECT_EQ(hit.kind, RayHit::Kind::kSphere);
+  EXPECT_NEAR(hit.t, 1.0f - std::sqrt(0.75f), 1e-6f);
+  // Level with the floor, above it: the sphere.
+  ASSERT_TRUE(trace({0, 0.5f, 0}, {0, 0, -1}, &hit));
+  EXPECT_EQ(hit.kind, RayHit::Kind::kSphere);
+  EXPECT_NEAR(hit.t, 5.0f - std::sqrt(0.75f), 1e-5f);
+  // Down from just above, at a slant: the floor.
+  ASSERT_TRUE(trace({0, 1e-3f, 0}, {0, -1e-3f, 1}, &hit));
+  EXPECT_EQ(hit.kind, RayHit::Kind::kTopMesh);
+  EXPECT_NEAR(hit.t, 1.0f, 1e-5f);
+  // Up from below: the floor's back.
+  ASSERT_TRUE(trace({3, -1, 3}, {0, 1, 0}, &hit));
+  EXPECT_EQ(hit.kind, RayHit::Kind::kTopMesh);
+  EXPECT_NEAR(hit.t, 1.0f, 1e-6f);
+  // Up, or level, from above both: nothing.
+  EXPECT_FALSE(trace({0, 2.5f, -5}, {0, 1, 0}, &hit));
+  EXPECT_FALSE(trace({0, 2.5f, -5}, {1, 0, 0}, &hit));
+  // Down from above both, onto the sphere's top.
+  ASSERT_TRUE(trace({0, 2.5f, -5}, {0, -1, 0}, &hit));
+  EXPECT_EQ(hit.kind, RayHit::Kind::kSphere);
+  EXPECT_NEAR(hit.t, 0.5f, 1e-6f);
+}
+
 TEST(IntersectionTest, InstancedMeshHitsMatchTheTransformedOracle) {
   SceneDesc desc;
   const uint32_t m = AddMaterial(desc, Diffuse(Rgb(1)));

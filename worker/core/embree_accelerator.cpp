@@ -184,16 +184,45 @@ RTCBuildQuality ToEmbree(BuildQuality quality) {
 
 }  // namespace
 
-// Geometry ids in the top-level scene: top meshes 0..T-1, instances T..T+I-1, spheres T+I.
+// One kind of the scene's geometry in an Embree scene of its own, with its bounds.
+struct ScenePart {
+  RTCScene scene = nullptr;
+  // Bounds with a fourth lane that never culls (ReachesBounds).
+  alignas(16) float lower[4] = {0.0f, 0.0f, 0.0f, -std::numeric_limits<float>::infinity()};
+  alignas(16) float upper[4] = {0.0f, 0.0f, 0.0f, std::numeric_limits<float>::infinity()};
+};
+
+// The kinds of geometry go to Embree as separate scenes, traced one after the other in the
+// order Embree traces the parts of one mixed scene (triangles, user geometry, instances: its
+// AccelN), so closest hits, ties included, are those one mixed scene gives. Apart, each can be
+// skipped by a ray that cannot reach its bounds: a floor's two triangles are one BVH leaf,
+// which Embree tests for every ray of a mixed scene, 40 % of a shadow ray's time above a floor.
+// Geometry ids: top meshes 0..T-1, instances T..T+I-1, spheres T+I, as in one scene.
 struct EmbreeAccelerator::Impl {
-  RTCScene top = nullptr;
+  ScenePart parts[3];  // In tracing order; the first part_count are used.
+  int part_count = 0;
   std::vector<RTCScene> mesh_scenes;  // One BVH per instanced mesh.
   SphereGeometryData sphere_data;
   unsigned instance_base = 0;
   unsigned sphere_geometry_id = RTC_INVALID_GEOMETRY_ID;
 
+  // Commits `scene` and adds it as the next part.
+  void AddPart(RTCScene scene) {
+    rtcCommitScene(scene);
+    ScenePart& part = parts[part_count++];
+    part.scene = scene;
+    alignas(16) RTCBounds bounds;
+    rtcGetSceneBounds(scene, &bounds);
+    part.lower[0] = bounds.lower_x;
+    part.lower[1] = bounds.lower_y;
+    part.lower[2] = bounds.lower_z;
+    part.upper[0] = bounds.upper_x;
+    part.upper[1] = bounds.upper_y;
+    part.upper[2] = bounds.upper_z;
+  }
+
   ~Impl() {
-    if (top != nullptr) rtcReleaseScene(top);
+    for (int i = 0; i < part_count; ++i) rtcReleaseScene(parts[i].scene);
     for (RTCScene s : mesh_scenes) rtcReleaseScene(s);
   }
 };
@@ -241,33 +270,17 @@ absl::StatusOr<std::unique_ptr<EmbreeAccelerator>> EmbreeAccelerator::Build(
 
   auto impl = std::make_unique<Impl>();
   RTCDevice device = state.device;
-  impl->top = NewScene(device, options);
 
-  for (unsigned i = 0; i < input.top_meshes.size(); ++i) {
-    AttachTriangles(device, impl->top, input.top_meshes[i], i, options);
-  }
-  for (const TriangleMeshView& mesh : input.instanced_meshes) {
-    RTCScene child = NewScene(device, options);
-    AttachTriangles(device, child, mesh, 0, options);
-    rtcCommitScene(child);
-    impl->mesh_scenes.push_back(child);
+  if (!input.top_meshes.empty()) {
+    RTCScene meshes = NewScene(device, options);
+    for (unsigned i = 0; i < input.top_meshes.size(); ++i) {
+      AttachTriangles(device, meshes, input.top_meshes[i], i, options);
+    }
+    impl->AddPart(meshes);
   }
   impl->instance_base = unsigned(input.top_meshes.size());
-  for (unsigned i = 0; i < input.instances.size(); ++i) {
-    const InstanceView& instance = input.instances[i];
-    if (instance.mesh >= impl->mesh_scenes.size()) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "instance ", i, " refers to mesh ", instance.mesh, " of ", impl->mesh_scenes.size()));
-    }
-    RTCGeometry geometry = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
-    rtcSetGeometryInstancedScene(geometry, impl->mesh_scenes[instance.mesh]);
-    rtcSetGeometryTransform(geometry, 0, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR,
-                            &instance.object_to_render[0][0]);
-    rtcCommitGeometry(geometry);
-    rtcAttachGeometryByID(impl->top, geometry, impl->instance_base + i);
-    rtcReleaseGeometry(geometry);
-  }
   if (!input.spheres.empty()) {
+    RTCScene spheres = NewScene(device, options);
     impl->sphere_geometry_id = impl->instance_base + unsigned(input.instances.size());
     impl->sphere_data.spheres = input.spheres;
     impl->sphere_data.geometry_id = impl->sphere_geometry_id;
@@ -279,10 +292,35 @@ absl::StatusOr<std::unique_ptr<EmbreeAccelerator>> EmbreeAccelerator::Build(
     rtcSetGeometryOccludedFunction(geometry, SphereOccluded);
     rtcSetGeometryBuildQuality(geometry, ToEmbree(options.build_quality));
     rtcCommitGeometry(geometry);
-    rtcAttachGeometryByID(impl->top, geometry, impl->sphere_geometry_id);
+    rtcAttachGeometryByID(spheres, geometry, impl->sphere_geometry_id);
     rtcReleaseGeometry(geometry);
+    impl->AddPart(spheres);
   }
-  rtcCommitScene(impl->top);
+  for (const TriangleMeshView& mesh : input.instanced_meshes) {
+    RTCScene child = NewScene(device, options);
+    AttachTriangles(device, child, mesh, 0, options);
+    rtcCommitScene(child);
+    impl->mesh_scenes.push_back(child);
+  }
+  if (!input.instances.empty()) {
+    RTCScene instances = NewScene(device, options);
+    for (unsigned i = 0; i < input.instances.size(); ++i) {
+      const InstanceView& instance = input.instances[i];
+      if (instance.mesh >= impl->mesh_scenes.size()) {
+        rtcReleaseScene(instances);
+        return absl::InvalidArgumentError(absl::StrCat(
+            "instance ", i, " refers to mesh ", instance.mesh, " of ", impl->mesh_scenes.size()));
+      }
+      RTCGeometry geometry = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
+      rtcSetGeometryInstancedScene(geometry, impl->mesh_scenes[instance.mesh]);
+      rtcSetGeometryTransform(geometry, 0, RTC_FORMAT_FLOAT4X4_COLUMN_MAJOR,
+                              &instance.object_to_render[0][0]);
+      rtcCommitGeometry(geometry);
+      rtcAttachGeometryByID(instances, geometry, impl->instance_base + i);
+      rtcReleaseGeometry(geometry);
+    }
+    impl->AddPart(instances);
+  }
   state.build_count.fetch_add(1, std::memory_order_relaxed);
 
   if (std::string error = state.TakeError(); !error.empty()) {
@@ -307,6 +345,21 @@ void FillRay(const Ray& ray, RTCRay* out) {
   out->mask = 0xFFFFFFFFu;  // Masks are compiled into Debian's Embree: set them.
   out->id = 0;
   out->flags = 0;
+}
+
+// False when the ray surely misses the part's bounds: on some axis its origin lies beyond a face
+// and it does not move back towards it. Comparisons only, so a ray it culls never comes within
+// the bounds at any t >= 0 (Embree could find a hit there only by re-hitting the surface the
+// ray leaves, which the ray origins' offsets rule out).
+bool ReachesBounds(const ScenePart& part, const Ray& ray) {
+  const __m128 origin = _mm_setr_ps(ray.origin.x, ray.origin.y, ray.origin.z, 0.0f);
+  const __m128 dir = _mm_setr_ps(ray.dir.x, ray.dir.y, ray.dir.z, 0.0f);
+  const __m128 zero = _mm_setzero_ps();
+  const __m128 beyond_upper =
+      _mm_and_ps(_mm_cmpgt_ps(origin, _mm_load_ps(part.upper)), _mm_cmpge_ps(dir, zero));
+  const __m128 beyond_lower =
+      _mm_and_ps(_mm_cmplt_ps(origin, _mm_load_ps(part.lower)), _mm_cmple_ps(dir, zero));
+  return _mm_movemask_ps(_mm_or_ps(beyond_upper, beyond_lower)) == 0;
 }
 
 SphereRayContext MakeContext(bool coherent, const SphereOrigin* origin = nullptr) {
@@ -341,7 +394,10 @@ bool EmbreeAccelerator::Intersect(const Ray& ray, bool coherent, RayHit* hit,
   FillRay(ray, &ray_hit.ray);
   ray_hit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   ray_hit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  rtcIntersect1(impl_->top, &context.context, &ray_hit);
+  for (int p = 0; p < impl_->part_count; ++p) {
+    const ScenePart& part = impl_->parts[p];
+    if (ReachesBounds(part, ray)) rtcIntersect1(part.scene, &context.context, &ray_hit);
+  }
   if (ray_hit.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
 
   hit->t = ray_hit.ray.tfar;
@@ -400,7 +456,9 @@ void EmbreeAccelerator::Intersect8(const RayPacket& rays, const bool (&active)[k
   alignas(32) int valid[8];
   FillPacket(rays, &packet);
   for (int i = 0; i < 8; ++i) valid[i] = active[i] ? -1 : 0;
-  rtcIntersect8(valid, impl_->top, &context.context, &packet);
+  for (int p = 0; p < impl_->part_count; ++p) {
+    rtcIntersect8(valid, impl_->parts[p].scene, &context.context, &packet);
+  }
   ReadHits(packet, active, hits);
 }
 
@@ -419,8 +477,10 @@ void EmbreeAccelerator::IntersectStream(const RayPacket (&rays)[kPacketSize],
       packets[p].ray.tfar[i] = -std::numeric_limits<float>::infinity();
     }
   }
-  rtcIntersectNM(impl_->top, &context.context, reinterpret_cast<RTCRayHitN*>(packets), 8,
-                 kPacketSize, sizeof(RTCRayHit8));
+  for (int p = 0; p < impl_->part_count; ++p) {
+    rtcIntersectNM(impl_->parts[p].scene, &context.context, reinterpret_cast<RTCRayHitN*>(packets),
+                   8, kPacketSize, sizeof(RTCRayHit8));
+  }
   for (int p = 0; p < kPacketSize; ++p) ReadHits(packets[p], active[p], &hits[p]);
 }
 
@@ -428,8 +488,13 @@ bool EmbreeAccelerator::Occluded(const Ray& ray, bool coherent, const SphereOrig
   SphereRayContext context = MakeContext(coherent, origin);
   alignas(16) RTCRay shadow_ray;
   FillRay(ray, &shadow_ray);
-  rtcOccluded1(impl_->top, &context.context, &shadow_ray);
-  return shadow_ray.tfar == -std::numeric_limits<float>::infinity();
+  for (int p = 0; p < impl_->part_count; ++p) {
+    const ScenePart& part = impl_->parts[p];
+    if (!ReachesBounds(part, ray)) continue;
+    rtcOccluded1(part.scene, &context.context, &shadow_ray);
+    if (shadow_ray.tfar == -std::numeric_limits<float>::infinity()) return true;
+  }
+  return false;
 }
 
 int64_t EmbreeBuildCount() { return Device().build_count.load(std::memory_order_relaxed); }

@@ -1,4 +1,5 @@
-// The only module that talks to Embree: one device per process, one committed BVH per scene.
+// The only module that talks to Embree: one device per process; per scene, one committed BVH
+// per kind of geometry (meshes, spheres, instances), traced as Embree traces one mixed scene.
 // Queries are const and thread-safe: any number of render threads trace one accelerator.
 #pragma once
 
