@@ -336,11 +336,27 @@ EmbreeAccelerator::~EmbreeAccelerator() = default;
 
 namespace {
 
-void FillRay(const Ray& ray, RTCRay* out) {
+// A ray's origin and t_near, and its direction and 0, as two vectors of Embree's RTCRay layout.
+struct RayLanes {
+  __m128 origin_t_near;
+  __m128 dir_time;
+};
+RayLanes LoadRay(const Ray& ray) {
+  // Field by field: callers write a Ray one field at a time, and a 16-byte load of four such
+  // stores waits for them to reach the cache (no store forwarding), a stall per ray.
+  const auto lanes = [](const float* x, const float* y, const float* z, __m128 w) {
+    return _mm_movelh_ps(_mm_unpacklo_ps(_mm_load_ss(x), _mm_load_ss(y)),
+                         _mm_unpacklo_ps(_mm_load_ss(z), w));
+  };
+  return {lanes(&ray.origin.x, &ray.origin.y, &ray.origin.z, _mm_load_ss(&ray.t_near)),
+          lanes(&ray.dir.x, &ray.dir.y, &ray.dir.z, _mm_setzero_ps())};
+}
+
+void FillRay(const Ray& ray, const RayLanes& lanes, RTCRay* out) {
   // Embree reads org+tnear and dir+time with 16-byte loads; writing them with 16-byte stores
   // avoids a store-forwarding stall per ray (Embree manual, "Performance Recommendations").
-  _mm_store_ps(&out->org_x, _mm_setr_ps(ray.origin.x, ray.origin.y, ray.origin.z, ray.t_near));
-  _mm_store_ps(&out->dir_x, _mm_setr_ps(ray.dir.x, ray.dir.y, ray.dir.z, 0.0f));
+  _mm_store_ps(&out->org_x, lanes.origin_t_near);
+  _mm_store_ps(&out->dir_x, lanes.dir_time);
   out->tfar = ray.t_far;
   out->mask = 0xFFFFFFFFu;  // Masks are compiled into Debian's Embree: set them.
   out->id = 0;
@@ -350,15 +366,13 @@ void FillRay(const Ray& ray, RTCRay* out) {
 // False when the ray surely misses the part's bounds: on some axis its origin lies beyond a face
 // and it does not move back towards it. Comparisons only, so a ray it culls never comes within
 // the bounds at any t >= 0 (Embree could find a hit there only by re-hitting the surface the
-// ray leaves, which the ray origins' offsets rule out).
-bool ReachesBounds(const ScenePart& part, const Ray& ray) {
-  const __m128 origin = _mm_setr_ps(ray.origin.x, ray.origin.y, ray.origin.z, 0.0f);
-  const __m128 dir = _mm_setr_ps(ray.dir.x, ray.dir.y, ray.dir.z, 0.0f);
+// ray leaves, which the ray origins' offsets rule out). The fourth lanes (t_near, 0) never cull.
+bool ReachesBounds(const ScenePart& part, const RayLanes& ray) {
   const __m128 zero = _mm_setzero_ps();
-  const __m128 beyond_upper =
-      _mm_and_ps(_mm_cmpgt_ps(origin, _mm_load_ps(part.upper)), _mm_cmpge_ps(dir, zero));
-  const __m128 beyond_lower =
-      _mm_and_ps(_mm_cmplt_ps(origin, _mm_load_ps(part.lower)), _mm_cmple_ps(dir, zero));
+  const __m128 beyond_upper = _mm_and_ps(_mm_cmpgt_ps(ray.origin_t_near, _mm_load_ps(part.upper)),
+                                         _mm_cmpge_ps(ray.dir_time, zero));
+  const __m128 beyond_lower = _mm_and_ps(_mm_cmplt_ps(ray.origin_t_near, _mm_load_ps(part.lower)),
+                                         _mm_cmple_ps(ray.dir_time, zero));
   return _mm_movemask_ps(_mm_or_ps(beyond_upper, beyond_lower)) == 0;
 }
 
@@ -391,12 +405,13 @@ bool EmbreeAccelerator::Intersect(const Ray& ray, bool coherent, RayHit* hit,
                                   const SphereOrigin* origin) const {
   SphereRayContext context = MakeContext(coherent, origin);
   alignas(16) RTCRayHit ray_hit;
-  FillRay(ray, &ray_hit.ray);
+  const RayLanes lanes = LoadRay(ray);
+  FillRay(ray, lanes, &ray_hit.ray);
   ray_hit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   ray_hit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   for (int p = 0; p < impl_->part_count; ++p) {
     const ScenePart& part = impl_->parts[p];
-    if (ReachesBounds(part, ray)) rtcIntersect1(part.scene, &context.context, &ray_hit);
+    if (ReachesBounds(part, lanes)) rtcIntersect1(part.scene, &context.context, &ray_hit);
   }
   if (ray_hit.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
 
@@ -487,10 +502,11 @@ void EmbreeAccelerator::IntersectStream(const RayPacket (&rays)[kPacketSize],
 bool EmbreeAccelerator::Occluded(const Ray& ray, bool coherent, const SphereOrigin* origin) const {
   SphereRayContext context = MakeContext(coherent, origin);
   alignas(16) RTCRay shadow_ray;
-  FillRay(ray, &shadow_ray);
+  const RayLanes lanes = LoadRay(ray);
+  FillRay(ray, lanes, &shadow_ray);
   for (int p = 0; p < impl_->part_count; ++p) {
     const ScenePart& part = impl_->parts[p];
-    if (!ReachesBounds(part, ray)) continue;
+    if (!ReachesBounds(part, lanes)) continue;
     rtcOccluded1(part.scene, &context.context, &shadow_ray);
     if (shadow_ray.tfar == -std::numeric_limits<float>::infinity()) return true;
   }
