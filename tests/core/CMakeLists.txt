@@ -1,6 +1,7 @@
 add_executable(core_tests
   camera_test.cpp
   determinism_test.cpp
+  float_util_test.cpp
   render_settings_test.cpp
   image_io_test.cpp
   image_texture_test.cpp

@@ -1,7 +1,9 @@
 // Floating-point helpers for conservative error bounds (pbrt-v4 §6.8 conventions).
 #pragma once
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <glm/glm.hpp>
 #include <limits>
 
@@ -14,12 +16,18 @@ constexpr float Gamma(int n) {
   return (float(n) * kUnitRoundoff) / (1.0f - float(n) * kUnitRoundoff);
 }
 
+// std::nextafter(v, +-infinity), on the bits (pbrt-v4's NextFloatUp): inline, where libm's is a
+// call per component of every ray origin leaving a mesh. Integer comparisons only, so a render
+// thread's denormals-are-zero mode cannot change it (tests/core/float_util_test.cpp compares
+// both on every float).
 inline float NextFloatUp(float v) {
-  return std::nextafter(v, std::numeric_limits<float>::infinity());
+  uint32_t bits = std::bit_cast<uint32_t>(v);
+  if ((bits & 0x7fffffffu) >= 0x7f800000u && bits != 0xff800000u) return v;  // NaN, +inf.
+  if (bits == 0x80000000u) bits = 0;  // -0 goes up as +0 does.
+  bits = (bits >> 31) != 0 ? bits - 1 : bits + 1;
+  return std::bit_cast<float>(bits);
 }
-inline float NextFloatDown(float v) {
-  return std::nextafter(v, -std::numeric_limits<float>::infinity());
-}
+inline float NextFloatDown(float v) { return -NextFloatUp(-v); }
 
 inline bool AllFinite(const glm::vec3& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
