@@ -235,6 +235,52 @@ TEST(IntersectionTest, InstancedMeshHitsMatchTheTransformedOracle) {
   EXPECT_FALSE(scene->accelerator().Intersect(ray, false, &hit));
 }
 
+// Where a sphere and a mesh are hit at the same float t, the winner is the one a single Embree
+// scene of all the geometry picks (it traces triangles, then user geometry, then instances, and
+// a later part must be strictly nearer): a placed-once mesh beats the sphere, the sphere beats
+// an instanced mesh. The accelerator's separate scenes must keep that, or images would change.
+TEST(IntersectionTest, TiesBetweenKindsOfGeometryGoAsInOneEmbreeScene) {
+  for (const bool instanced : {false, true}) {
+    SceneDesc desc;
+    const uint32_t m = AddMaterial(desc, Diffuse(Rgb(1)));
+    auto mesh = std::make_shared<MeshData>();
+    mesh->name = "square";
+    mesh->positions = {{-1, -1, 0}, {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}};
+    mesh->triangles = {{0, 1, 2}, {0, 2, 3}};
+    mesh->triangle_materials = {m, m};
+    desc.meshes.push_back(mesh);
+    // Placed once (flattened into the top-level meshes) or twice (instanced), at z = -5.
+    glm::dmat4 at_z(1.0);
+    at_z[3] = glm::dvec4(0, 0, -5, 1);
+    desc.mesh_instances.push_back({0, at_z, std::nullopt});
+    if (instanced) {
+      glm::dmat4 elsewhere = at_z;
+      elsewhere[3].x = 100;
+      desc.mesh_instances.push_back({0, elsewhere, std::nullopt});
+    }
+    desc.camera.eye = {0, 0, 0};  // Render space == world space.
+    desc.camera.look_at = {0, 0, -1};
+    Ray ray;  // Off the square's diagonal edge.
+    ray.origin = {0.25f, -0.25f, 0.0f};
+    ray.dir = {0, 0, -1};
+    RayHit mesh_hit;
+    ASSERT_TRUE(Build(desc)->accelerator().Intersect(ray, false, &mesh_hit));
+    // A unit sphere on the ray whose front is where Embree put the square's hit: the same
+    // float t (its t in double is within 1e-15 of that float).
+    desc.spheres.push_back({glm::dvec3(0.25, -0.25, -(double(mesh_hit.t) + 1.0)), 1.0, m});
+    auto scene = Build(desc);
+    SceneDesc only_sphere = desc;
+    only_sphere.meshes.clear();
+    only_sphere.mesh_instances.clear();
+    RayHit sphere_hit;
+    ASSERT_TRUE(Build(only_sphere)->accelerator().Intersect(ray, false, &sphere_hit));
+    ASSERT_EQ(mesh_hit.t, sphere_hit.t) << "not a tie";
+    RayHit hit;
+    ASSERT_TRUE(scene->accelerator().Intersect(ray, false, &hit));
+    EXPECT_EQ(hit.kind, instanced ? RayHit::Kind::kSphere : RayHit::Kind::kTopMesh) << instanced;
+  }
+}
+
 TEST(IntersectionTest, StableSphereFormulaMatchesOracleFarAway) {
   // The double-precision RTG7 sphere stays exact where float formulations fail (numerics §2.3).
   for (double distance : {10.0, 1e3, 1e5, 1e7}) {
