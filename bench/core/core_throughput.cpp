@@ -1,6 +1,7 @@
 // Primary- and shadow-ray throughput of the renderer core on one mesh, with the camera given the
 // way Embree's viewer takes it (-vp/-vi/-vu/-fov), so both render the same view of the same
-// model. Prints one CSV line per timed run and a summary with medians.
+// model; or the render of a whole scene file as its own settings ask (--scene), to time changes
+// to the core without the service. Prints one CSV line per timed run and a summary with medians.
 #include <pmmintrin.h>
 #include <sys/resource.h>
 #include <xmmintrin.h>
@@ -73,6 +74,9 @@ absl::StatusOr<tilecast::FrameStats> TraceOcclusion(const tilecast::RenderScene&
 int main(int argc, char** argv) {
   CLI::App app{"tilecast core ray-throughput benchmark"};
   std::string mesh;
+  std::string scene_file;
+  float min_ray_weight = 0.0f;
+  std::string raw_out;
   std::array<double, 3> eye{0, 0, 5}, look_at{0, 0, 0}, up{0, 1, 0};
   double fov = 37;
   int width = 1024, height = 1024, threads = 1, runs = 5, warmup = 1, tile = 16;
@@ -80,9 +84,20 @@ int main(int argc, char** argv) {
   bool lit = false;
   bool occlusion = false;
   std::string label;
-  app.add_option("--mesh", mesh, "Mesh file (OBJ, PLY, glTF)")
-      ->required()
-      ->check(CLI::ExistingFile);
+  auto* mesh_option =
+      app.add_option("--mesh", mesh, "Mesh file (OBJ, PLY, glTF)")->check(CLI::ExistingFile);
+  app.add_option("--scene", scene_file,
+                 "Scene JSON rendered as it is (its camera, lights, image size, spp and depth; "
+                 "--threads, --runs, --warmup, --tile and --min-ray-weight apply), instead of "
+                 "--mesh")
+      ->check(CLI::ExistingFile)
+      ->excludes(mesh_option);
+  app.add_option("--min-ray-weight", min_ray_weight,
+                 "With --scene: RenderSettings::min_ray_weight (0: every ray to the depth limit)")
+      ->check(CLI::Range(0.0f, 1.0f));
+  app.add_option("--raw-out", raw_out,
+                 "Write the last frame's float RGBA pixels to this file (to compare two builds' "
+                 "images bit for bit)");
   app.add_option("--vp", eye, "Camera position");
   app.add_option("--vi", look_at, "Camera look-at point");
   app.add_option("--vu", up, "Camera up vector");
@@ -104,6 +119,10 @@ int main(int argc, char** argv) {
                "Embree viewer's occlusion shader: raw shadow-ray throughput");
   app.add_option("--label", label, "Name printed in the CSV");
   CLI11_PARSE(app, argc, argv);
+  if (mesh.empty() == scene_file.empty()) {
+    std::cerr << "error: give --mesh or --scene\n";
+    return 2;
+  }
 
   // The scene: the mesh in one grey Lambert material, ambient light so unlit pixels are not
   // black, and optionally the light of Embree viewer's default shader (direction (-1,-1,-1)).
@@ -124,8 +143,11 @@ int main(int argc, char** argv) {
                                {"casts_shadows", shadows}});
   }
   // Scenes read files inside their folder only: the mesh's folder is this scene's.
-  auto desc = tilecast::ParseScene(
-      scene.dump(), std::filesystem::absolute(std::filesystem::path(mesh)).parent_path());
+  auto desc =
+      scene_file.empty()
+          ? tilecast::ParseScene(
+                scene.dump(), std::filesystem::absolute(std::filesystem::path(mesh)).parent_path())
+          : tilecast::LoadSceneFile(scene_file);
   if (!desc.ok()) {
     std::cerr << "error: " << desc.status() << "\n";
     return 1;
@@ -141,16 +163,24 @@ int main(int argc, char** argv) {
   settings.height = height;
   settings.spp = 1;
   settings.max_depth = 0;
+  if (!scene_file.empty()) {
+    settings.width = desc->defaults.width;
+    settings.height = desc->defaults.height;
+    settings.spp = desc->defaults.spp;
+    settings.max_depth = desc->defaults.max_depth;
+    settings.filter = desc->defaults.filter;
+    settings.min_ray_weight = min_ray_weight;
+  }
   tilecast::FrameOptions options;
   options.threads = threads;
   options.tile_size = tile;
 
   std::printf("label,run,threads,seconds,primary_mrays_per_s,total_mrays_per_s\n");
   std::vector<double> primary_rates, total_rates, seconds;
-  uint64_t shadow_rays = 0;
+  uint64_t shadow_rays = 0, secondary_rays = 0;
   // One frame buffer for every run, as viewer_stream keeps one (a new 16 B/pixel image per
   // frame would add its zeroing, a serial 2-3 ms at 1024x1024, to each).
-  tilecast::Image image(width, height);
+  tilecast::Image image(settings.width, settings.height);
   for (int run = -warmup; run < runs; ++run) {
     auto frame = occlusion ? TraceOcclusion(**render_scene, settings, threads)
                            : tilecast::RenderFrameInto(**render_scene, settings, options, &image);
@@ -163,19 +193,31 @@ int main(int argc, char** argv) {
     const double total = double(frame->stats.total_rays()) / frame->seconds / 1e6;
     seconds.push_back(frame->seconds);
     shadow_rays = frame->stats.shadow_rays;
+    secondary_rays = frame->stats.secondary_rays;
     primary_rates.push_back(primary);
     total_rates.push_back(total);
     std::printf("%s,%d,%d,%.4f,%.3f,%.3f\n", label.c_str(), run, threads, frame->seconds, primary,
                 total);
   }
+  if (!raw_out.empty()) {
+    std::FILE* file = std::fopen(raw_out.c_str(), "wb");
+    if (file == nullptr ||
+        std::fwrite(image.rgba.data(), sizeof(float), image.rgba.size(), file) !=
+            image.rgba.size() ||
+        std::fclose(file) != 0) {
+      std::cerr << "error: cannot write " << raw_out << "\n";
+      return 1;
+    }
+  }
   std::printf(
       "summary label=%s threads=%d triangles=%lld median_seconds=%.5f shadow_rays=%llu "
+      "secondary_rays=%llu "
       "median_primary_mrays_per_s=%.3f "
       "median_total_mrays_per_s=%.3f per_thread_primary=%.3f bvh_bytes=%lld "
       "peak_rss_bytes=%lld rss_before_build_bytes=%lld\n",
       label.c_str(), threads, (long long)(*render_scene)->triangle_count(), Median(seconds),
-      (unsigned long long)shadow_rays, Median(primary_rates), Median(total_rates),
-      Median(primary_rates) / threads, (long long)(*render_scene)->bvh_bytes(),
+      (unsigned long long)shadow_rays, (unsigned long long)secondary_rays, Median(primary_rates),
+      Median(total_rates), Median(primary_rates) / threads, (long long)(*render_scene)->bvh_bytes(),
       (long long)PeakRssBytes(), (long long)rss_before_build);
   return 0;
 }
