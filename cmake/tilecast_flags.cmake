@@ -11,8 +11,12 @@ add_library(tilecast::warnings ALIAS tilecast_warnings)
 add_library(tilecast_opt INTERFACE)
 # The renderer must stay IEEE-exact: no -ffast-math, which would break the error-bounded ray
 # offsets and the bit-identical images across tile sizes.
-target_compile_options(tilecast_opt INTERFACE $<$<NOT:$<CONFIG:Debug>>:-O2> -march=x86-64-v2 -ffp-contract=off
-  -fno-math-errno)
+target_compile_options(tilecast_opt INTERFACE
+  $<$<NOT:$<CONFIG:Debug>>:$<IF:$<BOOL:$<TARGET_PROPERTY:TILECAST_HOT_PATH>>,-O3,-O2>>
+  -march=x86-64-v2 -ffp-contract=off -fno-math-errno)
+# -O3 for the targets that set TILECAST_HOT_PATH (the renderer core, where the rays are cast):
+# the same bits as -O2 (no reassociation without -ffast-math), and the Whitted scene's render
+# -10 % (bench/results/speed.md). -O2 elsewhere: the service's code is not hot and compiles faster.
 # -ffp-contract=off: no fused multiply-add, so every build and machine gives the same bits.
 # -fno-math-errno: std::sqrt becomes one sqrtss with no errno branch and call; it changes no value
 # (nothing in tilecast reads errno after maths).

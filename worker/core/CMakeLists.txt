@@ -17,3 +17,5 @@ target_include_directories(tilecast_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/../.
 target_link_libraries(tilecast_core
   PUBLIC tilecast::types glm::glm absl::status absl::statusor absl::strings Threads::Threads
   PRIVATE embree tilecast::warnings tilecast::opt)
+# Compiled with -O3 (cmake/tilecast_flags.cmake): every ray is cast here.
+set_target_properties(tilecast_core PROPERTIES TILECAST_HOT_PATH ON)
