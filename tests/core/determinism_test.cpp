@@ -287,7 +287,7 @@ TEST(RenderFrameTest, IntoAKeptImageGivesRenderFramesBits) {
     EXPECT_TRUE(Bytes(kept) == Bytes(fresh->image)) << "frame " << frame;
     EXPECT_EQ(into->stats.total_rays(), fresh->stats.total_rays());
   }
-  for (const auto [width, height] : {std::pair{37, 28}, std::pair{38, 29}, std::pair{29, 37}}) {
+  for (const auto& [width, height] : {std::pair{37, 28}, std::pair{38, 29}, std::pair{29, 37}}) {
     Image other(width, height);
     auto refused = RenderFrameInto(*scene, settings, options, &other);
     EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
