@@ -86,15 +86,17 @@ int main(int argc, char** argv) {
   std::string label;
   auto* mesh_option =
       app.add_option("--mesh", mesh, "Mesh file (OBJ, PLY, glTF)")->check(CLI::ExistingFile);
-  app.add_option("--scene", scene_file,
-                 "Scene JSON rendered as it is (its camera, lights, image size, spp and depth; "
-                 "--threads, --runs, --warmup, --tile and --min-ray-weight apply), instead of "
-                 "--mesh")
-      ->check(CLI::ExistingFile)
-      ->excludes(mesh_option);
+  auto* scene_option =
+      app.add_option("--scene", scene_file,
+                     "Scene JSON rendered as it is (its camera, lights, image size, spp and "
+                     "depth; --width, --height, --threads, --runs, --warmup, --tile and "
+                     "--min-ray-weight apply), instead of --mesh")
+          ->check(CLI::ExistingFile)
+          ->excludes(mesh_option);
   app.add_option("--min-ray-weight", min_ray_weight,
                  "With --scene: RenderSettings::min_ray_weight (0: every ray to the depth limit)")
-      ->check(CLI::Range(0.0f, 1.0f));
+      ->check(CLI::Range(0.0f, 1.0f))
+      ->needs(scene_option);
   app.add_option("--raw-out", raw_out,
                  "Write the last frame's float RGBA pixels to this file (to compare two builds' "
                  "images bit for bit)");
@@ -102,8 +104,8 @@ int main(int argc, char** argv) {
   app.add_option("--vi", look_at, "Camera look-at point");
   app.add_option("--vu", up, "Camera up vector");
   app.add_option("--fov", fov, "Vertical field of view in degrees");
-  app.add_option("--width", width)->check(CLI::Range(1, 65536));
-  app.add_option("--height", height)->check(CLI::Range(1, 65536));
+  auto* width_option = app.add_option("--width", width)->check(CLI::Range(1, 65536));
+  auto* height_option = app.add_option("--height", height)->check(CLI::Range(1, 65536));
   app.add_option("--threads", threads)->check(CLI::Range(1, 1024));
   app.add_option("--runs", runs, "Timed runs")->check(CLI::Range(1, 1000));
   app.add_option("--warmup", warmup, "Untimed runs first")->check(CLI::Range(0, 1000));
@@ -118,6 +120,10 @@ int main(int argc, char** argv) {
                "Trace every camera ray as an occlusion (shadow) query instead of rendering, like "
                "Embree viewer's occlusion shader: raw shadow-ray throughput");
   app.add_option("--label", label, "Name printed in the CSV");
+  // A scene file has its own camera and lights: the mesh mode's would be ignored, so refuse them.
+  for (const char* mesh_only : {"--vp", "--vi", "--vu", "--fov", "--shadows", "--lit"}) {
+    scene_option->excludes(mesh_only);
+  }
   CLI11_PARSE(app, argc, argv);
   if (mesh.empty() == scene_file.empty()) {
     std::cerr << "error: give --mesh or --scene\n";
@@ -164,8 +170,8 @@ int main(int argc, char** argv) {
   settings.spp = 1;
   settings.max_depth = 0;
   if (!scene_file.empty()) {
-    settings.width = desc->defaults.width;
-    settings.height = desc->defaults.height;
+    if (width_option->count() == 0) settings.width = desc->defaults.width;
+    if (height_option->count() == 0) settings.height = desc->defaults.height;
     settings.spp = desc->defaults.spp;
     settings.max_depth = desc->defaults.max_depth;
     settings.filter = desc->defaults.filter;
