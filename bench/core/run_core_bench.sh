@@ -10,19 +10,12 @@ set -euo pipefail
 repo=$(cd "$(dirname "$0")/../.." && pwd)
 build=${1:-$repo/build}
 reps=${2:-5}
-shared=${TILECAST_SHARED_SCENES:-$repo/../shared/scenes}
 bench=$build/bench/core/tilecast_bench_core
 out=$repo/bench/results/core_throughput.md
 command -v viewer >/dev/null || { echo "viewer not found: TILECAST_WITH_TOOLS=1 bash deploy/install-deps.sh" >&2; exit 1; }
 [[ -x $bench ]] || { echo "$bench not built" >&2; exit 1; }
-
-cornell=$shared/cornell_box/embree3_tutorial_models/cornell_box.obj
-bunny=$shared/meshes/stanford_bunny_bun_zipper_69k_tris.obj
-# Camera of the Embree tutorial's cornell_box.ecs, and a close-up that fills the frame with the bunny.
-cornell_view="--vp 278 273 -800 --vi 278 273 0 --vu 0 1 0 --fov 37"
-bunny_view="--vp -0.017 0.11 0.35 --vi -0.017 0.11 0.0 --vu 0 1 0 --fov 37"
-size=1024
-frames=10
+# shellcheck source=bench/core/models.sh
+source "$repo/bench/core/models.sh"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 

@@ -12,16 +12,10 @@ set -euo pipefail
 repo=$(cd "$(dirname "$0")/../.." && pwd)
 build=${1:-$repo/build}
 reps=${2:-5}
-shared=${TILECAST_SHARED_SCENES:-$repo/../shared/scenes}
 bench=$build/bench/core/tilecast_bench_core
 command -v viewer_stream >/dev/null || { echo "viewer_stream not found: TILECAST_WITH_TOOLS=1 bash deploy/install-deps.sh" >&2; exit 1; }
-cornell=$shared/cornell_box/embree3_tutorial_models/cornell_box.obj
-bunny=$shared/meshes/stanford_bunny_bun_zipper_69k_tris.obj
-# The same views as run_core_bench.sh.
-cornell_view="--vp 278 273 -800 --vi 278 273 0 --vu 0 1 0 --fov 37"
-bunny_view="--vp -0.017 0.11 0.35 --vi -0.017 0.11 0.0 --vu 0 1 0 --fov 37"
-size=1024
-frames=10
+# shellcheck source=bench/core/models.sh
+source "$repo/bench/core/models.sh"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 median() { sort -g | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
