@@ -27,6 +27,20 @@ absl::Status BadCoordinatesError(absl::string_view subject, size_t bad_count) {
                    " NaN, Inf or larger than 1e18"));
 }
 
+absl::Status CheckTriangleIndices(const MeshData& mesh, absl::string_view subject) {
+  const uint64_t vertex_count = mesh.positions.size();
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    for (const uint32_t index : mesh.triangles[t]) {
+      if (index >= vertex_count) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(subject, ": triangle ", t, " uses vertex index ", index,
+                         ", out of range for ", vertex_count, " vertices"));
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ValidateMeshData(const MeshData& mesh, absl::string_view subject) {
   if (mesh.triangles.empty()) {
     return absl::InvalidArgumentError(absl::StrCat(subject, ": has no triangles"));
@@ -54,16 +68,7 @@ absl::Status ValidateMeshData(const MeshData& mesh, absl::string_view subject) {
                        " NaN, Inf or zero"));
     }
   }
-  const uint64_t vertex_count = mesh.positions.size();
-  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
-    for (const uint32_t index : mesh.triangles[t]) {
-      if (index >= vertex_count) {
-        return absl::InvalidArgumentError(
-            absl::StrCat(subject, ": triangle ", t, " uses vertex index ", index,
-                         ", out of range for ", vertex_count, " vertices"));
-      }
-    }
-  }
+  if (absl::Status status = CheckTriangleIndices(mesh, subject); !status.ok()) return status;
   if (!mesh.triangle_materials.empty() && mesh.triangle_materials.size() != mesh.triangles.size()) {
     return absl::InternalError(absl::StrCat(subject, ": triangle material count mismatch"));
   }

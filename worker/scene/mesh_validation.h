@@ -26,6 +26,10 @@ size_t CountBadCoordinates(std::span<const glm::vec3> positions);
 // `mesh "x.obj"` or an inline mesh's JSON path. OK when `bad_count` is 0.
 absl::Status BadCoordinatesError(absl::string_view subject, size_t bad_count);
 
+// "<subject>: triangle 7 uses vertex index 12, out of range for 10 vertices" for the first
+// triangle with a corner past the mesh's vertices; OK when every index is in range.
+absl::Status CheckTriangleIndices(const MeshData& mesh, absl::string_view subject);
+
 // Positions, normals (finite, non-zero, one per position, or none), indices in range and at
 // least one triangle. Zero-area triangles are allowed: the renderer copes with them.
 absl::Status ValidateMeshData(const MeshData& mesh, absl::string_view subject);

@@ -15,6 +15,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "worker/scene/mesh_validation.h"
 
 namespace tilecast::scene_internal {
 namespace {
@@ -470,16 +471,7 @@ absl::StatusOr<MeshData> ParsePly(std::string_view bytes, absl::string_view subj
       }
     }
   }
-  const uint32_t vertex_count = uint32_t(mesh.positions.size());
-  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
-    for (const uint32_t index : mesh.triangles[t]) {
-      if (index >= vertex_count) {
-        return absl::InvalidArgumentError(
-            absl::StrCat(subject, ": triangle ", t, " uses vertex index ", index,
-                         ", out of range for ", vertex_count, " vertices"));
-      }
-    }
-  }
+  if (absl::Status status = CheckTriangleIndices(mesh, subject); !status.ok()) return status;
   if (mesh.triangles.empty()) {
     return absl::InvalidArgumentError(absl::StrCat(subject, ": contains no triangle meshes"));
   }
