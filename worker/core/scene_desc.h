@@ -185,6 +185,14 @@ struct SceneDesc {
   // The images of the materials' diffuse_image textures, ready for lookups; set by
   // PrepareImageTextures (worker/image/texture_images.h), null in scenes without images.
   std::shared_ptr<const ImageTextureSampler> texture_images;
+
+  // Whether some material has an image texture (then PrepareImageTextures has work to do).
+  bool UsesImageTextures() const {
+    for (const MaterialDesc& material : materials) {
+      if (material.diffuse_image.has_value()) return true;
+    }
+    return false;
+  }
 };
 
 }  // namespace tilecast

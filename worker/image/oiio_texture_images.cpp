@@ -210,9 +210,7 @@ void ConfigureTextureCache(int max_memory_mb) {
 }
 
 absl::Status PrepareImageTextures(SceneDesc* desc, const TextureCacheOptions& options) {
-  bool any = false;
-  for (const MaterialDesc& material : desc->materials) any |= material.diffuse_image.has_value();
-  if (!any) return absl::OkStatus();
+  if (!desc->UsesImageTextures()) return absl::OkStatus();
 
   const fs::path& dir =
       options.converted_dir.empty() ? DefaultConvertedDir() : options.converted_dir;

@@ -24,9 +24,7 @@ void ConfigureTextureCache(int max_memory_mb) {
 }
 
 absl::Status PrepareImageTextures(SceneDesc* desc, const TextureCacheOptions& options) {
-  bool any = false;
-  for (const MaterialDesc& material : desc->materials) any |= material.diffuse_image.has_value();
-  if (!any) return absl::OkStatus();
+  if (!desc->UsesImageTextures()) return absl::OkStatus();
   absl::StatusOr<const image_module::Api*> api = image_module::Load();
   if (!api.ok()) return api.status();
   {
