@@ -298,8 +298,8 @@ TEST(IntersectionTest, StableSphereFormulaMatchesOracleFarAway) {
   }
 }
 
-// The sphere solver without any of its early exits: a, b, the perpendicular's length, the
-// discriminant and the stable roots, every time.
+// The sphere solver without any of its early exits: a, b, the perpendicular's length, then the
+// discriminant and the stable roots (the solver's own NearestRootInRange), every time.
 double FullSphereSolve(const glm::dvec3& f, const glm::dvec3& dir, double radius, double t_min,
                        double t_max) {
   const double a = glm::dot(dir, dir);
@@ -307,16 +307,8 @@ double FullSphereSolve(const glm::dvec3& f, const glm::dvec3& dir, double radius
   const double b = glm::dot(f, dir);
   const glm::dvec3 perpendicular = f - (b / a) * dir;
   const double distance = std::sqrt(glm::dot(perpendicular, perpendicular));
-  const double discriminant = a * (radius - distance) * (radius + distance);
-  if (discriminant < 0.0) return -1.0;
-  const double c = glm::dot(f, f) - radius * radius;
-  const double q = -(b + std::copysign(std::sqrt(discriminant), b));
-  double t0 = q / a;
-  double t1 = q != 0.0 ? c / q : t0;
-  if (t0 > t1) std::swap(t0, t1);
-  if (t0 > t_min && t0 < t_max) return t0;
-  if (t1 > t_min && t1 < t_max) return t1;
-  return -1.0;
+  return sphere_detail::NearestRootInRange(a, b, glm::dot(f, f) - radius * radius, distance, radius,
+                                           t_min, t_max);
 }
 
 // The solver's early exits (a ray leaving outwards, a clear miss found without a division, a

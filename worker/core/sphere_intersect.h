@@ -14,6 +14,25 @@ namespace sphere_detail {
 
 enum class Query { kNearestRoot, kAnyRoot };
 
+// The roots of a ray with a sphere from the ray's closest approach to the centre, `distance`
+// (the foot of the perpendicular, as SolveSphere computes it): the discriminant, the stable
+// roots, and the nearest of them in (t_min, t_max), or a negative value. a = |dir|^2,
+// b = f . dir, c = |f|^2 - radius^2.
+[[gnu::always_inline]] inline double NearestRootInRange(double a, double b, double c,
+                                                        double distance, double radius,
+                                                        double t_min, double t_max) {
+  const double discriminant = a * (radius - distance) * (radius + distance);
+  if (discriminant < 0.0) return -1.0;
+  // Numerically stable roots: never subtract nearly equal numbers.
+  const double q = -(b + std::copysign(std::sqrt(discriminant), b));
+  double t0 = q / a;
+  double t1 = q != 0.0 ? c / q : t0;
+  if (t0 > t1) std::swap(t0, t1);
+  if (t0 > t_min && t0 < t_max) return t0;
+  if (t1 > t_min && t1 < t_max) return t1;
+  return -1.0;
+}
+
 // Both questions a ray asks of a sphere, solved the same way: the nearest root in
 // (t_min, t_max), or a negative value; or, for kAnyRoot, any value >= 0 exactly when there is a
 // root there (the nearest one, or a t that proves one exists).
@@ -68,17 +87,7 @@ template <Query kQuery>
       return closest_t;
     }
   }
-  const double distance = std::sqrt(distance2);
-  const double discriminant = a * (radius - distance) * (radius + distance);
-  if (discriminant < 0.0) return -1.0;
-  // Numerically stable roots: never subtract nearly equal numbers.
-  const double q = -(b + std::copysign(std::sqrt(discriminant), b));
-  double t0 = q / a;
-  double t1 = q != 0.0 ? c / q : t0;
-  if (t0 > t1) std::swap(t0, t1);
-  if (t0 > t_min && t0 < t_max) return t0;
-  if (t1 > t_min && t1 < t_max) return t1;
-  return -1.0;
+  return NearestRootInRange(a, b, c, std::sqrt(distance2), radius, t_min, t_max);
 }
 
 }  // namespace sphere_detail
