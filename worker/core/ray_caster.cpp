@@ -43,14 +43,19 @@ inline Rgb KeepFinite(const Rgb& c, RenderStats* stats) {
   return ClampToFinite(c, stats);
 }
 
-// Where a ray from a sphere's surface point towards w starts, exactly (SphereOrigin): moved
-// radially by 2^-44 r, outwards if w leaves the sphere, inwards if it enters it. The sphere's
-// own test from there then cannot find the point again: it computes c = |f|^2 - r^2 with ~4
-// ulps (2^-51 r^2) of error, and the move makes |c| = 2^-43 r^2, 256 times more. A relative
-// move keeps images exactly scale-equivariant under powers of two, and 6e-14 r is invisible.
-SphereOrigin LeaveSphere(const SurfacePoint& surface, const glm::vec3& w) {
+// How far direction w points out of a sphere at a surface point: w . offset, in double (< 0:
+// into the sphere), computed once by callers that also branch on it. Where a ray from there
+// along w starts, exactly (SphereOrigin): moved radially by 2^-44 r, outwards where that is
+// >= 0, inwards otherwise. The sphere's own test from there then cannot find the point again: it
+// computes c = |f|^2 - r^2 with ~4 ulps (2^-51 r^2) of error, and the move makes |c| = 2^-43 r^2,
+// 256 times more. A relative move keeps images exactly scale-equivariant under powers of two, and
+// 6e-14 r is invisible.
+double Outwardness(const SurfacePoint& surface, const glm::vec3& w) {
+  return glm::dot(glm::dvec3(w), surface.sphere_offset);
+}
+SphereOrigin LeaveSphere(const SurfacePoint& surface, double outwardness) {
   constexpr double kRadialStep = 0x1p-44;
-  const double side = glm::dot(glm::dvec3(w), surface.sphere_offset) >= 0.0 ? 1.0 : -1.0;
+  const double side = outwardness >= 0.0 ? 1.0 : -1.0;
   return {surface.sphere, surface.sphere_offset * (1.0 + side * kRadialStep)};
 }
 
@@ -328,7 +333,7 @@ Rgb RayCaster::TraceSecondary(const SurfacePoint& surface, const glm::vec3& faci
   next.dir = dir;
   ++stats_->secondary_rays;
   if (surface.sphere != SurfacePoint::kNoSphere) {
-    const SphereOrigin origin = LeaveSphere(surface, dir);
+    const SphereOrigin origin = LeaveSphere(surface, Outwardness(surface, dir));
     next.origin = glm::vec3(scene_.sphere(origin.sphere).center + origin.offset);
     return GetColor(next, depth + 1, /*coherent=*/false, random, &origin, cone, weight);
   }
@@ -351,7 +356,8 @@ bool RayCaster::Visible(const SurfacePoint& surface, const glm::vec3& facing_geo
     // centre the exit lies in the first two thirds of the ray, so the full query could only
     // say "occluded": answered without it. (Every such point of the Whitted glass sphere asked
     // Embree, a fifth of that scene's shadow rays.)
-    if (glm::dot(glm::dvec3(to_light), surface.sphere_offset) < 0.0) {
+    const double outwardness = Outwardness(surface, to_light);
+    if (outwardness < 0.0) {
       if (exact_light_position == nullptr) return false;
       const glm::dvec3 light_from_center = *exact_light_position - center;
       if (glm::dot(light_from_center, light_from_center) >= 4.0 * sphere.radius * sphere.radius) {
@@ -359,7 +365,7 @@ bool RayCaster::Visible(const SurfacePoint& surface, const glm::vec3& facing_geo
       }
     }
     ++stats_->shadow_rays;
-    const SphereOrigin origin = LeaveSphere(surface, to_light);
+    const SphereOrigin origin = LeaveSphere(surface, outwardness);
     shadow.origin = glm::vec3(center + origin.offset);
     if (exact_light_position != nullptr) {
       // t in [0, 1 - epsilon] from the exact origin towards the light.
