@@ -22,6 +22,7 @@
 #include "worker/core/camera.h"
 #include "worker/core/render.h"
 #include "worker/core/render_scene.h"
+#include "worker/image/texture_images.h"
 #include "worker/scene/scene_loader.h"
 
 namespace {
@@ -79,7 +80,7 @@ int main(int argc, char** argv) {
   std::string raw_out;
   std::array<double, 3> eye{0, 0, 5}, look_at{0, 0, 0}, up{0, 1, 0};
   double fov = 37;
-  int width = 1024, height = 1024, threads = 1, runs = 5, warmup = 1, tile = 16;
+  int width = 1024, height = 1024, threads = 1, runs = 5, warmup = 1, tile = 16, spp = 1;
   bool shadows = false;
   bool lit = false;
   bool occlusion = false;
@@ -89,14 +90,18 @@ int main(int argc, char** argv) {
   auto* scene_option =
       app.add_option("--scene", scene_file,
                      "Scene JSON rendered as it is (its camera, lights, image size, spp and "
-                     "depth; --width, --height, --threads, --runs, --warmup, --tile and "
-                     "--min-ray-weight apply), instead of --mesh")
+                     "depth; --width, --height, --spp, --threads, --runs, --warmup, --tile "
+                     "and --min-ray-weight apply), instead of --mesh")
           ->check(CLI::ExistingFile)
           ->excludes(mesh_option);
   app.add_option("--min-ray-weight", min_ray_weight,
                  "With --scene: RenderSettings::min_ray_weight (0: every ray to the depth limit)")
       ->check(CLI::Range(0.0f, 1.0f))
       ->needs(scene_option);
+  auto* spp_option =
+      app.add_option("--spp", spp, "With --scene: samples per pixel instead of the scene's")
+          ->check(CLI::Range(1, 65536))
+          ->needs(scene_option);
   app.add_option("--raw-out", raw_out,
                  "Write the last frame's float RGBA pixels to this file (to compare two builds' "
                  "images bit for bit)");
@@ -158,6 +163,12 @@ int main(int argc, char** argv) {
     std::cerr << "error: " << desc.status() << "\n";
     return 1;
   }
+  // A scene with image textures (e.g. textured_crate.json) is rendered with them, converted as
+  // a worker converts them; other scenes never load the image module.
+  if (absl::Status textures = tilecast::PrepareImageTextures(&*desc); !textures.ok()) {
+    std::cerr << "error: " << textures << "\n";
+    return 1;
+  }
   const int64_t rss_before_build = PeakRssBytes();
   auto render_scene = tilecast::BuildRenderScene(*desc);
   if (!render_scene.ok()) {
@@ -172,7 +183,7 @@ int main(int argc, char** argv) {
   if (!scene_file.empty()) {
     if (width_option->count() == 0) settings.width = desc->defaults.width;
     if (height_option->count() == 0) settings.height = desc->defaults.height;
-    settings.spp = desc->defaults.spp;
+    settings.spp = spp_option->count() > 0 ? spp : desc->defaults.spp;
     settings.max_depth = desc->defaults.max_depth;
     settings.filter = desc->defaults.filter;
     settings.min_ray_weight = min_ray_weight;
