@@ -5,9 +5,10 @@
 # (tilecast_bench_core --scene: no service, one frame), all four alternating REPS times (the
 # thread counts' order swapped every other repetition, so that this VM's drift hits both alike).
 # For each scene: the medians of the core's frame time, of the job's render time (submit to
-# image file written) and of its tile phase (the render less the coordinator's image write,
-# logged as image_written), their 1-thread / 2-thread ratios, and the median of each
-# repetition's paired ratio (a pair mostly shares the VM's speed of the moment).
+# image file written), of its tile phase (the render less the coordinator's image write, logged
+# as image_written) and of its tiles (the tile phase less the worker's scene preparation), their
+# 1-thread / 2-thread ratios, and the median of each repetition's paired ratio (a pair mostly
+# shares the VM's speed of the moment). Each run's figures go to stderr as CSV.
 #   bench/service/run_scaling_bench.sh [BUILD_DIR] [REPS]
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/../.." && pwd)
@@ -47,7 +48,7 @@ render() {
   # The worker's scene preparation (fetching the scene's files, importing meshes, converting
   # textures, building the BVH: serial work that the core bench does before its clock starts),
   # from the job's start to the worker's scene_built event, to the millisecond of the log.
-  local prep
+  local prep tile frame
   prep=$(awk '/event=job_started / || /event=scene_built / {
       split(substr($1, index($1, "T") + 1), t, ":"); s[n++] = t[1] * 3600 + t[2] * 60 + t[3]
     } END {if (n == 2) printf "%.3f", s[1] - s[0]}' "$tmp/log")
