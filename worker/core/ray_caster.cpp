@@ -167,7 +167,8 @@ void RayCaster::ShadeCameraPacket(int block_x, int y, int sample_index, int lane
   float shading_length2[kPacketSize];
   for (int i = 0; i < kPacketSize; ++i) {
     mesh_hit[i] = i >= lane_begin && i < lane_end && hits.found[i] &&
-                  scene_.StartSurface(hits.hit(i), &parts[i]);
+                  scene_.StartSurface(hits.kind[i], hits.geometry[i], hits.primitive[i], hits.u[i],
+                                      hits.v[i], &parts[i]);
     geometric_length2[i] = mesh_hit[i] ? parts[i].geometric_length2 : 1.0f;
     shading_length2[i] = mesh_hit[i] ? parts[i].shading_length2 : 1.0f;
   }

@@ -560,14 +560,12 @@ void RenderScene::Surface(const RayHit& hit, const Ray& ray, SurfacePoint* surfa
 // One copy per kind of mesh: a placed-once mesh's hit (the common one) then carries no transform
 // code, and the register pressure of the instanced path stays out of it.
 template <bool kInstanced>
-void RenderScene::StartMeshSurface(const Mesh& mesh, const Instance* instance, const RayHit& hit,
-                                   MeshHitParts* parts) const {
-  const auto& tri = mesh.triangles[hit.primitive];
+void RenderScene::StartMeshSurface(const Mesh& mesh, const Instance* instance, uint32_t triangle,
+                                   float b1, float b2, MeshHitParts* parts) const {
+  const auto& tri = mesh.triangles[triangle];
   const glm::vec3 p0 = mesh.positions[tri[0]];
   const glm::vec3 p1 = mesh.positions[tri[1]];
   const glm::vec3 p2 = mesh.positions[tri[2]];
-  const float b1 = hit.u;
-  const float b2 = hit.v;
   const float b0 = 1.0f - b1 - b2;
 
   // Hit point from the triangle's vertices and barycentrics, with pbrt's bound. The bound takes
@@ -596,10 +594,10 @@ void RenderScene::StartMeshSurface(const Mesh& mesh, const Instance* instance, c
   parts->shading = shading;
   parts->geometric_length2 = glm::dot(geometric, geometric);
   parts->shading_length2 = glm::dot(shading, shading);
-  parts->material = HitMaterial(hit);
+  parts->material = TriangleMaterial(mesh, instance, triangle);
   parts->mesh = &mesh;
   parts->instance = instance;
-  parts->triangle = hit.primitive;
+  parts->triangle = triangle;
   parts->b1 = b1;
   parts->b2 = b2;
 }
@@ -637,16 +635,17 @@ void RenderScene::FinishSurface(const MeshHitParts& parts, float geometric_scale
   }
 }
 
-bool RenderScene::StartSurface(const RayHit& hit, MeshHitParts* parts) const {
-  switch (hit.kind) {
+bool RenderScene::StartSurface(RayHit::Kind kind, uint32_t geometry, uint32_t primitive, float u,
+                               float v, MeshHitParts* parts) const {
+  switch (kind) {
     case RayHit::Kind::kSphere:
       return false;
     case RayHit::Kind::kTopMesh:
-      StartMeshSurface<false>(top_meshes_[hit.geometry], nullptr, hit, parts);
+      StartMeshSurface<false>(top_meshes_[geometry], nullptr, primitive, u, v, parts);
       return true;
     case RayHit::Kind::kInstancedMesh: {
-      const Instance& instance = instances_[hit.geometry];
-      StartMeshSurface<true>(instanced_meshes_[instance.mesh], &instance, hit, parts);
+      const Instance& instance = instances_[geometry];
+      StartMeshSurface<true>(instanced_meshes_[instance.mesh], &instance, primitive, u, v, parts);
       return true;
     }
   }

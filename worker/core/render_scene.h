@@ -128,13 +128,12 @@ class RenderScene {
       case RayHit::Kind::kSphere:
         return sphere_materials_[hit.primitive];
       case RayHit::Kind::kTopMesh:
-        return top_meshes_[hit.geometry].triangle_materials[hit.primitive];
+        return TriangleMaterial(top_meshes_[hit.geometry], nullptr, hit.primitive);
       case RayHit::Kind::kInstancedMesh:
         break;
     }
     const Instance& instance = instances_[hit.geometry];
-    return instance.material ? *instance.material
-                             : instanced_meshes_[instance.mesh].triangle_materials[hit.primitive];
+    return TriangleMaterial(instanced_meshes_[instance.mesh], &instance, hit.primitive);
   }
   // A mesh hit's surface in two steps, so that a packet of hits can take the square roots and
   // divisions of its normals lane by lane in SIMD between them (Surface does both at once):
@@ -151,7 +150,15 @@ class RenderScene {
     const Mesh* mesh;
     const Instance* instance;
   };
-  bool StartSurface(const RayHit& hit, MeshHitParts* parts) const;
+  bool StartSurface(const RayHit& hit, MeshHitParts* parts) const {
+    return StartSurface(hit.kind, hit.geometry, hit.primitive, hit.u, hit.v, parts);
+  }
+  // The same for a hit given by its fields, as a packet's lanes hand them over from
+  // PacketHits' arrays: a RayHit assembled on the stack for the call and read back at once cost
+  // every camera hit a store-forwarding stall (its u and v loaded as one 8-byte word over the
+  // two 4-byte stores that had just written them).
+  bool StartSurface(RayHit::Kind kind, uint32_t geometry, uint32_t primitive, float u, float v,
+                    MeshHitParts* parts) const;
   void FinishSurface(const MeshHitParts& parts, float geometric_scale, float shading_scale,
                      const Ray& ray, SurfacePoint* surface) const;
   // 1 / |v| from |v|^2, as glm::normalize scales by it.
@@ -186,8 +193,13 @@ class RenderScene {
   // StartSurface for a triangle hit; `instance` is null for a placed-once mesh (kInstanced
   // false).
   template <bool kInstanced>
-  void StartMeshSurface(const Mesh& mesh, const Instance* instance, const RayHit& hit,
-                        MeshHitParts* parts) const;
+  void StartMeshSurface(const Mesh& mesh, const Instance* instance, uint32_t triangle, float b1,
+                        float b2, MeshHitParts* parts) const;
+  // A triangle's material; `instance` (null for a placed-once mesh) may override the mesh's.
+  static uint32_t TriangleMaterial(const Mesh& mesh, const Instance* instance, uint32_t triangle) {
+    return instance != nullptr && instance->material ? *instance->material
+                                                     : mesh.triangle_materials[triangle];
+  }
   // surface->texture of a textured material's mesh hit (out of line: most scenes have none).
   [[gnu::noinline]] void MeshTexture(const Mesh& mesh, const Instance* instance, uint32_t triangle,
                                      float b1, float b2, SurfacePoint* surface) const;
