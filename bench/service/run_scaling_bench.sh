@@ -47,11 +47,12 @@ render() {
   write=$(sed -n 's/.*event=image_written .* seconds=\([0-9.]*\).*/\1/p' "$tmp/log")
   # The worker's scene preparation (fetching the scene's files, importing meshes, converting
   # textures, building the BVH: serial work that the core bench does before its clock starts),
-  # from the job's start to the worker's scene_built event, to the millisecond of the log.
+  # from the job's start to the worker's scene_built event, to the millisecond of the log (a job
+  # that starts before midnight and builds its scene after it is a day's seconds apart).
   local prep tile frame
   prep=$(awk '/event=job_started / || /event=scene_built / {
       split(substr($1, index($1, "T") + 1), t, ":"); s[n++] = t[1] * 3600 + t[2] * 60 + t[3]
-    } END {if (n == 2) printf "%.3f", s[1] - s[0]}' "$tmp/log")
+    } END {if (n == 2) printf "%.3f", s[1] - s[0] + (s[1] < s[0] ? 86400 : 0)}' "$tmp/log")
   # The core renders the job's tiles: the coordinator's tile size for this image.
   tile=$(sed -n 's/.*event=job_submitted .* tile=\([0-9]*\) .*/\1/p' "$tmp/log")
   [[ -n $job && -n $write && -n $prep && -n $tile ]] ||
