@@ -168,11 +168,14 @@ class LinkEmulator:
                 if wait > 0:
                     await asyncio.sleep(wait)
                 queue.popleft()
+                # Counted before the write: once written, the far end may act on these bytes
+                # (a coordinator may complete the job they finish) before this task runs again
+                # after drain(), and a reader of bytes_forwarded() then must already see them.
+                with self._lock:
+                    self._forwarded += len(data)
                 writer.write(data)
                 await writer.drain()
                 buffered -= len(data)
-                with self._lock:
-                    self._forwarded += len(data)
                 if buffered < self.max_buffered:
                     room.set()
 

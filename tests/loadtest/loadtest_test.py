@@ -103,8 +103,12 @@ def main():
                 check(float(r["tile_latency_p50_ms"]) >= 10.0,
                       f"{r['key']}: median tile latency {r['tile_latency_p50_ms']} ms < the "
                       "10 ms round trip")
-                check(int(r["bytes_on_wire"]) >= int(r["bytes_to_coordinator"]),
-                      f"{r['key']}: fewer bytes through the link than tile payload")
+                # The image's tile results were assigned and rendered during the run, so they
+                # crossed the link within its window; bytes_to_coordinator would not do as the
+                # bound: it also counts uploads (which do not cross a worker's link) and a late
+                # duplicate result of the previous run, forwarded before this run's window.
+                check(int(r["bytes_on_wire"]) >= 96 * 64 * bytes_per_tile_px,
+                      f"{r['key']}: fewer bytes through the link than the image's tile pixels")
         for scene, d in digests.items():
             check(len(d) == 1, f"{scene}: {len(d)} different images across tile sizes, workers "
                   f"and latencies: {d}")
