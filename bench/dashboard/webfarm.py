@@ -5,9 +5,12 @@ dashboard and workers on 127.0.0.1 (ports chosen free at start), users alice (us
 
 import hashlib
 import json
+import os
+import shutil
 import signal
 import socket
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 
@@ -94,6 +97,21 @@ class Farm:
                 p.wait()
 
 
+class _Chromium(webdriver.Chrome):
+    """A Chrome driver whose browser keeps its temporary files in a folder of its own, removed by
+    quit(): chromium leaves a folder in the system's temporary folder at every exit otherwise."""
+
+    def __init__(self, temp_dir: str, **kwargs):
+        self._temp_dir = temp_dir
+        super().__init__(**kwargs)
+
+    def quit(self):
+        try:
+            super().quit()
+        finally:
+            shutil.rmtree(self._temp_dir, ignore_errors=True)
+
+
 def chromium(width=1280, height=900, extra=()):
     """Headless Debian chromium driven by chromedriver."""
     options = webdriver.ChromeOptions()
@@ -101,7 +119,14 @@ def chromium(width=1280, height=900, extra=()):
     for a in ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
               f"--window-size={width},{height}", "--force-device-scale-factor=1", *extra]:
         options.add_argument(a)
-    return webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=options)
+    temp_dir = tempfile.mkdtemp(prefix="tilecast-chromium-")
+    # chromedriver starts chromium with its own environment.
+    service = Service("/usr/bin/chromedriver", env={**os.environ, "TMPDIR": temp_dir})
+    try:
+        return _Chromium(temp_dir, service=service, options=options)
+    except BaseException:
+        shutil.rmtree(temp_dir, ignore_errors=True)
+        raise
 
 
 def login(driver, farm, user, timeout=60):
